@@ -53,7 +53,7 @@ setup(
         "console_scripts": [
             f"{node} = {package_name}.nodes.{node}:main" for node in NODES
         ] + [
-            "sounding = sounding_ros.cli:main",
+            "sounding = sounding_ros.app.cli:main",
         ],
     },
 )

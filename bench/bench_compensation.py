@@ -15,9 +15,14 @@ import platform
 import tempfile
 import time
 
-from sounding_ros.compensation import CompensationSettings, compensate, weighting_curve
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite, load_wind
+from sounding_ros.planning.compensation import (
+    CompensationSettings,
+    compensate,
+    weighting_curve,
+)
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.io.winds import load_wind
 
 PROFILES = ("profile_a", "profile_b", "profile_c", "shear")
 

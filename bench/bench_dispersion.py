@@ -28,11 +28,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sounding_ros import dispersion as D                     # noqa: E402
-from sounding_ros.flight import FlightOptions, simulate       # noqa: E402
-from sounding_ros.recovery import MissionOptions, simulate_mission  # noqa: E402
-from sounding_ros.rocket import load_rocket                   # noqa: E402
-from sounding_ros.wind import LaunchSite, load_wind           # noqa: E402
+from sounding_ros.planning import dispersion as D  # noqa: E402
+from sounding_ros.sim.ascent import FlightOptions, simulate  # noqa: E402
+from sounding_ros.sim.mission import MissionOptions, simulate_mission  # noqa: E402
+from sounding_ros.vehicle.rocket import load_rocket  # noqa: E402
+from sounding_ros.env.site import LaunchSite  # noqa: E402
+from sounding_ros.io.winds import load_wind
 
 
 def machine() -> dict:

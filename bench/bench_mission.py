@@ -11,10 +11,11 @@ import statistics
 import sys
 import time
 
-from sounding_ros.flight import FlightOptions, simulate
-from sounding_ros.recovery import MissionOptions, simulate_mission
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite, load_wind
+from sounding_ros.sim.ascent import FlightOptions, simulate
+from sounding_ros.sim.mission import MissionOptions, simulate_mission
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.io.winds import load_wind
 
 
 def timed(fn, repeat: int) -> tuple[float, float]:

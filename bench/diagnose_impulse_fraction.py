@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/diagnose_impulse_fraction.py
 
-``sounding_ros.rocket.Motor.impulse_fraction`` interpolates the cumulative impulse
+``sounding_ros.vehicle.rocket.Motor.impulse_fraction`` interpolates the cumulative impulse
 *linearly* between the thrust-curve points, while the thrust itself is linear between
 them, so the true cumulative impulse is quadratic there. Between two points the mass
 then follows the chord of that parabola: the mass flow is the segment's mean thrust / c
@@ -25,11 +25,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
-import sounding_ros.rocket as rocket_mod  # noqa: E402
+import sounding_ros.vehicle.rocket as rocket_mod  # noqa: E402
 from peer_compare import CALISTO_YAML, rocketpy_rail  # noqa: E402
-from sounding_ros.flight import FlightOptions, simulate  # noqa: E402
-from sounding_ros.rocket import load_rocket  # noqa: E402
-from sounding_ros.wind import LaunchSite  # noqa: E402
+from sounding_ros.sim.ascent import FlightOptions, simulate  # noqa: E402
+from sounding_ros.vehicle.rocket import load_rocket  # noqa: E402
+from sounding_ros.env.site import LaunchSite  # noqa: E402
 
 
 def exact_fraction(motor, t):

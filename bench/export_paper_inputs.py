@@ -18,7 +18,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-from sounding_ros.rocket import load_rocket  # noqa: E402
+from sounding_ros.vehicle.rocket import load_rocket  # noqa: E402
 
 DEFAULT_OUT = ROOT / "build" / "bench" / "paper_inputs.json"
 

@@ -23,7 +23,7 @@ import os
 import re
 from pathlib import Path
 
-from sounding_ros.ros.processes import NodeProcess, ProcessGraph, local_dds_env
+from sounding_ros.app.processes import NodeProcess, ProcessGraph, local_dds_env
 
 __all__ = ["RosGraphHarness", "next_domain_id"]
 
@@ -54,7 +54,7 @@ class RosGraphHarness:
     def probe(self):
         """The test's own observer node, in this harness's domain (created on use)."""
         if self._probe is None:
-            from sounding_ros.ros.probe import GraphProbe
+            from sounding_ros.app.probe import GraphProbe
             self._probe = GraphProbe(self.domain_id, name="test_probe")
         return self._probe
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from sounding_ros.atmosphere import Atmosphere, AtmosphereState, us76
+from sounding_ros.env.atmosphere import Atmosphere, AtmosphereState, us76
 
 # Geometric altitude (m) -> T (K), p (Pa), rho (kg/m^3): the standard's tables at the
 # layer boundaries (geopotential 0, 11, 20, 32, 47, 51, 71 km and geometric 86 km).
@@ -100,7 +100,7 @@ def test_nan_altitude_gives_nan():
 
 
 def test_module_does_not_import_ros():
-    code = "import sys, sounding_ros.atmosphere; sys.exit('rclpy' in sys.modules)"
+    code = "import sys, sounding_ros.env.atmosphere; sys.exit('rclpy' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 

@@ -7,10 +7,17 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sounding_ros.compensation import (CompensationSettings, ballistic_wind, compensate,
-                                       curve_key, weighting_curve)
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite, WindProfile, load_wind
+from sounding_ros.planning.compensation import (
+    CompensationSettings,
+    ballistic_wind,
+    compensate,
+    curve_key,
+    weighting_curve,
+)
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import WindProfile
+from sounding_ros.io.winds import load_wind
 
 SITE = LaunchSite.default()
 

@@ -12,12 +12,14 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from sounding_ros import dispersion as D
-from sounding_ros import exports
+from sounding_ros.planning import dispersion as D
+from sounding_ros.report import exports
+from sounding_ros.app import dispersion_cmd
 from sounding_ros.config import ConfigError
-from sounding_ros.recovery import simulate_mission
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite, load_wind
+from sounding_ros.sim.mission import simulate_mission
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.io.winds import load_wind
 
 SITE = LaunchSite(latitude_deg=40.0, longitude_deg=100.0, altitude_m=1000.0)
 N = 4                     # samples of the parallel/reproducibility runs
@@ -413,7 +415,7 @@ def test_geojson(with_area, tmp_path):
     # the 1-sigma ellipse's vertices lie at Mahalanobis radius 1 in ENU
     ell = next(f for f in gj["features"] if f["properties"]["kind"] == "ellipse"
                and f["properties"]["body"] == "motor" and f["properties"]["sigma"] == 1)
-    from sounding_ros.earth import geodetic_to_enu
+    from sounding_ros.env.earth import geodetic_to_enu
     lon, lat = np.array(ell["geometry"]["coordinates"][0]).T
     e, n, _ = geodetic_to_enu(with_area.site_frame(), lat, lon, SITE.altitude_m)
     m = with_area.summary()["motor"]
@@ -452,7 +454,7 @@ def test_csv(serial, tmp_path):
 
 def test_cli(tmp_path, capsys):
     out = tmp_path / "d.json"
-    rc = D.main(["--wind", "calm", "--samples", "2", "--seed", "3", "--workers", "1",
+    rc = dispersion_cmd.main(["--wind", "calm", "--samples", "2", "--seed", "3", "--workers", "1",
                  "--json", str(out), "--geojson", str(tmp_path / "d.geojson"),
                  "--kml", str(tmp_path / "d.kml"), "--csv", str(tmp_path / "d.csv")])
     assert rc == 0
@@ -462,7 +464,7 @@ def test_cli(tmp_path, capsys):
     assert "dispersion: 2/2 samples" in capsys.readouterr().out
     bad = tmp_path / "bad.yaml"
     bad.write_text("motor: {thrust_scale: {sigma: x}}\n")
-    assert D.main(["--samples", "1", "--uncertainty", str(bad)]) == 2
+    assert dispersion_cmd.main(["--samples", "1", "--uncertainty", str(bad)]) == 2
     assert "motor.thrust_scale.sigma" in capsys.readouterr().err
 
 

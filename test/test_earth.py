@@ -1,4 +1,4 @@
-"""Tests of ``sounding_ros.earth`` against PROJ (pyproj) and WGS-84 normal gravity.
+"""Tests of ``sounding_ros.env.earth`` against PROJ (pyproj) and WGS-84 normal gravity.
 
 pyproj is the independent reference for the geodetic conversions; the ENU reference
 frame is built here from pyproj's geodetic->ECEF alone (finite differences along the
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from pyproj import Transformer
 
-from sounding_ros import earth
+from sounding_ros.env import earth
 
 _TO_ECEF = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
 _TO_GEODETIC = Transformer.from_crs("EPSG:4978", "EPSG:4979", always_xy=True)

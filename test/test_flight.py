@@ -11,13 +11,19 @@ import textwrap
 import numpy as np
 import pytest
 
-from sounding_ros import _core as core
+from sounding_ros.sim.kernels import core
 from sounding_ros.config import ConfigError
-from sounding_ros.flight import (FlightOptions, InitialState, attitude_dcm,
-                                 quaternion_from_dcm, simulate, simulate_from_state)
-from sounding_ros.rocket import load_rocket, rocket_from_section
+from sounding_ros.sim.ascent import (
+    FlightOptions,
+    InitialState,
+    attitude_dcm,
+    quaternion_from_dcm,
+    simulate,
+    simulate_from_state,
+)
+from sounding_ros.vehicle.rocket import load_rocket, rocket_from_section
 from sounding_ros.config import Section
-from sounding_ros.wind import LaunchSite
+from sounding_ros.env.site import LaunchSite
 
 SITE = LaunchSite(latitude_deg=40.0, longitude_deg=100.0, altitude_m=1000.0)
 
@@ -162,7 +168,7 @@ def test_events_are_located_on_their_values(nominal):
 
 
 def _ctx_args(res):
-    from sounding_ros.flight import _context
+    from sounding_ros.sim.ascent import _context
     return _context(load_rocket("paper"), res.site, None, None, res.options).args()
 
 
@@ -233,8 +239,8 @@ def test_physics_never_imports_rclpy():
     code = textwrap.dedent("""
         import sys
         sys.modules["rclpy"] = None  # any import of rclpy now fails
-        import sounding_ros.flight, sounding_ros.wind, sounding_ros.atmosphere
-        import sounding_ros.rocket, sounding_ros.earth, sounding_ros.config
+        import sounding_ros.sim.ascent, sounding_ros.env.wind, sounding_ros.env.atmosphere
+        import sounding_ros.vehicle.rocket, sounding_ros.env.earth, sounding_ros.config
         assert "rclpy" not in [m for m in sys.modules if sys.modules[m] is not None]
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -245,8 +251,8 @@ def test_physics_never_imports_rclpy():
 def test_a_soundings_atmosphere_feeds_the_flight(paper):
     """A profile's measured p and T override US 1976: the same values give the same
     flight; a warmer column changes it."""
-    from sounding_ros.atmosphere import Atmosphere
-    from sounding_ros.wind import WindProfile
+    from sounding_ros.env.atmosphere import Atmosphere
+    from sounding_ros.env.wind import WindProfile
     alts = np.linspace(1000.0, 30000.0, 30)
     std = Atmosphere.standard().at(alts)
 

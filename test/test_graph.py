@@ -195,9 +195,10 @@ def test_simulator_killed_mid_mission_then_restarted(ros_graph, tmp_path):
 
 def test_four_clients_25_requests_each_all_answered(ros_graph):
     from sounding_ros.ros.convert import wind_to_msg
-    from sounding_ros.ros.probe import GraphProbe
+    from sounding_ros.app.probe import GraphProbe
     from sounding_ros.ros.qos import SIMULATE_SERVICE
-    from sounding_ros.wind import LaunchSite, WindProfile as Profile
+    from sounding_ros.env.site import LaunchSite
+    from sounding_ros.env.wind import WindProfile as Profile
     SimulateTrajectory = _types()[3]
     ros_graph.start("trajectory_simulator", name="trajectory_simulator")
     ros_graph.probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)

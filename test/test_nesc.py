@@ -43,12 +43,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sounding_ros.earth import (WGS84_A_M, WGS84_E2, earth_rate_enu, site_frame,
-                                SITE_R_ENU_TO_ECEF)
-from sounding_ros.flight import (FlightOptions, InitialState, dcm_from_quaternions,
-                                 quaternion_from_dcm, simulate_from_state)
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite
+from sounding_ros.env.earth import (
+    WGS84_A_M,
+    WGS84_E2,
+    earth_rate_enu,
+    site_frame,
+    SITE_R_ENU_TO_ECEF,
+)
+from sounding_ros.sim.ascent import (
+    FlightOptions,
+    InitialState,
+    dcm_from_quaternions,
+    quaternion_from_dcm,
+    simulate_from_state,
+)
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
 
 REPO = Path(__file__).resolve().parent.parent
 VEHICLES = REPO / "config" / "nesc"

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from sounding_ros import _core as core
-from sounding_ros.atmosphere import Atmosphere
-from sounding_ros.flight import FlightOptions, _context
-from sounding_ros.recovery import (MissionOptions, Separation, q_min_pa,
-                                   simulate_mission, v_min_mps)
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite
+from sounding_ros.sim.kernels import core
+from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.sim.ascent import FlightOptions, _context
+from sounding_ros.sim.mission import MissionOptions, simulate_mission
+from sounding_ros.vehicle.recovery_system import Separation, q_min_pa, v_min_mps
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
 
 SITE = LaunchSite(latitude_deg=40.0, longitude_deg=100.0, altitude_m=1000.0)
 
@@ -106,7 +106,7 @@ def test_steady_descent_rate_is_terminal_velocity(paper):
 def test_reduced_descent_lands_with_the_full_point_mass(paper):
     """The quasi-steady descent (wind + terminal rate) against the full point mass
     integrated all the way down (stiff near the ground: tens of thousands of steps)."""
-    from sounding_ros.wind import load_wind
+    from sounding_ros.io.winds import load_wind
     wind = load_wind("profile_a", site=SITE)
     fast = simulate_mission(paper, site=SITE, wind=wind).summary()
     full = simulate_mission(paper, site=SITE, wind=wind,
@@ -188,7 +188,7 @@ def test_reefing_stages_lengthen_inflation(paper):
 def test_two_body_descent_agrees_with_the_point_mass(paper):
     """The 9-DoF descent (eqs 16-22) and the reduced point mass land together: the swing
     does not change where the sonde drifts; the summary says which model was used."""
-    from sounding_ros.wind import load_wind
+    from sounding_ros.io.winds import load_wind
     wind = load_wind("profile_a", site=SITE)
     pm = simulate_mission(paper, site=SITE, wind=wind).summary()
     tb = simulate_mission(paper, site=SITE, wind=wind,

@@ -1,4 +1,4 @@
-"""The figures and the mission report (sounding_ros.report).
+"""The figures and the mission report (sounding_ros.report.html).
 
 One run of the paper's rocket in wind profile A (compensated with the default settings)
 is written and rendered once per module; a small dispersion result is made up here from
@@ -23,11 +23,17 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sounding_ros import report
-from sounding_ros.compensation import CompensationSettings, compensate, weighting_curve
-from sounding_ros.recovery import simulate_mission
-from sounding_ros.rocket import load_rocket
-from sounding_ros.wind import LaunchSite, load_wind
+from sounding_ros.app import report_cmd
+from sounding_ros.report import html as report
+from sounding_ros.planning.compensation import (
+    CompensationSettings,
+    compensate,
+    weighting_curve,
+)
+from sounding_ros.sim.mission import simulate_mission
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.io.winds import load_wind
 
 FIGURES = [f[0] for f in report.FIGURES]
 TITLE = 'Profile A <b>check</b> & "quotes"'
@@ -369,7 +375,7 @@ def test_figures_without_their_data_are_left_out(run, tmp_path, capsys):
     (d / "mission.json").write_text(json.dumps(m))
     parser = argparse.ArgumentParser(prog="sounding")
     sub = parser.add_subparsers(dest="command", required=True)
-    report.add_report_parser(sub)
+    report_cmd.add_report_parser(sub)
     args = parser.parse_args(["report", str(d), "--title", "partial"])
     assert args.func(args) == 0
     assert "report written to" in capsys.readouterr().out

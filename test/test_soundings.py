@@ -9,11 +9,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sounding_ros.soundings import (
-    KNOT_MPS, WIND_PROFILE_TYPE, DroppedLevel, detect_format, geopotential_to_geometric,
-    read_sounding, read_wind_bag, wind_typestore, write_wind_bag,
+from sounding_ros.io.radiosonde import (
+    KNOT_MPS,
+    DroppedLevel,
+    detect_format,
+    geopotential_to_geometric,
+    read_sounding,
 )
-from sounding_ros.wind import LaunchSite, WindError, WindProfile
+from sounding_ros.io.bags import (
+    WIND_PROFILE_TYPE,
+    read_wind_bag,
+    wind_typestore,
+    write_wind_bag,
+)
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import WindError, WindProfile
 
 DATA = Path("/work/shared/data/soundings")
 OUN = DATA / "wyoming_72357_OUN_2018-12-22_12Z.txt"
@@ -454,7 +464,7 @@ def test_plain_mcap_from_mcap_ros2(tmp_path):
 
 def test_bad_message_in_rosbag2_names_its_index(tmp_path):
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from sounding_ros.soundings import _to_msg
+    from sounding_ros.io.bags import _to_msg
     store = wind_typestore()
     good, bad = _profiles()
     msg_bad = _to_msg(bad, store, False)

@@ -1,4 +1,4 @@
-"""Two-body parachute-sonde descent (``sounding_ros.two_body``) against independent truth.
+"""Two-body parachute-sonde descent (``sounding_ros.sim.two_body``) against independent truth.
 
 Reference values come from outside the model: the reduced steady-descent formula, the
 physical pendulum, a planar linearisation derived by hand from per-body Newton-Euler with
@@ -15,9 +15,13 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from sounding_ros._core import atmosphere
-from sounding_ros.two_body import (TwoBodyParams, simulate_two_body,
-                                   standard_atmosphere_arrays, steady_descent_rate_mps)
+from sounding_ros.sim.kernels.core import atmosphere
+from sounding_ros.sim.two_body import (
+    TwoBodyParams,
+    simulate_two_body,
+    standard_atmosphere_arrays,
+    steady_descent_rate_mps,
+)
 
 G = 9.80665
 ATM, ATM_H0, ATM_DH = standard_atmosphere_arrays()

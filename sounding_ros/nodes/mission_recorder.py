@@ -27,10 +27,10 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sounding_ros_interfaces.msg import Status
 
-from ..ros.params import Param, declare_parameters
-from ..ros.run import run_node
-from ..ros.schemas import SchemaError, ros2msg_schema
-from ..ros.status import StatusReporter
+from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.run import run_node
+from sounding_ros.ros.schemas import SchemaError, ros2msg_schema
+from sounding_ros.ros.status import StatusReporter
 
 PARAMS = [
     Param("output", "mission_bag", "Bag folder to create (must not exist yet).",

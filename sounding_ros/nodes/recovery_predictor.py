@@ -1,7 +1,7 @@
 """recovery_predictor: landing dispersion for each launch solution.
 
 On every ``/mission/launch_solution`` (latched) it runs the Monte Carlo landing
-dispersion of the full phase model (``sounding_ros.dispersion``) at the solution's
+dispersion of the full phase model (``sounding_ros.planning.dispersion``) at the solution's
 launcher setting in the solution's wind, and publishes
 ``/recovery/landing_dispersion`` (latched) for the sonde and the spent motor: mean,
 covariance, 1/2/3-sigma ellipses, CEP50/90, the probability of landing outside the
@@ -21,14 +21,14 @@ from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
                                          LandingDispersion, LandingPoint, LaunchSolution,
                                          Status)
 
-from ..dispersion import UncertaintyModel, run_dispersion
-from ..rocket import load_rocket
-from ..ros.convert import site_to_msg, wind_from_msg
-from ..ros.params import Param, declare_parameters
-from ..ros.run import run_node
-from ..ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
-from ..ros.status import StatusReporter
-from ..wind import WindError
+from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.ros.convert import site_to_msg, wind_from_msg
+from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.run import run_node
+from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
+from sounding_ros.ros.status import StatusReporter
+from sounding_ros.env.wind import WindError
 
 PARAMS = [
     Param("rocket", "paper", "Rocket YAML or built-in name (the simulator's).",

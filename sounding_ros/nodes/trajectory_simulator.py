@@ -23,18 +23,18 @@ from rclpy.service_introspection import ServiceIntrospectionState
 from sounding_ros_interfaces.msg import Status
 from sounding_ros_interfaces.srv import SimulateTrajectory
 
-from ..compensation import rocket_fingerprint
-from ..config import ConfigError
-from ..flight import FlightOptions, simulate
-from ..recovery import (DESCENT_MODELS, MissionOptions, Separation, q_min_pa,
-                        simulate_mission)
-from ..rocket import load_rocket
-from ..ros.convert import summary_to_msg, wind_from_msg
-from ..ros.params import Param, declare_parameters
-from ..ros.run import run_node
-from ..ros.qos import SERVICE, SERVICE_EVENTS, SIMULATE_SERVICE
-from ..ros.status import StatusReporter
-from ..wind import WindError
+from sounding_ros.planning.compensation import rocket_fingerprint
+from sounding_ros.config import ConfigError
+from sounding_ros.sim.ascent import FlightOptions, simulate
+from sounding_ros.sim.mission import DESCENT_MODELS, MissionOptions, simulate_mission
+from sounding_ros.vehicle.recovery_system import Separation, q_min_pa
+from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.ros.convert import summary_to_msg, wind_from_msg
+from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.run import run_node
+from sounding_ros.ros.qos import SERVICE, SERVICE_EVENTS, SIMULATE_SERVICE
+from sounding_ros.ros.status import StatusReporter
+from sounding_ros.env.wind import WindError
 
 PARAMS = [
     Param("rocket", "paper", "Rocket: a YAML file or a built-in name (paper, calisto).",

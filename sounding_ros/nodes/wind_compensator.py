@@ -1,7 +1,7 @@
 """wind_compensator: the launch solution for each new wind profile.
 
 On every new ``/wind/profile`` it computes the launcher setting that compensates the
-wind (wind weighting plus pattern search, ``sounding_ros.compensation``), running every
+wind (wind weighting plus pattern search, ``sounding_ros.planning.compensation``), running every
 trajectory evaluation on the ``/trajectory/simulate`` service, and publishes
 ``/mission/launch_solution`` (latched): elevation and azimuth, the preliminary and
 nominal settings, the separation altitude before and after, the residual, iterations,
@@ -30,14 +30,20 @@ from rclpy.node import Node
 from sounding_ros_interfaces.msg import LaunchSolution, Status, WindProfile as WindProfileMsg
 from sounding_ros_interfaces.srv import SimulateTrajectory
 
-from ..compensation import CompensationSettings, compensate
-from ..ros.convert import site_to_msg, wind_from_msg, wind_to_msg
-from ..ros.params import Param, declare_parameters
-from ..ros.run import run_node
-from ..ros.qos import (LATCHED, LAUNCH_SOLUTION_TOPIC, SERVICE, SIMULATE_SERVICE, WIND,
-                       WIND_TOPIC)
-from ..ros.status import StatusReporter
-from ..wind import WindError, WindProfile
+from sounding_ros.planning.compensation import CompensationSettings, compensate
+from sounding_ros.ros.convert import site_to_msg, wind_from_msg, wind_to_msg
+from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.run import run_node
+from sounding_ros.ros.qos import (
+    LATCHED,
+    LAUNCH_SOLUTION_TOPIC,
+    SERVICE,
+    SIMULATE_SERVICE,
+    WIND,
+    WIND_TOPIC,
+)
+from sounding_ros.ros.status import StatusReporter
+from sounding_ros.env.wind import WindError, WindProfile
 
 PARAMS = [
     Param("target_q_pa", 10.0, "Separation dynamic pressure, Pa.", (0.01, 1e5)),

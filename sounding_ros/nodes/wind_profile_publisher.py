@@ -4,7 +4,7 @@ Sources (parameter ``wind``):
 
 * a profile file (YAML/CSV) or a built-in name (``calm``, ``profile_a``, ...);
 * a radiosonde sounding (Wyoming TEXT:LIST or CSV, SPC, IGRA2), cleaned by documented
-  rules (``sounding_ros.soundings``), what was dropped is logged;
+  rules (``sounding_ros.io.radiosonde``), what was dropped is logged;
 * a bag (rosbag2 MCAP or SQLite3 folder or file, ROS 1 ``.bag``, or an MCAP recording of
   this graph): its profiles are replayed with their recorded spacing divided by ``rate``
   (0: all at once), once or in a ``loop``.
@@ -25,12 +25,14 @@ import time
 from rclpy.node import Node
 from sounding_ros_interfaces.msg import Status, WindProfile as WindProfileMsg
 
-from ..ros.convert import wind_to_msg
-from ..ros.params import Param, declare_parameters
-from ..ros.run import run_node
-from ..ros.qos import WIND, WIND_TOPIC
-from ..ros.status import StatusReporter
-from ..wind import LaunchSite, WindError, load_wind, resolve_wind_path
+from sounding_ros.ros.convert import wind_to_msg
+from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.run import run_node
+from sounding_ros.ros.qos import WIND, WIND_TOPIC
+from sounding_ros.ros.status import StatusReporter
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import WindError
+from sounding_ros.io.winds import load_wind, resolve_wind_path
 
 PARAMS = [
     Param("wind", "calm", "Wind source: a profile file (.yaml, .csv), a radiosonde file "
@@ -112,7 +114,7 @@ class WindProfilePublisher(Node):
 
     # -- bags ---------------------------------------------------------------------------
     def _start_replay(self, path) -> None:
-        from ..soundings import read_wind_bag
+        from sounding_ros.io.bags import read_wind_bag
         try:
             items = read_wind_bag(path, topic=self.p["bag_topic"] or None)
         except (WindError, OSError, ValueError) as exc:

@@ -13,7 +13,8 @@ from builtin_interfaces.msg import Time
 from sounding_ros_interfaces.msg import LaunchSite as LaunchSiteMsg
 from sounding_ros_interfaces.msg import WindLayer, WindProfile as WindProfileMsg
 
-from ..wind import SOURCES, LaunchSite, WindError, WindProfile
+from sounding_ros.env.wind import SOURCES, WindError, WindProfile
+from sounding_ros.env.site import LaunchSite
 
 __all__ = ["site_to_msg", "site_from_msg", "wind_to_msg", "wind_from_msg",
            "stamp_to_msg", "stamp_from_msg"]

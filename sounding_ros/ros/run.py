@@ -14,7 +14,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
-from ..config import ConfigError
+from sounding_ros.config import ConfigError
 
 __all__ = ["run_node"]
 

@@ -7,7 +7,7 @@ import math
 from rclpy.node import Node
 from sounding_ros_interfaces.msg import Status
 
-from .qos import STATUS
+from sounding_ros.ros.qos import STATUS
 
 LEVEL_NAMES = {Status.OK: "OK", Status.WARN: "WARN", Status.ERROR: "ERROR",
                Status.STALE: "STALE"}

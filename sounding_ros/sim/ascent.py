@@ -1,7 +1,7 @@
 """Trajectory simulation of the rocket: launch rail, then 6-DoF free flight.
 
 ``simulate(rocket, ...)`` is a function of frozen inputs returning a
-:class:`FlightResult`; the compiled core (``sounding_ros._core``) integrates, this
+:class:`FlightResult`; the compiled core (``sounding_ros.sim.kernels.core``) integrates, this
 module prepares its arrays, runs the phases in order and assembles the result:
 
 1. launch rail (paper eqs 1-2): slide until the front button leaves, then rotation about
@@ -25,18 +25,24 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import _core as core
-from .atmosphere import Atmosphere
-from .earth import (OMEGA_EARTH_RADPS, enu_to_geodetic, normal_gravity_mps2, site_frame)
-from .rocket import Rocket
-from .wind import LaunchSite, WindProfile
+from sounding_ros.sim.kernels import core
+from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.env.earth import (
+    OMEGA_EARTH_RADPS,
+    enu_to_geodetic,
+    normal_gravity_mps2,
+    site_frame,
+)
+from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import WindProfile
+from sounding_ros.vehicle.recovery_system import SEPARATION_TRIGGERS
 
 __all__ = ["FlightOptions", "InitialState", "Event", "RailResult", "FlightResult",
            "simulate", "simulate_from_state", "quaternion_from_dcm", "attitude_dcm",
            "EARTH_MODELS"]
 
 EARTH_MODELS = ("wgs84", "flat")
-SEPARATION_TRIGGERS = ("dynamic_pressure", "altitude", "time", "apogee")
 PHASES = ("rail", "powered", "coast", "descent")
 
 
@@ -333,7 +339,7 @@ class FlightResult:
     """Time history and events of one flight.
 
     ``time_s``/``state`` hold every accepted integration step of the free flight (the
-    13 states of ``sounding_ros._core.MODEL_6DOF``); ``obs`` the observables recomputed
+    13 states of ``sounding_ros.sim.kernels.core.MODEL_6DOF``); ``obs`` the observables recomputed
     from them (columns ``_core.OBS_*``); ``rail`` the rail phase.
     """
 

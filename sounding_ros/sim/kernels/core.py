@@ -1,7 +1,7 @@
 """Compiled core of the trajectory simulator (numba): right-hand sides and integrators.
 
 Everything in this module works on plain float64 arrays prepared by
-``sounding_ros.flight``; nothing here allocates per call except the history buffers.
+``sounding_ros.sim.ascent``; nothing here allocates per call except the history buffers.
 The derivatives are pure functions of (t, y) and the read-only context; observables
 (altitude, Mach, dynamic pressure, angles of attack) are recomputed from the solution by
 :func:`observe`, never stored as side effects.
@@ -40,8 +40,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .earth import (centrifugal_enu_kernel, enu_to_geodetic_kernel, gravity_enu_kernel,
-                    SITE_R_ENU_TO_ECEF)
+from sounding_ros.env.earth import (
+    centrifugal_enu_kernel,
+    enu_to_geodetic_kernel,
+    gravity_enu_kernel,
+    SITE_R_ENU_TO_ECEF,
+)
 
 # -- models, earth ---------------------------------------------------------------------
 MODEL_6DOF = 0

@@ -78,7 +78,7 @@ def format_summary(s: dict) -> str:
 
 
 def _site(args):
-    from .wind import LaunchSite
+    from sounding_ros.env.site import LaunchSite
     site = LaunchSite.load(args.site) if args.site else LaunchSite.default()
     return site
 
@@ -87,7 +87,7 @@ def _separation(args, rocket):
     """The --separation* options as a recovery.Separation (None: the rocket's own)."""
     from dataclasses import replace
 
-    from .recovery import Separation
+    from sounding_ros.vehicle.recovery_system import Separation
     base = rocket.recovery.separation if rocket.recovery else Separation()
     if args.separation == "apogee":
         return replace(base, trigger="apogee", value=0.0)
@@ -101,10 +101,10 @@ def _separation(args, rocket):
 
 
 def cmd_simulate(args) -> int:
-    from .flight import FlightOptions, simulate
-    from .recovery import MissionOptions, simulate_mission
-    from .rocket import load_rocket
-    from .wind import load_wind
+    from sounding_ros.sim.ascent import FlightOptions, simulate
+    from sounding_ros.sim.mission import MissionOptions, simulate_mission
+    from sounding_ros.vehicle.rocket import load_rocket
+    from sounding_ros.io.winds import load_wind
 
     rocket = load_rocket(args.rocket)
     site = _site(args)
@@ -170,9 +170,9 @@ def _write_mission_tracks(mission, json_path: Path) -> None:
 
 
 def cmd_compensate(args) -> int:
-    from .compensation import CompensationSettings, compensate
-    from .rocket import load_rocket
-    from .wind import load_wind
+    from sounding_ros.planning.compensation import CompensationSettings, compensate
+    from sounding_ros.vehicle.rocket import load_rocket
+    from sounding_ros.io.winds import load_wind
 
     rocket = load_rocket(args.rocket)
     site = _site(args)
@@ -206,7 +206,7 @@ def cmd_compensate(args) -> int:
 
 
 def cmd_mission(args) -> int:
-    from .mission import run_mission
+    from sounding_ros.app.mission import run_mission
     return run_mission(args)
 
 
@@ -265,8 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", help="write the result here")
     c.set_defaults(func=cmd_compensate)
 
-    from .dispersion import add_dispersion_parser
-    from .report import add_report_parser
+    from sounding_ros.app.dispersion_cmd import add_dispersion_parser
+    from sounding_ros.app.report_cmd import add_report_parser
     add_dispersion_parser(sub)
     add_report_parser(sub)
 
@@ -293,11 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "echo":       # its own parser: ROS arguments pass through
-        from .echo import main as echo_main
+        from sounding_ros.app.echo import main as echo_main
         return echo_main(argv[1:])
     args = build_parser().parse_args(argv)
-    from .config import ConfigError
-    from .wind import WindError
+    from sounding_ros.config import ConfigError
+    from sounding_ros.env.wind import WindError
     try:
         return args.func(args)
     except (ConfigError, WindError, ValueError) as exc:

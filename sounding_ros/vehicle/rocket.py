@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError, Section, load_yaml
-from .paths import config_dir
+from sounding_ros.config import ConfigError, Section, load_yaml
+from sounding_ros.paths import config_dir
 
 __all__ = ["Rocket", "Motor", "Aerodynamics", "MassProperties", "Rail", "load_rocket",
            "read_eng", "builtin_rocket_names", "ROCKETS_DIR"]
@@ -179,7 +179,7 @@ class Rocket:
     aero: Aerodynamics
     rail: Rail
     motor: Motor | None = None
-    recovery: "RecoverySystem | None" = None  # noqa: F821 - sounding_ros.recovery
+    recovery: "RecoverySystem | None" = None  # noqa: F821 - sounding_ros.sim.mission
     source: str = ""
     description: str = ""
     _burn_tables: dict = field(default_factory=dict, repr=False, compare=False)
@@ -364,7 +364,7 @@ def rocket_from_section(sec: Section) -> Rocket:
         rail = Rail(length_m=0.0)
     recovery = None
     if "recovery" in sec:
-        from .recovery import recovery_from_section  # it builds on this module
+        from sounding_ros.vehicle.recovery_system import recovery_from_section  # it builds on this module
         recovery = recovery_from_section(sec.section("recovery"))
         if recovery.system_mass_kg >= m1:
             raise sec.error("recovery.sonde_mass_kg", "sonde and parachute must weigh "

@@ -43,9 +43,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .flight import FlightOptions, dcm_from_quaternions, simulate
-from .rocket import Rocket
-from .wind import LaunchSite, WindProfile
+from sounding_ros.sim.ascent import FlightOptions, dcm_from_quaternions, simulate
+from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import WindProfile
 
 __all__ = ["CompensationSettings", "WeightingCurve", "CompensationResult",
            "LocalEvaluator", "weighting_curve", "ballistic_wind", "compensate",
@@ -199,7 +200,7 @@ class LocalEvaluator:
         """ENU (east, north) of the chosen body's landing point."""
         self._counted()
         if self.s.impact_body == "sonde":
-            from .recovery import MissionOptions, simulate_mission
+            from sounding_ros.sim.mission import MissionOptions, simulate_mission
             m = simulate_mission(self.rocket, site=self.site, wind=wind, elevation_deg=elev,
                                  azimuth_deg=az, options=MissionOptions(
                                      flight=FlightOptions(earth=self.s.earth,

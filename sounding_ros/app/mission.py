@@ -21,7 +21,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .ros.processes import ProcessGraph, local_dds_env
+from sounding_ros.app.processes import ProcessGraph, local_dds_env
 
 __all__ = ["run_mission", "format_solution"]
 
@@ -92,10 +92,10 @@ def format_solution(sol, disp=None) -> str:
 def run_mission(args) -> int:
     from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution
 
-    from .ros.convert import wind_from_msg
-    from .ros.probe import GraphProbe
-    from .ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
-    from .wind import LaunchSite
+    from sounding_ros.ros.convert import wind_from_msg
+    from sounding_ros.app.probe import GraphProbe
+    from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
+    from sounding_ros.env.site import LaunchSite
 
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     out = Path(args.out or Path("runs") / stamp).resolve()
@@ -109,7 +109,7 @@ def run_mission(args) -> int:
     _say("DDS on loopback only" + (f", unicast peers {args.range_peers}"
                                    if args.range_peers else "") + f", domain {domain}")
 
-    from .paths import config_dir
+    from sounding_ros.paths import config_dir
     params_file = Path(args.params_file) if args.params_file else \
         config_dir() / "params" / "mission.yaml"
     t0 = time.monotonic()
@@ -180,17 +180,17 @@ def run_mission(args) -> int:
 
 
 def _msg_dict(msg) -> dict:
-    from .echo import message_to_dict
+    from sounding_ros.app.echo import message_to_dict
     return message_to_dict(msg)
 
 
 def _write_report(out: Path, args, sol, disp, wind):
     """The HTML report of the run (figures of the compensated mission and dispersion)."""
     try:
-        from .report import render_report, write_run
+        from sounding_ros.report.html import render_report, write_run
     except ImportError:
         return None
-    from .rocket import load_rocket
+    from sounding_ros.vehicle.rocket import load_rocket
     d = _msg_dict(disp)
     dispersion = {"samples": d["samples"], "failed_samples": d["failed_samples"],
                   "seed": d["seed"], "wall_time_s": d["wall_time_s"],
@@ -206,7 +206,7 @@ def _write_report(out: Path, args, sol, disp, wind):
             "probability_outside_safety_area": b["probability_outside_safety_area"]}
         dispersion["samples_en"][body] = [[e, n] for e, n in zip(b["sample_east_m"],
                                                                   b["sample_north_m"])]
-    from .compensation import CompensationSettings, weighting_curve
+    from sounding_ros.planning.compensation import CompensationSettings, weighting_curve
     rocket = load_rocket(args.rocket)
     # the weighting curve of Figure 4 (from this machine's cache when it has it)
     curve = weighting_curve(rocket, wind.site, CompensationSettings(

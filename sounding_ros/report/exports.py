@@ -29,8 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .dispersion import (BODIES, OUTPUTS, SIGMAS, DispersionResult, _ground_geodetic,
-                         ellipse_points)
+from sounding_ros.planning.dispersion import (
+    BODIES,
+    OUTPUTS,
+    SIGMAS,
+    DispersionResult,
+    _ground_geodetic,
+    ellipse_points,
+)
 
 __all__ = ["to_geojson", "write_geojson", "to_kml", "write_kml", "write_csv",
            "write_exports", "KML_NS"]

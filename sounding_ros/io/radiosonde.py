@@ -1,4 +1,4 @@
-"""Radiosonde soundings and recorded wind profiles as :class:`~sounding_ros.wind.WindProfile`.
+"""Radiosonde soundings and recorded wind profiles as :class:`~sounding_ros.env.wind.WindProfile`.
 
 Two groups of readers:
 
@@ -90,7 +90,7 @@ Each input data row is then kept as a layer or dropped with ONE reason, tested i
 3. ``missing_wind``: no wind speed, or a non-zero speed without a direction. A row with a
    wind but no temperature (or pressure) is kept, the missing value NaN;
 4. ``bad_wind``: a direction outside [0, 360] deg, a negative speed, or a speed above
-   :data:`~sounding_ros.wind.MAX_HORIZONTAL_WIND_MPS`;
+   :data:`~sounding_ros.env.wind.MAX_HORIZONTAL_WIND_MPS`;
 5. ``non_increasing``: its height is not above the last kept layer's (a repeated height, or a
    near-duplicate level whose height dips by a few metres, as Wyoming listings have). The
    FIRST of the two is kept. Both rows then have a wind (rows without one went at rule 3),
@@ -123,16 +123,15 @@ import csv
 import io
 import math
 import re
-import time
 from dataclasses import dataclass, field
 from datetime import datetime, timedelta, timezone
-from functools import lru_cache
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable
 
 import numpy as np
 
-from .wind import MAX_HORIZONTAL_WIND_MPS, SOURCES, LaunchSite, WindError, WindProfile
+from sounding_ros.env.wind import MAX_HORIZONTAL_WIND_MPS, WindError, WindProfile
+from sounding_ros.env.site import LaunchSite
 
 __all__ = [
     "read_sounding", "SoundingResult", "DroppedLevel", "FORMATS", "detect_format",
@@ -156,10 +155,6 @@ EARTH_RADIUS_GEOPOTENTIAL_M = 6_356_766.0
 GROUND_TOLERANCE_M = 0.5
 R_DRY_AIR = 287.05
 _ZERO_C = 273.15
-
-#: The message type of a profile in a recording.
-WIND_PROFILE_TYPE = "sounding_ros_interfaces/msg/WindProfile"
-_PKG = "sounding_ros_interfaces"
 
 
 def geopotential_to_geometric(z_gpm):
@@ -696,249 +691,4 @@ def read_sounding(path: str | Path, *, fmt: str = "auto", site: LaunchSite | Non
 
 # -- bags ----------------------------------------------------------------------------
 
-@lru_cache(maxsize=1)
-def _msg_dir() -> Path:
-    source = Path(__file__).resolve().parent.parent / "msg"
-    if (source / "WindProfile.msg").is_file():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory("sounding_ros")) / "msg"
-    except Exception:  # noqa: BLE001 - no ament index: report the source path
-        return source
 
-
-@lru_cache(maxsize=2)
-def wind_typestore(ros1: bool = False):
-    """A rosbags typestore (ROS 2 Jazzy, or ROS 1 Noetic) knowing the project's profile types
-    (WindProfile, WindLayer, LaunchSite), registered from the ``.msg`` files."""
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_JAZZY)
-    types: dict = {}
-    for name in ("LaunchSite", "WindLayer", "WindProfile"):
-        f = _msg_dir() / f"{name}.msg"
-        try:
-            text = f.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise WindError(f"{f}: the message definition is needed to read bags: "
-                            f"{exc.strerror or exc}") from None
-        types.update(get_types_from_msg(text, f"{_PKG}/msg/{name}"))
-    store.register(types)
-    return store
-
-
-def _stamp_from(t) -> float:
-    sec, nsec = int(t.sec), int(t.nanosec)
-    if sec == 0 and nsec == 0:
-        return math.nan
-    return sec + nsec * 1e-9
-
-
-def _profile_from_msg(msg) -> WindProfile:
-    """The field mapping of ``sounding_ros.ros.convert.wind_from_msg`` on a rosbags object."""
-    frame = msg.header.frame_id
-    if frame not in ("", "enu"):
-        raise WindError(f"header.frame_id {frame!r}: wind components must be given in the "
-                        "site's ENU frame ('enu')")
-    if msg.source >= len(SOURCES):
-        raise WindError(f"source {msg.source} is not a known SOURCE_* constant")
-    layers = list(msg.layers)
-
-    def col(name: str, zero_unknown: bool = False) -> np.ndarray:
-        arr = np.array([getattr(layer, name, math.nan) for layer in layers], dtype=float)
-        if zero_unknown:  # a message's fields start at 0: 0 K, 0 Pa mean "not given"
-            arr[arr == 0.0] = np.nan
-        return arr
-    try:
-        site = LaunchSite(latitude_deg=float(msg.site.latitude_deg),
-                          longitude_deg=float(msg.site.longitude_deg),
-                          altitude_m=float(msg.site.altitude_m), name=msg.site.name)
-    except ValueError as exc:
-        raise WindError(str(exc)) from None
-    return WindProfile(
-        altitude_m=col("altitude_m"), east_mps=col("wind_east_mps"),
-        north_mps=col("wind_north_mps"), up_mps=col("wind_up_mps"),
-        temperature_k=col("temperature_k", True), pressure_pa=col("pressure_pa", True),
-        density_kgpm3=col("density_kgpm3", True), site=site,
-        stamp=_stamp_from(msg.header.stamp), source=SOURCES[msg.source],
-        provenance=msg.provenance, station_id=msg.station_id)
-
-
-def _split_stamp(stamp: float) -> tuple[int, int]:
-    """POSIX seconds as (sec, nanosec); NaN as (0, 0), the message's "unknown"."""
-    if not math.isfinite(stamp):
-        return 0, 0
-    sec = math.floor(stamp)
-    nsec = int(round((stamp - sec) * 1e9))
-    if nsec >= 1_000_000_000:
-        sec, nsec = sec + 1, nsec - 1_000_000_000
-    return int(sec), nsec
-
-
-def _to_msg(profile: WindProfile, store, ros1: bool):
-    T = store.types
-    sec, nsec = _split_stamp(profile.stamp)
-    t = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
-    if ros1:
-        header = T["std_msgs/msg/Header"](seq=0, stamp=t, frame_id="enu")
-    else:
-        header = T["std_msgs/msg/Header"](stamp=t, frame_id="enu")
-    s = profile.site
-    site = T[f"{_PKG}/msg/LaunchSite"](name=s.name, latitude_deg=float(s.latitude_deg),
-                                       longitude_deg=float(s.longitude_deg),
-                                       altitude_m=float(s.altitude_m))
-    Layer = T[f"{_PKG}/msg/WindLayer"]
-    layers = [Layer(altitude_m=float(a), wind_east_mps=float(e), wind_north_mps=float(n),
-                    wind_up_mps=float(u), temperature_k=float(tk), pressure_pa=float(p),
-                    density_kgpm3=float(r))
-              for a, e, n, u, tk, p, r in zip(profile.altitude_m, profile.east_mps,
-                                              profile.north_mps, profile.up_mps,
-                                              profile.temperature_k, profile.pressure_pa,
-                                              profile.density_kgpm3)]
-    return T[WIND_PROFILE_TYPE](header=header, site=site, source=SOURCES.index(profile.source),
-                                provenance=profile.provenance,
-                                station_id=profile.station_id, layers=layers)
-
-
-def write_wind_bag(path: str | Path, profiles: Sequence[WindProfile], *,
-                   storage: str = "mcap", topic: str = "/wind/profile",
-                   log_times_ns: Sequence[int] | None = None) -> Path:
-    """Record profiles as WindProfile messages, without ROS.
-
-    ``storage``: ``"mcap"`` or ``"sqlite3"`` (a rosbag2 folder, metadata version 8, created
-    at ``path``), or ``"ros1"`` (a ROS 1 ``.bag`` file; the name must end in ``.bag``). The
-    message definitions are embedded.
-    Each message's log time is ``log_times_ns[i]``, else the profile's stamp, else the time of
-    writing. ``path`` must not exist. Returns the path.
-    """
-    path = Path(path)
-    profiles = list(profiles)
-    if log_times_ns is not None and len(log_times_ns) != len(profiles):
-        raise WindError(f"{len(log_times_ns)} log times for {len(profiles)} profiles")
-    times = []
-    for i, p in enumerate(profiles):
-        if log_times_ns is not None:
-            times.append(int(log_times_ns[i]))
-        elif math.isfinite(p.stamp) and p.stamp > 0:
-            sec, nsec = _split_stamp(p.stamp)
-            times.append(sec * 1_000_000_000 + nsec)
-        else:
-            times.append(time.time_ns())
-    if path.exists():
-        raise WindError(f"{path} exists already; not overwriting")
-    if storage == "ros1":
-        if path.suffix.lower() != ".bag":
-            raise WindError(f"{path}: a ROS 1 bag's name must end in .bag")
-        from rosbags.rosbag1 import Writer as Writer1
-        store = wind_typestore(ros1=True)
-        with Writer1(path) as w:
-            conn = w.add_connection(topic, WIND_PROFILE_TYPE, typestore=store)
-            for p, t in zip(profiles, times):
-                w.write(conn, t, store.serialize_ros1(_to_msg(p, store, True),
-                                                      WIND_PROFILE_TYPE))
-        return path
-    if storage not in ("mcap", "sqlite3"):
-        raise WindError(f"unknown bag storage {storage!r} (mcap, sqlite3, ros1)")
-    from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
-    store = wind_typestore()
-    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    with Writer2(path, version=8, storage_plugin=plugin) as w:
-        conn = w.add_connection(topic, WIND_PROFILE_TYPE, typestore=store)
-        for p, t in zip(profiles, times):
-            w.write(conn, t, store.serialize_cdr(_to_msg(p, store, False), WIND_PROFILE_TYPE))
-    return path
-
-
-def _convert(path: Path, items, topic: str) -> list[tuple[int, WindProfile]]:
-    out = []
-    for i, (t, decode) in enumerate(items):
-        try:
-            msg = decode()
-            out.append((int(t), _profile_from_msg(msg)))
-        except WindError as exc:
-            raise WindError(f"{path}: message {i} on {topic} (log time {t} ns): {exc}") \
-                from None
-        except Exception as exc:  # noqa: BLE001 - a message rosbags cannot decode
-            raise WindError(f"{path}: message {i} on {topic} (log time {t} ns) cannot be "
-                            f"decoded: {exc}") from None
-    return out
-
-
-def _read_plain_mcap(path: Path, topic: str | None) -> list[tuple[int, WindProfile]]:
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-    stores: dict[int, object] = {}
-    items = []
-    try:
-        with open(path, "rb") as fh:
-            reader = make_reader(fh)
-            summary = reader.get_summary()
-            if summary is not None:
-                have = {(c.topic, summary.schemas[c.schema_id].name
-                         if c.schema_id in summary.schemas else "?")
-                        for c in summary.channels.values()}
-                if not any(ty == WIND_PROFILE_TYPE and (topic is None or tp == topic)
-                           for tp, ty in have):
-                    raise WindError(f"no {WIND_PROFILE_TYPE} topic {topic or ''} (topics: "
-                                    + (", ".join(f"{tp} ({ty})" for tp, ty in sorted(have))
-                                       or "none") + ")")
-            for schema, channel, message in reader.iter_messages(
-                    topics=None if topic is None else [topic], log_time_order=True):
-                if schema is None or schema.name != WIND_PROFILE_TYPE:
-                    continue
-                if channel.message_encoding != "cdr":
-                    raise WindError(f"{channel.topic} is encoded as "
-                                    f"{channel.message_encoding!r}, not 'cdr'")
-                if schema.id not in stores:   # decode with the file's own definition
-                    if schema.encoding == "ros2msg" and schema.data:
-                        st = get_typestore(Stores.EMPTY)
-                        st.register(get_types_from_msg(schema.data.decode(), schema.name))
-                        stores[schema.id] = st
-                    else:
-                        stores[schema.id] = wind_typestore()
-                st, data = stores[schema.id], bytes(message.data)
-                items.append((message.log_time, lambda st=st, data=data:
-                              st.deserialize_cdr(data, WIND_PROFILE_TYPE)))
-    except WindError as exc:
-        raise WindError(f"{path}: {exc}") from None
-    except (McapError, OSError, ValueError) as exc:
-        raise WindError(f"{path}: cannot read the MCAP file: {exc}") from None
-    return _convert(path, items, topic or "any topic")
-
-
-def read_wind_bag(path: str | Path, *, topic: str | None = "/wind/profile"
-                  ) -> list[tuple[int, WindProfile]]:
-    """Every WindProfile message on ``topic`` (None: on any topic) of a recording, with its
-    log time in ns, in log-time order.
-
-    ``path``: a rosbag2 folder (MCAP or SQLite3 storage), a ROS 1 ``.bag`` file, or a plain
-    ``.mcap`` file with ``ros2msg`` schemas. A topic the bag lacks raises WindError (listing
-    the topics it has); a bad message raises WindError naming its index.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise WindError(f"{path}: no such bag")
-    if path.is_file() and path.suffix.lower() == ".mcap":
-        return _read_plain_mcap(path, topic)
-    if not ((path.is_dir() and (path / "metadata.yaml").is_file())
-            or (path.is_file() and path.suffix.lower() == ".bag")):
-        raise WindError(f"{path}: not a rosbag2 folder (with metadata.yaml), a ROS 1 .bag or "
-                        "an .mcap file")
-    from rosbags.highlevel import AnyReader
-    ros1 = path.suffix.lower() == ".bag"
-    try:
-        with AnyReader([path], default_typestore=wind_typestore(ros1)) as reader:
-            conns = [c for c in reader.connections if c.msgtype == WIND_PROFILE_TYPE
-                     and (topic is None or c.topic == topic)]
-            if not conns:
-                have = sorted({f"{c.topic} ({c.msgtype})" for c in reader.connections})
-                raise WindError(f"{path}: no {WIND_PROFILE_TYPE} topic "
-                                f"{topic or ''} (topics: {', '.join(have) or 'none'})")
-            items = [(t, lambda raw=raw, c=c: reader.deserialize(raw, c.msgtype))
-                     for c, t, raw in reader.messages(connections=conns)]
-            return _convert(path, items, topic or "any topic")
-    except WindError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - rosbags' reader errors
-        raise WindError(f"{path}: cannot read the bag: {exc}") from None

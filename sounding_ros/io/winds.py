@@ -17,14 +17,14 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
 
-from .config import ConfigError, Section, load_yaml
-from .paths import config_dir
+from sounding_ros.config import ConfigError, Section, load_yaml
+from sounding_ros.paths import config_dir
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import SOURCES, WindError, WindProfile
 
 __all__ = [
     "LaunchSite", "WindProfile", "WindError", "load_wind", "builtin_wind_names",
@@ -34,172 +34,6 @@ __all__ = [
 
 #: Folder of the shipped profiles; ``load_wind("calm")`` finds ``calm*.yaml`` there.
 WINDS_DIR = config_dir() / "winds"
-
-#: Names of ``WindProfile.source``, in the order of the message's SOURCE_* constants.
-SOURCES = ("unknown", "file", "radiosonde", "bag", "forecast", "synthetic")
-
-#: Faster horizontal winds are rejected as implausible. The strongest measured jets
-#: (tropospheric ~110 m/s, mesospheric ~150 m/s) stay below it.
-MAX_HORIZONTAL_WIND_MPS = 200.0
-MAX_VERTICAL_WIND_MPS = 50.0
-
-
-class WindError(ValueError):
-    """A wind profile is unusable; the message names the layer and the reason."""
-
-
-@dataclass(frozen=True)
-class LaunchSite:
-    """The launcher: origin of the ENU frame. WGS-84 geodetic coordinates."""
-
-    latitude_deg: float = 0.0
-    longitude_deg: float = 0.0
-    altitude_m: float = 1000.0
-    name: str = ""
-
-    def __post_init__(self) -> None:
-        for name, lo, hi in (("latitude_deg", -90.0, 90.0),
-                             ("longitude_deg", -180.0, 180.0),
-                             ("altitude_m", -500.0, 9000.0)):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
-                raise ValueError(f"launch site {name} = {v!r}: must be within [{lo}, {hi}]")
-
-    @classmethod
-    def default(cls) -> LaunchSite:
-        """The site of ``config/site.yaml`` (the paper's 1000 m launcher)."""
-        return cls.from_section(load_yaml(config_dir() / "site.yaml"))
-
-    @classmethod
-    def load(cls, path: str | Path) -> LaunchSite:
-        return cls.from_section(load_yaml(path))
-
-    @classmethod
-    def from_section(cls, sec: Section) -> LaunchSite:
-        site = cls(latitude_deg=sec.float("latitude_deg", 0.0, min=-90.0, max=90.0),
-                   longitude_deg=sec.float("longitude_deg", 0.0, min=-180.0, max=180.0),
-                   altitude_m=sec.float("altitude_m", 1000.0, min=-500.0, max=9000.0),
-                   name=sec.str("name", ""))
-        sec.finish()
-        return site
-
-
-def _column(values, n: int) -> np.ndarray:
-    if values is None:
-        return np.full(n, np.nan)
-    arr = np.asarray(values, dtype=float).reshape(-1)
-    return arr
-
-
-@dataclass(frozen=True, eq=False)
-class WindProfile:
-    """Layers of wind over a site, validated on construction.
-
-    Arrays are read-only float64 of equal length, ordered by strictly increasing
-    ``altitude_m``. ``stamp`` is the time the profile is valid for, POSIX seconds (NaN
-    when unknown).
-    """
-
-    altitude_m: np.ndarray
-    east_mps: np.ndarray
-    north_mps: np.ndarray
-    up_mps: np.ndarray | None = None
-    temperature_k: np.ndarray | None = None
-    pressure_pa: np.ndarray | None = None
-    density_kgpm3: np.ndarray | None = None
-    site: LaunchSite = field(default_factory=LaunchSite)
-    stamp: float = math.nan
-    source: str = "unknown"
-    provenance: str = ""
-    station_id: str = ""
-
-    def __post_init__(self) -> None:
-        alt = _column(self.altitude_m, 0)
-        n = alt.size
-        cols = {"altitude_m": alt}
-        for name in ("east_mps", "north_mps", "up_mps", "temperature_k", "pressure_pa",
-                     "density_kgpm3"):
-            col = _column(getattr(self, name), n)
-            if col.size != n:
-                raise WindError(f"{name} has {col.size} values for {n} layers")
-            cols[name] = col
-        if self.source not in SOURCES:
-            raise WindError(f"source {self.source!r} is not one of {', '.join(SOURCES)}")
-        if n == 0:
-            raise WindError("the profile has no layers")
-        for i in range(n):
-            a, e, no = (float(alt[i]), float(cols["east_mps"][i]),
-                        float(cols["north_mps"][i]))
-            where = f"layer {i} (altitude {a:g} m)"
-            if not math.isfinite(a):
-                raise WindError(f"layer {i}: altitude is {a!r}; it must be a finite number")
-            if not (math.isfinite(e) and math.isfinite(no)):
-                raise WindError(f"{where}: wind east/north = {e!r}/{no!r}; "
-                                "both must be finite numbers")
-            if math.hypot(e, no) > MAX_HORIZONTAL_WIND_MPS:
-                raise WindError(f"{where}: horizontal wind {math.hypot(e, no):.1f} m/s is "
-                                f"implausible (limit {MAX_HORIZONTAL_WIND_MPS:.0f} m/s)")
-            up = float(cols["up_mps"][i])
-            if math.isinf(up) or (math.isfinite(up) and abs(up) > MAX_VERTICAL_WIND_MPS):
-                raise WindError(f"{where}: vertical wind {up!r} m/s is implausible "
-                                f"(limit {MAX_VERTICAL_WIND_MPS:.0f} m/s)")
-            for name, lo in (("temperature_k", 100.0), ("pressure_pa", 0.0),
-                             ("density_kgpm3", 0.0)):
-                v = float(cols[name][i])
-                if math.isinf(v) or (math.isfinite(v) and v <= lo):
-                    raise WindError(f"{where}: {name} = {v!r} must be > {lo} or NaN")
-            if i and not a > alt[i - 1]:
-                word = "repeats" if a == alt[i - 1] else "is below"
-                raise WindError(f"{where} {word} layer {i - 1} (altitude "
-                                f"{float(alt[i - 1]):g} m): altitudes must increase "
-                                "strictly")
-        for name, col in cols.items():
-            col = np.array(col, dtype=float)
-            col.setflags(write=False)
-            object.__setattr__(self, name, col)
-
-    # -- queries ---------------------------------------------------------------------
-    @property
-    def n_layers(self) -> int:
-        return int(self.altitude_m.size)
-
-    def wind_enu(self, altitude_m):
-        """Air velocity (east, north, up) in m/s at the given altitude(s).
-
-        Linear between layers, constant beyond the ends; unknown vertical wind is 0.
-        """
-        h = np.asarray(altitude_m, dtype=float)
-        e = np.interp(h, self.altitude_m, self.east_mps)
-        n = np.interp(h, self.altitude_m, self.north_mps)
-        up = np.nan_to_num(self.up_mps, nan=0.0)
-        u = np.interp(h, self.altitude_m, up)
-        return np.stack([e, n, u], axis=-1)
-
-    def is_calm(self) -> bool:
-        return bool(np.all(self.east_mps == 0.0) and np.all(self.north_mps == 0.0)
-                    and np.all(np.nan_to_num(self.up_mps) == 0.0))
-
-    def with_site(self, site: LaunchSite) -> WindProfile:
-        return WindProfile(self.altitude_m, self.east_mps, self.north_mps, self.up_mps,
-                           self.temperature_k, self.pressure_pa, self.density_kgpm3,
-                           site, self.stamp, self.source, self.provenance,
-                           self.station_id)
-
-    # -- constructors ----------------------------------------------------------------
-    @classmethod
-    def calm(cls, site: LaunchSite | None = None, top_m: float = 120_000.0) -> WindProfile:
-        site = site or LaunchSite()
-        return cls(altitude_m=[site.altitude_m, max(top_m, site.altitude_m + 1.0)],
-                   east_mps=[0.0, 0.0], north_mps=[0.0, 0.0], site=site,
-                   source="synthetic", provenance="calm air")
-
-    @classmethod
-    def constant(cls, east_mps: float, north_mps: float, *, site: LaunchSite | None = None,
-                 top_m: float = 120_000.0) -> WindProfile:
-        site = site or LaunchSite()
-        return cls(altitude_m=[site.altitude_m, max(top_m, site.altitude_m + 1.0)],
-                   east_mps=[east_mps] * 2, north_mps=[north_mps] * 2, site=site,
-                   source="synthetic", provenance=f"constant {east_mps}/{north_mps} m/s")
 
 
 # -- files ---------------------------------------------------------------------------
@@ -328,11 +162,11 @@ def load_wind(name_or_path: str | Path, site: LaunchSite | None = None) -> WindP
 
     Profile files are YAML or CSV (the columns of ``_LAYER_KEYS``); radiosonde soundings
     (University of Wyoming TEXT:LIST and CSV, SPC, IGRA2) are recognised by their content
-    and cleaned by ``sounding_ros.soundings.read_sounding``; rosbag2 bags (a folder or an
+    and cleaned by ``sounding_ros.io.radiosonde.read_sounding``; rosbag2 bags (a folder or an
     ``.mcap``/``.db3`` file) and ROS 1 ``.bag`` files give their last profile. ``site``
     overrides the file's site (the profile is then taken to be valid over the launcher).
     """
-    from . import soundings
+    from sounding_ros.io import radiosonde as soundings
     path = resolve_wind_path(name_or_path)
     try:
         if path.is_dir() or path.suffix.lower() in (".mcap", ".db3", ".bag"):

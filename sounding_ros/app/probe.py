@@ -110,7 +110,7 @@ class GraphProbe:
 
     # -- services ------------------------------------------------------------------
     def client(self, srv_type: Any, name: str):
-        from .qos import SERVICE
+        from sounding_ros.ros.qos import SERVICE
         key = f"client:{name}"
         if key not in self._subs:
             self._subs[key] = self.node.create_client(srv_type, name, qos_profile=SERVICE)

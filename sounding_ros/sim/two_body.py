@@ -145,8 +145,8 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from ._core import atmosphere, wind_at
-from .atmosphere import Atmosphere
+from sounding_ros.sim.kernels.core import atmosphere, wind_at
+from sounding_ros.env.atmosphere import Atmosphere
 
 __all__ = ["TwoBodyParams", "TwoBodyResult", "simulate_two_body", "initial_state",
            "steady_descent_rate_mps", "standard_atmosphere_arrays", "wind_arrays",

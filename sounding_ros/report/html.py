@@ -16,7 +16,7 @@ The files of a run folder and their columns are documented in ``docs/report.md``
 files: one header row, SI units in the column names, ``%.9g`` numbers, an empty cell for
 a missing (NaN) value. JSON files: non-finite numbers are written as ``null``.
 
-The dispersion result is read as JSON (the ``summary()`` of ``sounding_ros.dispersion``,
+The dispersion result is read as JSON (the ``summary()`` of ``sounding_ros.planning.dispersion``,
 or any dict of the same shape); the sample points and the range-safety polygon come from
 the optional keys ``samples_en`` (``{"sonde": [[east_m, north_m], ...], "motor": ...}``)
 and ``safety_polygon_en`` (``[[east_m, north_m], ...]``), ENU metres about the launcher.
@@ -26,14 +26,12 @@ This module never imports rclpy. matplotlib is imported only when figures are dr
 
 from __future__ import annotations
 
-import argparse
 import base64
 import csv
 import dataclasses
 import html
 import json
 import math
-import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -153,8 +151,8 @@ def _read_json(path: Path) -> Any:
 
 def _track_columns(track, site, wind, atmosphere=None) -> dict[str, np.ndarray]:
     """A body's track after separation with lat/lon, airspeed and dynamic pressure."""
-    from .atmosphere import Atmosphere
-    from .earth import enu_to_geodetic, site_frame
+    from sounding_ros.env.atmosphere import Atmosphere
+    from sounding_ros.env.earth import enu_to_geodetic, site_frame
     p, v, alt = track.position_enu_m, track.velocity_enu_mps, track.altitude_m
     sf = site_frame(site.latitude_deg, site.longitude_deg, site.altitude_m)
     lat, lon, _ = enu_to_geodetic(sf, p[:, 0], p[:, 1], p[:, 2])
@@ -240,10 +238,12 @@ def write_run(run_dir: str | Path, *, rocket, wind, site, elevation_deg: float,
     mission's ``recovery.MissionOptions`` (its flight options also fly the two
     trajectories to apogee). Returns the folder.
     """
-    from .flight import simulate
-    from .recovery import MissionOptions, simulate_mission
-    from .rocket import Rocket, load_rocket
-    from .wind import LaunchSite, WindProfile, load_wind
+    from sounding_ros.sim.ascent import simulate
+    from sounding_ros.sim.mission import MissionOptions, simulate_mission
+    from sounding_ros.vehicle.rocket import Rocket, load_rocket
+    from sounding_ros.env.site import LaunchSite
+    from sounding_ros.env.wind import WindProfile
+    from sounding_ros.io.winds import load_wind
 
     t0 = time.perf_counter()
     run = Path(run_dir)
@@ -316,7 +316,7 @@ def write_run(run_dir: str | Path, *, rocket, wind, site, elevation_deg: float,
     if target_alt is not None:
         setting["target_altitude_m"] = target_alt
     summary = mission.summary()
-    from . import __version__
+    from sounding_ros import __version__
     summary["run"] = {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "sounding_ros_version": __version__,
@@ -1239,7 +1239,7 @@ def render_report(run_dir: str | Path, *, title: str | None = None) -> Path:
         raise ReportError(f"{run_path}: no such run folder")
     if not (run_path / "mission.json").is_file():
         raise ReportError(f"{run_path}: not a run folder (no mission.json); write one "
-                          "with sounding_ros.report.write_run")
+                          "with sounding_ros.report.html.write_run")
     run = _Run(run_path)
     figdir = run_path / "figures"
     figdir.mkdir(exist_ok=True)
@@ -1307,7 +1307,7 @@ def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
         p.name for p in run.dir.iterdir() if p.is_file() and p.name != "report.html"))
     out.append("</section>")
     out.append(f"<footer>Run folder files: {files}. Written by sounding_ros "
-               f"{_esc(info.get('sounding_ros_version', ''))} (sounding_ros.report); "
+               f"{_esc(info.get('sounding_ros_version', ''))} (sounding_ros.report.html); "
                "paper: Peng et al., a high-precision dynamic model of a sounding rocket "
                "and rapid wind compensation method research.</footer>")
     out.append("</body></html>\n")
@@ -1315,68 +1315,3 @@ def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
 
 
 # -- command line and demo --------------------------------------------------------------
-
-def add_report_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``report RUN_DIR [--title T]`` to an argparse subparsers object."""
-    p = subparsers.add_parser("report", help="draw the figures and write report.html of "
-                              "a run folder (from sounding_ros.report.write_run)")
-    p.add_argument("run_dir", help="the run folder")
-    p.add_argument("--title", default=None, help="the page title")
-    p.set_defaults(func=cmd_report)
-    return p
-
-
-def cmd_report(args) -> int:
-    try:
-        path = render_report(args.run_dir, title=args.title)
-    except ReportError as exc:
-        print(f"sounding report: {exc}", file=sys.stderr)
-        return 2
-    print(f"report written to {path}")
-    return 0
-
-
-def main_demo(run_dir: str | Path, *, dispersion=None, title: str | None = None,
-              wind: str = "profile_a", use_cache: bool = True) -> Path:
-    """A complete run of the paper's rocket in wind profile A, rendered; -> report.html.
-
-    Compensates with ``CompensationSettings()`` (q = 10 Pa at 66 km), flies the mission
-    at the compensated setting and writes and renders the run folder. ``dispersion``:
-    a dispersion summary dict to include (none by default).
-    """
-    from .compensation import CompensationSettings, compensate, weighting_curve
-    from .rocket import load_rocket
-    from .wind import LaunchSite, load_wind
-
-    rocket = load_rocket("paper")
-    site = LaunchSite.default()
-    prof = load_wind(wind, site=site)
-    settings = CompensationSettings()
-    comp = compensate(rocket, prof, settings, site=site, use_cache=use_cache)
-    curve = weighting_curve(rocket, site, settings, use_cache=use_cache)
-    write_run(run_dir, rocket=rocket, wind=prof, site=site,
-              elevation_deg=comp.elevation_deg, azimuth_deg=comp.azimuth_deg,
-              nominal_elevation_deg=comp.nominal_elevation_deg,
-              nominal_azimuth_deg=comp.nominal_azimuth_deg, compensation=comp,
-              weighting=curve, dispersion=dispersion)
-    return render_report(run_dir, title=title)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m sounding_ros.report RUN_DIR [--title T] [--demo]``."""
-    p = argparse.ArgumentParser(prog="python -m sounding_ros.report",
-                                description="render the report of a run folder")
-    p.add_argument("run_dir")
-    p.add_argument("--title", default=None)
-    p.add_argument("--demo", action="store_true",
-                   help="first write the demo run (paper rocket, profile A) there")
-    args = p.parse_args(argv)
-    if args.demo:
-        path = main_demo(args.run_dir, title=args.title)
-        print(f"report written to {path}")
-        return 0
-    return cmd_report(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

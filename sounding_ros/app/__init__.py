@@ -1,0 +1,1 @@
+"""Command-line programs and the main job (process graph, probe, CLI)."""

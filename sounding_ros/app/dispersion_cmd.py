@@ -1,0 +1,175 @@
+"""``sounding dispersion``: the Monte Carlo landing dispersion from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from sounding_ros.config import ConfigError
+from sounding_ros.sim.mission import MissionOptions
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.planning.dispersion import (BODIES, SAMPLE_FLIGHT, UNCERTAINTY_YAML,
+    UncertaintyModel, run_dispersion)
+
+
+def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``dispersion`` to the ``sounding`` sub-commands (``cli.build_parser``)."""
+    d = subparsers.add_parser("dispersion", help="Monte Carlo landing dispersion",
+                              description="Monte Carlo landing dispersion of the full "
+                              "mission (sonde and spent motor)")
+    d.add_argument("--rocket", default="paper",
+                   help="rocket YAML file or built-in name (default: paper)")
+    d.add_argument("--wind", default="calm",
+                   help="wind file (.yaml, .csv) or built-in name (default: calm)")
+    d.add_argument("--site", default=None, help="launch-site YAML (default: config/site.yaml)")
+    d.add_argument("--elevation-deg", type=float, default=85.0)
+    d.add_argument("--azimuth-deg", type=float, default=0.0)
+    d.add_argument("--earth", choices=("wgs84", "flat"), default="wgs84")
+    d.add_argument("--rtol", type=float, default=SAMPLE_FLIGHT.rtol,
+                   help="ascent rtol of the samples (default 1e-5)")
+    d.add_argument("--uncertainty", default=None,
+                   help="uncertainty-model YAML (default: config/uncertainty.yaml)")
+    d.add_argument("--samples", type=int, default=1000)
+    d.add_argument("--seed", type=int, default=1)
+    d.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: all cores)")
+    d.add_argument("--scheduler", default=None,
+                   help="Dask scheduler address (tcp://host:8786): run there instead")
+    d.add_argument("--chunk-size", type=int, default=None)
+    d.add_argument("--json", help="write the summary here")
+    d.add_argument("--geojson", help="write sample points, means, ellipses here")
+    d.add_argument("--kml", help="the same as KML 2.2")
+    d.add_argument("--csv", help="write every sample's inputs and outputs here")
+    d.set_defaults(func=cmd_dispersion)
+    return d
+
+
+class _ProgressLine:
+    """A one-line progress display on a terminal."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.t0 = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        dt = time.perf_counter() - self.t0
+        eta = dt / done * (total - done) if done else math.nan
+        self.stream.write(f"\r  dispersion {done}/{total} samples ({100 * done / total:.0f} %)"
+                          f"  {dt:.0f} s elapsed, ~{eta:.0f} s left   ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def format_dispersion(s: dict) -> str:
+    lines = [f"dispersion: {s['completed_samples']}/{s['samples']} samples "
+             f"({s['failed_samples']} failed{', CANCELLED' if s['cancelled'] else ''}), "
+             f"seed {s['seed']}, {s['wall_time_s']:.1f} s on {s['workers']} worker(s)"
+             f"{' at ' + s['scheduler'] if s['scheduler'] else ''}, descent model "
+             f"{s['descent_model']}"]
+    for body in BODIES:
+        b = s[body]
+        if not b["count"]:
+            lines.append(f"  {body}: no successful sample")
+            continue
+        e3 = b["ellipses"][2]
+        p = b["probability_outside_safety_area"]
+        lines.append(
+            f"  {body:<5} mean east {b['mean_east_m']:,.0f} m north {b['mean_north_m']:,.0f} m "
+            f"({b['mean_lat_deg']:.5f}, {b['mean_lon_deg']:.5f})  CEP50 {b['cep50_m']:,.0f} m"
+            f"  CEP90 {b['cep90_m']:,.0f} m  3-sigma ellipse "
+            f"{_n(e3['semi_major_m'])} x {_n(e3['semi_minor_m'])} m at "
+            f"{_n(e3['angle_deg'], '.1f')} deg"
+            + ("" if p is None else f"  P(outside safety area) {p:.4f}"))
+    for key in ("separation_altitude", "apogee_altitude"):
+        v = s[key]
+        if v["count"]:
+            lines.append(f"  {key.replace('_', ' ')}: {v['mean_m']:,.0f} m "
+                         f"+- {_n(v['std_m'], ',.1f')} m (1 sigma)")
+    for kind, cnt in s["failures_by_kind"].items():
+        first = next(f for f in s["failures"] if f["kind"] == kind)
+        lines.append(f"  failures ({kind}): {cnt}, e.g. sample {first['index']}: "
+                     f"{first['reason']}")
+    return "\n".join(lines)
+
+
+def _n(v, fmt: str = ",.0f") -> str:
+    return "n/a" if v is None else format(v, fmt)
+
+
+def cmd_dispersion(args) -> int:
+    """``sounding dispersion``: 0 on success, 1 when no sample succeeded, 130 when
+    cancelled by Ctrl-C (the partial results are still written)."""
+    from sounding_ros.report import exports
+    from sounding_ros.vehicle.rocket import load_rocket
+    from sounding_ros.io.winds import load_wind
+
+    rocket = load_rocket(args.rocket)
+    site = LaunchSite.load(args.site) if args.site else LaunchSite.default()
+    wind = load_wind(args.wind, site=site)
+    model = UncertaintyModel.from_yaml(args.uncertainty or UNCERTAINTY_YAML)
+    options = MissionOptions(flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol,
+                                                        earth=args.earth),
+                             close_approach_window_s=0.0, descent_model="point_mass")
+    cancel = threading.Event()
+    line = _ProgressLine(sys.stdout) if sys.stdout.isatty() else None
+    old = None
+    if threading.current_thread() is threading.main_thread():
+        def _on_sigint(signum, frame):          # first Ctrl-C: stop after running chunks
+            if cancel.is_set():
+                raise KeyboardInterrupt
+            cancel.set()
+            print("\n  cancelling: waiting for the running chunks (Ctrl-C again to "
+                  "abort)", file=sys.stderr)
+        old = signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        res = run_dispersion(rocket, wind, site=site, elevation_deg=args.elevation_deg,
+                             azimuth_deg=args.azimuth_deg, model=model,
+                             samples=args.samples, seed=args.seed, workers=args.workers,
+                             scheduler=args.scheduler, progress=line, cancel=cancel,
+                             options=options, chunk_size=args.chunk_size)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+        if line is not None:
+            line.close()
+    s = res.summary()
+    s["rocket"] = rocket.name
+    print(format_dispersion(s))
+    if args.json:
+        Path(args.json).write_text(json.dumps(s, indent=2) + "\n")
+        print(f"summary written to {args.json}")
+    for path, writer in ((args.geojson, exports.write_geojson), (args.kml, exports.write_kml),
+                         (args.csv, exports.write_csv)):
+        if path:
+            writer(res, path)
+            print(f"written {path}")
+    if res.cancelled:
+        return 130
+    return 0 if s["successful_samples"] else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sounding_ros.app.dispersion_cmd ...`` (until ``sounding dispersion`` is wired)."""
+    from sounding_ros.env.wind import WindError
+    p = argparse.ArgumentParser(prog="python -m sounding_ros.app.dispersion_cmd")
+    sub = p.add_subparsers(dest="command", required=True)
+    add_dispersion_parser(sub)
+    args = p.parse_args(["dispersion", *(argv if argv is not None else sys.argv[1:])])
+    try:
+        return args.func(args)
+    except (ConfigError, WindError, ValueError) as exc:
+        print(f"sounding dispersion: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

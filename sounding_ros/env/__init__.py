@@ -1,0 +1,1 @@
+"""The environment a flight happens in: launch site, Earth, atmosphere, wind."""

@@ -1,0 +1,1 @@
+"""Reading and writing wind data: profile files, radiosonde soundings, bags."""

@@ -1,0 +1,1 @@
+"""Planning on top of the simulator: wind compensation, landing dispersion."""

@@ -1,0 +1,1 @@
+"""Results out: figures, the HTML report, GeoJSON/KML/CSV exports."""

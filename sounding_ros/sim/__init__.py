@@ -1,0 +1,1 @@
+"""Simulation: the compiled kernels, the flight phases and the mission driver."""

@@ -1,0 +1,1 @@
+"""Compiled (numba) right-hand sides and integrators on plain arrays."""

@@ -1,0 +1,1 @@
+"""Vehicles as immutable values: rocket, motor, aerodynamics, recovery system."""

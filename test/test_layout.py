@@ -1,0 +1,129 @@
+"""The package's layers, read from its import statements (docs/architecture.md).
+
+Every ``import`` of ``sounding_ros`` inside the package is counted, the ones inside
+functions too: a circle that stays open only through a function-local import is still a
+circle. Each module may import only from its own layer or the layers below it, and only
+``ros/``, ``nodes/`` and ``app/`` may import rclpy or the compiled interfaces.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / "sounding_ros"
+
+#: bottom to top; a module's layer is its first path component below the package
+LAYERS = ("base", "env", "vehicle", "sim.kernels", "sim", "planning", "io", "report",
+          "ros", "nodes", "app")
+ROS_LAYERS = {"ros", "nodes", "app"}
+ROS_MODULES = ("rclpy", "sounding_ros_interfaces", "rosidl_runtime_py", "builtin_interfaces",
+               "rcl_interfaces", "std_msgs", "diagnostic_msgs", "action_msgs")
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(PKG.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _layer(module: str) -> str:
+    parts = module.split(".")[1:]
+    if not parts or parts[0] in ("config", "paths"):
+        return "base"
+    if parts[0] == "sim" and len(parts) > 1 and parts[1] == "kernels":
+        return "sim.kernels"
+    return parts[0]
+
+
+def _imports(path: Path) -> list[tuple[str, int]]:
+    """(imported module, line) for every import in the file, at any depth."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    me = _module_name(path)
+    pkg = me.split(".") if path.name == "__init__.py" else me.split(".")[:-1]
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(a.name, node.lineno) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = ".".join(pkg[:len(pkg) - node.level + 1])
+                mod = f"{base}.{node.module}" if node.module else base
+            else:
+                mod = node.module or ""
+            out.append((mod, node.lineno))
+            # ``from pkg import submodule``
+            out += [(f"{mod}.{a.name}", node.lineno) for a in node.names
+                    if (PKG.parent / (mod + "." + a.name).replace(".", "/")).with_suffix(
+                        ".py").exists()]
+    return out
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(PKG.rglob("*.py"))}
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = _modules()
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for m, path in mods.items():
+        for target, _ in _imports(path):
+            if target in mods and target != m:
+                graph[m].add(target)
+    return graph
+
+
+def test_every_module_has_a_known_layer():
+    unknown = sorted(m for m in _modules() if _layer(m) not in LAYERS)
+    assert not unknown, f"modules outside the layers {LAYERS}: {unknown}"
+
+
+def test_no_import_circles():
+    graph = _graph()
+    state: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                cycles.append(stack[stack.index(n):] + [n])
+            elif n not in state:
+                visit(n)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+    assert not cycles, "import circles: " + "; ".join(" -> ".join(c) for c in cycles)
+
+
+def test_layers_import_only_downwards():
+    rank = {name: i for i, name in enumerate(LAYERS)}
+    bad = []
+    for m, path in _modules().items():
+        for target, line in _imports(path):
+            if not target.startswith("sounding_ros."):
+                continue
+            if rank[_layer(target)] > rank[_layer(m)]:
+                bad.append(f"{path.relative_to(PKG.parent)}:{line} ({_layer(m)}) imports "
+                           f"{target} ({_layer(target)})")
+    assert not bad, "upward imports:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("layer", [name for name in LAYERS if name not in ROS_LAYERS])
+def test_physics_layers_do_not_import_ros(layer):
+    bad = []
+    for m, path in _modules().items():
+        if _layer(m) != layer:
+            continue
+        for target, line in _imports(path):
+            if target.split(".")[0] in ROS_MODULES:
+                bad.append(f"{path.relative_to(PKG.parent)}:{line} imports {target}")
+    assert not bad, "\n".join(bad)
