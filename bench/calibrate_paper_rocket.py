@@ -31,7 +31,7 @@ def scaled(base, burn_scale: float, impulse_scale: float, axial_scale: float):
     motor = dataclasses.replace(m, time_s=m.time_s * burn_scale,
                                 thrust_n=m.thrust_n * impulse_scale / burn_scale)
     aero = dataclasses.replace(base.aero, axial_scale=base.aero.axial_scale * axial_scale)
-    return dataclasses.replace(base, motor=motor, aero=aero, _burn_tables={})
+    return dataclasses.replace(base, motor=motor, aero=aero)
 
 
 def residuals(x, base) -> np.ndarray:

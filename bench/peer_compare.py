@@ -50,7 +50,7 @@ ACCEPT_REL = 0.01
 def rocketpy_rail(rocket):
     """The rocket with RocketPy's rail: exit when the front button leaves, no pivot."""
     front = rocket.rail.front_button_from_nose_m
-    return rocket.with_changes(rail=Rail(length_m=rocket.rail.length_m,
+    return replace(rocket, rail=Rail(length_m=rocket.rail.length_m,
                                          front_button_from_nose_m=front - 0.001,
                                          aft_button_from_nose_m=front,
                                          button_offset_m=0.0, friction_coefficient=0.0))
@@ -273,7 +273,7 @@ def main() -> int:
     rockets = {}
     if "calisto" in peer:
         cal = load_rocket(CALISTO_YAML)
-        no_damp = cal.with_changes(aero=replace(
+        no_damp = replace(cal, aero=replace(
             cal.aero, pitch_damping_cmq=np.zeros_like(cal.aero.pitch_damping_cmq)))
         rockets["calisto"] = (cal, {"no_damping_apogee": no_damp})
     if "paper" in peer:

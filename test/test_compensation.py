@@ -63,7 +63,7 @@ def test_weighting_is_cached_and_keyed_on_its_inputs(paper, curve, cache_dir):
     assert again.from_cache and again.key == curve.key
     np.testing.assert_array_equal(again.factor_range, curve.factor_range)
     faster = dataclasses.replace(paper, motor=dataclasses.replace(
-        paper.motor, thrust_n=paper.motor.thrust_n * 1.01), _burn_tables={})
+        paper.motor, thrust_n=paper.motor.thrust_n * 1.01))
     s = CompensationSettings()
     assert curve_key(faster, SITE, s) != curve.key
     assert curve_key(paper, SITE, dataclasses.replace(s, nominal_azimuth_deg=10.0)) \

@@ -195,7 +195,7 @@ def test_rail_slide_matches_work_energy(paper):
                                - 1e-6)
     r = dataclasses.replace(paper, motor=dataclasses.replace(motor,
                                                              propellant_mass_kg=1e-6),
-                            aero=aero, mass=mass, _burn_tables={})
+                            aero=aero, mass=mass)
     opts = FlightOptions(earth="flat", stop="apogee", t_max_s=2.0)
     res = simulate(r, site=SITE, elevation_deg=80.0, options=opts)
     rr = res.rail

@@ -175,8 +175,7 @@ def test_opening_load_scales_with_dynamic_pressure(table1):
 def test_reefing_stages_lengthen_inflation(paper):
     para = dataclasses.replace(paper.recovery.parachute, reefing=((0.2, 1.0),))
     r = dataclasses.replace(paper, recovery=dataclasses.replace(paper.recovery,
-                                                                parachute=para),
-                            _burn_tables={})
+                                                                parachute=para),)
     sep = Separation("dynamic_pressure", 10.0)
     plain = simulate_mission(paper, site=SITE, options=MissionOptions(separation=sep))
     reefed = simulate_mission(r, site=SITE, options=MissionOptions(separation=sep))

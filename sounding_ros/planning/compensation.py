@@ -53,7 +53,7 @@ __all__ = ["CompensationSettings", "WeightingCurve", "CompensationResult",
            "rocket_fingerprint", "curve_key", "OBJECTIVES", "CACHE_VERSION"]
 
 OBJECTIVES = ("separation_altitude", "impact")
-CACHE_VERSION = "2"
+CACHE_VERSION = "3"   # 3: rockets keyed by their content hash
 
 #: Default layer tops for the weighting curve, m above the launcher.
 DEFAULT_LAYERS_M = tuple([250.0, 500.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 5000.0,
@@ -253,14 +253,9 @@ def _cache_dir() -> Path:
 
 
 def rocket_fingerprint(rocket: Rocket) -> str:
-    """A hash of everything that defines the rocket (its file and motor data)."""
-    if rocket.source and Path(rocket.source).exists():
-        data = Path(rocket.source).read_bytes()
-        # the motor file the YAML points at is part of the rocket too
-        extra = repr((rocket.motor.time_s.tobytes(), rocket.motor.thrust_n.tobytes())
-                     if rocket.motor else b"").encode()
-        return hashlib.sha256(data + extra).hexdigest()
-    return hashlib.sha256(repr(rocket).encode()).hexdigest()
+    """The rocket's content hash (:meth:`Rocket.fingerprint`): every mass, motor,
+    aerodynamic, rail and recovery value, whichever file or edit it came from."""
+    return rocket.fingerprint()
 
 
 def curve_key(rocket: Rocket | str, site: LaunchSite, s: CompensationSettings) -> str:

@@ -736,7 +736,7 @@ def perturb_rocket(rocket: Rocket, values: dict[str, float],
                 rec.separation.relative_velocity_mps * sv))
         if rkw:
             changes["recovery"] = replace(rec, **rkw)
-    return rocket.with_changes(**changes) if changes else rocket
+    return replace(rocket, **changes) if changes else rocket
 
 
 def _perturbed_wind(wind: WindProfile, grid: np.ndarray, scale: float, de: np.ndarray,
@@ -915,8 +915,7 @@ def _freeze(obj, seen=None) -> None:
         return
     if hasattr(obj, "__dataclass_fields__"):
         for f in fields(obj):
-            if f.name != "_burn_tables":
-                _freeze(getattr(obj, f.name), seen)
+            _freeze(getattr(obj, f.name), seen)
 
 
 _WORKER_BASE: _Base | None = None
@@ -1356,7 +1355,7 @@ def run_dispersion(rocket: Rocket, wind: WindProfile | None = None, *,
                              options, sep_plan)
     grid = model.wind.grid(wind, site)
     values, de, dn = sample_inputs(model, int(seed), samples, grid)
-    base = _Base(rocket=rocket.with_changes(), site=site, wind=wind, atmosphere=atmosphere,
+    base = _Base(rocket=rocket, site=site, wind=wind, atmosphere=atmosphere,
                  elevation_deg=float(elevation_deg), azimuth_deg=float(azimuth_deg),
                  options=options, keeps_impulse=model.burn_time_keeps_impulse,
                  timing=model.separation_timing, nominal_trigger_time_s=t_trig,

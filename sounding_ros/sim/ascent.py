@@ -19,6 +19,7 @@ metres, is neglected) or, with ``earth="flat"``, above the flat ground's sea lev
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -33,7 +34,8 @@ from sounding_ros.env.earth import (
     normal_gravity_mps2,
     site_frame,
 )
-from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.fingerprint import fingerprint
+from sounding_ros.vehicle.rocket import Rocket, mass_state
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindProfile
 from sounding_ros.vehicle.recovery_system import SEPARATION_TRIGGERS
@@ -230,28 +232,49 @@ def _atm_array(atm: Atmosphere) -> tuple[np.ndarray, float, float]:
 
 
 def _burn_arrays(rocket: Rocket) -> tuple[np.ndarray, np.ndarray]:
-    """Mass, CM, test-stand thrust and inertia (and inverse) on a time grid."""
-    cached = rocket._burn_tables.get("burn")
-    if cached is not None:
-        return cached
-    if rocket.motor is None:
+    """Mass, CM, test-stand thrust and inertia (and inverse) on a time grid.
+
+    A pure function of the rocket's motor and mass properties, cached under their
+    content hash: a rocket changed in memory gets its own table."""
+    return _burn_table_of(fingerprint((rocket.motor, rocket.mass)), rocket.motor,
+                          rocket.mass)
+
+
+def _burn_table_of(key: str, motor, mass) -> tuple[np.ndarray, np.ndarray]:
+    hit = _BURN_CACHE.get(key)
+    if hit is not None:
+        return hit
+    if motor is None:
         t = np.array([0.0])
         thrust = np.zeros(1)
     else:
-        mt = rocket.motor
-        fine = np.linspace(0.0, mt.burn_time_s, 801)
-        t = np.unique(np.concatenate([mt.time_s, fine]))
-        thrust = np.interp(t, mt.time_s, mt.thrust_n)
-    m, cm, inertia = rocket.mass_state(t)
+        fine = np.linspace(0.0, motor.burn_time_s, 801)
+        t = np.unique(np.concatenate([motor.time_s, fine]))
+        thrust = np.interp(t, motor.time_s, motor.thrust_n)
+    m, cm, inertia = mass_state(motor, mass, t)
     tab = np.empty((t.size, core.N_BURN))
     tab[:, core.BURN_MASS] = m
     tab[:, core.BURN_XCM] = cm
     tab[:, core.BURN_THRUST] = thrust
     tab[:, core.BURN_I:core.BURN_I + 9] = inertia.reshape(-1, 9)
     tab[:, core.BURN_IINV:core.BURN_IINV + 9] = np.linalg.inv(inertia).reshape(-1, 9)
-    out = (np.ascontiguousarray(t), np.ascontiguousarray(tab))
-    rocket._burn_tables["burn"] = out
+    out = (_read_only(t), _read_only(tab))
+    with _BURN_LOCK:
+        if len(_BURN_CACHE) >= 64:
+            _BURN_CACHE.pop(next(iter(_BURN_CACHE)))
+        _BURN_CACHE[key] = out
     return out
+
+
+#: burn tables by content hash of (motor, mass properties); bounded, oldest dropped
+_BURN_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+_BURN_LOCK = threading.Lock()
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    arr = np.ascontiguousarray(a)
+    arr.setflags(write=False)
+    return arr
 
 
 def _aero_arrays(rocket: Rocket) -> tuple[np.ndarray, np.ndarray]:

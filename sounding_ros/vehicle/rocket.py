@@ -1,7 +1,11 @@
 """The vehicle: geometry, mass properties through the burn, motor, aerodynamics, rail.
 
 A rocket is read from YAML (``config/rockets/*.yaml``) into a frozen :class:`Rocket`;
-every field is validated and an error names the file, the field and the value.
+every field is validated and an error names the file, the field and the value. A rocket
+is a value: it holds no caches and nothing derived from it is stored inside it. Tables
+computed from it (the burn table of ``sounding_ros.sim``, the weighting curve of the
+compensation) are cached under its :meth:`Rocket.fingerprint`, a hash of its content, so
+``dataclasses.replace(rocket, motor=...)`` flies the new motor.
 
 Conventions:
 
@@ -26,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sounding_ros.fingerprint import fingerprint
 from sounding_ros.config import ConfigError, Section, load_yaml
 from sounding_ros.paths import config_dir
 
@@ -180,9 +185,10 @@ class Rocket:
     rail: Rail
     motor: Motor | None = None
     recovery: "RecoverySystem | None" = None  # noqa: F821 - sounding_ros.sim.mission
-    source: str = ""
-    description: str = ""
-    _burn_tables: dict = field(default_factory=dict, repr=False, compare=False)
+    # where it was read from and what it is: names, not physics (left out of its
+    # fingerprint, so the same rocket from two files shares every cache entry)
+    source: str = field(default="", metadata={"fingerprint": False})
+    description: str = field(default="", metadata={"fingerprint": False})
 
     # -- derived -----------------------------------------------------------------------
     @property
@@ -191,23 +197,31 @@ class Rocket:
 
     def mass_state(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(mass, CM from nose, inertia 3x3) at time(s) t since ignition."""
-        frac = (np.zeros_like(np.asarray(t, float)) if self.motor is None
-                else self.motor.impulse_fraction(t))
-        mp = self.mass
-        m = mp.mass_liftoff_kg + (mp.mass_burnout_kg - mp.mass_liftoff_kg) * frac
-        span = mp.mass_liftoff_kg - mp.mass_burnout_kg
-        w = (mp.mass_liftoff_kg - m) / span if span > 0 else np.zeros_like(m)
-        cm = mp.cm_liftoff_from_nose_m + (mp.cm_burnout_from_nose_m
-                                          - mp.cm_liftoff_from_nose_m) * w
-        inertia = (mp.inertia_liftoff_kgm2 + (mp.inertia_burnout_kgm2
-                                              - mp.inertia_liftoff_kgm2)
-                   * np.asarray(w)[..., None, None])
-        return m, cm, inertia
+        return mass_state(self.motor, self.mass, t)
 
-    def with_changes(self, **kw) -> Rocket:
-        """A copy with some top-level fields replaced (for dispersion samples)."""
-        from dataclasses import replace
-        return replace(self, _burn_tables={}, **kw)
+    def fingerprint(self) -> str:
+        """Content hash of everything that defines the flight (``sounding_ros.fingerprint``):
+        the key of every table or curve derived from this rocket."""
+        return fingerprint(self)
+
+
+def mass_state(motor: Motor | None, mass: MassProperties,
+               t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mass, CM from nose, inertia 3x3) at time(s) t since ignition: the propellant
+    burns with the delivered impulse, m(t) = m0 - m_p I(t)/I_total, and the CM and
+    inertia move linearly with the burned mass."""
+    frac = (np.zeros_like(np.asarray(t, float)) if motor is None
+            else motor.impulse_fraction(t))
+    mp = mass
+    m = mp.mass_liftoff_kg + (mp.mass_burnout_kg - mp.mass_liftoff_kg) * frac
+    span = mp.mass_liftoff_kg - mp.mass_burnout_kg
+    w = (mp.mass_liftoff_kg - m) / span if span > 0 else np.zeros_like(m)
+    cm = mp.cm_liftoff_from_nose_m + (mp.cm_burnout_from_nose_m
+                                      - mp.cm_liftoff_from_nose_m) * w
+    inertia = (mp.inertia_liftoff_kgm2 + (mp.inertia_burnout_kgm2
+                                          - mp.inertia_liftoff_kgm2)
+               * np.asarray(w)[..., None, None])
+    return m, cm, inertia
 
 
 # -- YAML -----------------------------------------------------------------------------
