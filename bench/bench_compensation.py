@@ -22,7 +22,8 @@ from sounding_ros.planning.compensation import (
 )
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.env.site import LaunchSite
-from sounding_ros.io.winds import load_wind
+from sounding_ros.env.environment import Environment
+from sounding_ros.io.winds import load_environment
 
 PROFILES = ("profile_a", "profile_b", "profile_c", "shear")
 
@@ -33,7 +34,7 @@ def main() -> None:
     site = LaunchSite.default()
     s = CompensationSettings()
     t0 = time.perf_counter()
-    curve = weighting_curve(rocket, site, s)
+    curve = weighting_curve(rocket, Environment(site=site), s)
     t_curve = time.perf_counter() - t0
     nominal = curve.coefficients["nominal_elevation_deg"]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores")
@@ -44,9 +45,9 @@ def main() -> None:
           "residual, m | iterations | simulations | wall time, s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name in PROFILES:
-        wind = load_wind(name, site=site)
-        comb = compensate(rocket, wind, s)
-        alone = compensate(rocket, wind, CompensationSettings(nominal_elevation_deg=nominal),
+        env = load_environment(name, site)
+        comb = compensate(rocket, env, s)
+        alone = compensate(rocket, env, CompensationSettings(nominal_elevation_deg=nominal),
                            pattern_search_only=True)
         for label, r in (("combined", comb), ("pattern search alone", alone)):
             print(f"| {name} | {r.altitude_at_target_q_before_m:,.1f} | {label} | "

@@ -28,12 +28,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from sounding_ros.app.dispersion_cmd import format_dispersion  # noqa: E402
 from sounding_ros.planning import dispersion as D  # noqa: E402
 from sounding_ros.sim.ascent import FlightOptions, simulate  # noqa: E402
 from sounding_ros.sim.mission import MissionOptions, simulate_mission  # noqa: E402
 from sounding_ros.vehicle.rocket import load_rocket  # noqa: E402
 from sounding_ros.env.site import LaunchSite  # noqa: E402
-from sounding_ros.io.winds import load_wind
+from sounding_ros.env.environment import Environment  # noqa: E402
+from sounding_ros.io.winds import load_environment  # noqa: E402
 
 
 def machine() -> dict:
@@ -82,20 +84,20 @@ def convergence(res: D.DispersionResult, sizes) -> list[dict]:
     return rows
 
 
-def breakdown(rocket, wind, site) -> dict:
+def breakdown(rocket, env: Environment) -> dict:
     """Where one nominal sample's time goes (dispersion options, in this process)."""
     opts = D.default_options()
     fo = FlightOptions(**{**opts.flight.__dict__, "separation_trigger": "dynamic_pressure",
                           "separation_value": rocket.recovery.separation.value})
-    simulate_mission(rocket, site=site, wind=wind, options=opts)     # warm
+    simulate_mission(rocket, env, options=opts)     # warm
     reps = 5
     t0 = time.perf_counter()
     for _ in range(reps):
-        asc = simulate(rocket, site=site, wind=wind, options=fo)
+        asc = simulate(rocket, env, options=fo)
     t_asc = (time.perf_counter() - t0) / reps
     t0 = time.perf_counter()
     for _ in range(reps):
-        m = simulate_mission(rocket, site=site, wind=wind, options=opts)
+        m = simulate_mission(rocket, env, options=opts)
     t_all = (time.perf_counter() - t0) / reps
     return {"ascent_s": t_asc, "mission_s": t_all, "recovery_s": t_all - t_asc,
             "ascent_steps": int(asc.time_s.size), "sonde_steps": int(m.sonde.time_s.size),
@@ -119,10 +121,10 @@ def main() -> int:
           f"{mach['python']}, numpy {mach['numpy']}, numba {mach['numba']}")
     site = LaunchSite.default()
     rocket = load_rocket("paper")
-    wind = load_wind(args.wind, site=site)
+    env = load_environment(args.wind, site)
     model = D.UncertaintyModel.default()
 
-    bd = breakdown(rocket, wind, site)
+    bd = breakdown(rocket, env)
     print(f"one nominal sample in this process: {1000 * bd['mission_s']:.0f} ms "
           f"(ascent to separation {1000 * bd['ascent_s']:.0f} ms, {bd['ascent_steps']} "
           f"steps; recovery {1000 * bd['recovery_s']:.0f} ms: the sonde's "
@@ -137,7 +139,7 @@ def main() -> int:
             last[0] = now
             print(f"  {done}/{total} samples, {now - t0:.0f} s", flush=True)
 
-    res = D.run_dispersion(rocket, wind, site=site, elevation_deg=85.0, azimuth_deg=0.0,
+    res = D.run_dispersion(rocket, env, elevation_deg=85.0, azimuth_deg=0.0,
                            model=model, samples=args.samples, seed=args.seed,
                            workers=args.workers, progress=progress)
     s = res.summary()
@@ -148,7 +150,7 @@ def main() -> int:
     t = res.outputs["sample_wall_time_s"]
     print(f"  per sample in a worker: mean {np.mean(t):.3f} s, median {np.median(t):.3f} s,"
           f" max {np.max(t):.3f} s")
-    print(D.format_dispersion(s))
+    print(format_dispersion(s))
 
     sizes = [n for n in (100, 300, 1000, 3000, 10000) if n < args.samples] + [args.samples]
     conv = convergence(res, sorted(set(sizes)))
@@ -168,7 +170,7 @@ def main() -> int:
     if args.tolerance_check > 0:
         k = min(args.tolerance_check, args.samples)
         t1 = time.perf_counter()
-        ref = D.run_dispersion(rocket, wind, site=site, elevation_deg=85.0, azimuth_deg=0.0,
+        ref = D.run_dispersion(rocket, env, elevation_deg=85.0, azimuth_deg=0.0,
                                model=model, samples=k, seed=args.seed, workers=args.workers,
                                options=MissionOptions())
         t_ref = time.perf_counter() - t1

@@ -15,7 +15,8 @@ from sounding_ros.sim.ascent import FlightOptions, simulate
 from sounding_ros.sim.mission import MissionOptions, simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.env.site import LaunchSite
-from sounding_ros.io.winds import load_wind
+from sounding_ros.env.environment import Environment
+from sounding_ros.io.winds import load_environment
 
 
 def timed(fn, repeat: int) -> tuple[float, float]:
@@ -32,23 +33,24 @@ def main() -> None:
     repeat = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     rocket = load_rocket("paper")
     site = LaunchSite.default()
-    wind = load_wind("profile_a", site=site)
+    calm = Environment(site=site)
+    env = load_environment("profile_a", site)
     cases = [
         ("ascent to apogee (6-DoF, calm)",
-         lambda: simulate(rocket, site=site, options=FlightOptions(stop="apogee"))),
+         lambda: simulate(rocket, calm, options=FlightOptions(stop="apogee"))),
         ("ascent to the 10 Pa separation (compensation's evaluation)",
-         lambda: simulate(rocket, site=site, options=FlightOptions(
+         lambda: simulate(rocket, calm, options=FlightOptions(
              stop="apogee", separation_trigger="dynamic_pressure", separation_value=10.0,
              q_crossings_pa=()))),
         ("unseparated rocket to impact (6-DoF)",
-         lambda: simulate(rocket, site=site, options=FlightOptions())),
+         lambda: simulate(rocket, calm, options=FlightOptions())),
         ("whole mission, point-mass descent, profile A",
-         lambda: simulate_mission(rocket, site=site, wind=wind)),
+         lambda: simulate_mission(rocket, env)),
         ("whole mission for dispersion (no close-approach window)",
-         lambda: simulate_mission(rocket, site=site, wind=wind, options=MissionOptions(
+         lambda: simulate_mission(rocket, env, options=MissionOptions(
              close_approach_window_s=0.0))),
         ("whole mission, 9-DoF two-body descent, profile A",
-         lambda: simulate_mission(rocket, site=site, wind=wind, options=MissionOptions(
+         lambda: simulate_mission(rocket, env, options=MissionOptions(
              descent_model="two_body"))),
     ]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores;"

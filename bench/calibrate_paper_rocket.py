@@ -19,11 +19,13 @@ from scipy.optimize import least_squares
 
 from sounding_ros.sim.ascent import FlightOptions, simulate
 from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 
 TIMES_S = np.array([81.4, 88.5, 95.7, 126.8])       # q = 20, 10, 5 Pa, apogee
 ALTITUDES_KM = np.array([64.0, 67.0])               # q = 20, 10 Pa
 SITE = LaunchSite.default()
+ENV = Environment(site=SITE)                        # US 1976, calm, WGS-84
 
 
 def scaled(base, burn_scale: float, impulse_scale: float, axial_scale: float):
@@ -35,7 +37,7 @@ def scaled(base, burn_scale: float, impulse_scale: float, axial_scale: float):
 
 
 def residuals(x, base) -> np.ndarray:
-    s = simulate(scaled(base, *x), site=SITE, options=FlightOptions(stop="apogee")).summary()
+    s = simulate(scaled(base, *x), ENV, options=FlightOptions(stop="apogee")).summary()
     q = {c["q_pa"]: c for c in s["q_crossings"]}
     if not all(k in q for k in (20.0, 10.0, 5.0)):
         return np.full(6, 50.0)

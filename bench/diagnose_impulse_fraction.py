@@ -29,6 +29,7 @@ import sounding_ros.vehicle.rocket as rocket_mod  # noqa: E402
 from peer_compare import CALISTO_YAML, rocketpy_rail  # noqa: E402
 from sounding_ros.sim.ascent import FlightOptions, simulate  # noqa: E402
 from sounding_ros.vehicle.rocket import load_rocket  # noqa: E402
+from sounding_ros.env.environment import Environment  # noqa: E402
 from sounding_ros.env.site import LaunchSite  # noqa: E402
 
 
@@ -67,16 +68,16 @@ def main() -> int:
         dm, t, share = mass_error(r)
         print(f"{name}: {r.motor.time_s.size} thrust points; largest mass error "
               f"{dm:+.4f} kg at t = {t:.3f} s ({share * 100:+.3f} % of the mass)")
-        f = simulate(r, site=site, elevation_deg=85.0,
-                     options=FlightOptions(earth="flat", stop="apogee"))
+        f = simulate(r, Environment(site=site, earth="flat"), elevation_deg=85.0,
+                     options=FlightOptions(stop="apogee"))
         flights[name] = f.summary()
     original = rocket_mod.Motor.impulse_fraction
     rocket_mod.Motor.impulse_fraction = exact_fraction   # what-if, this process only
     try:
         for name, build, site in CASES:
             s0 = flights[name]
-            s1 = simulate(build(), site=site, elevation_deg=85.0,
-                          options=FlightOptions(earth="flat", stop="apogee")).summary()
+            s1 = simulate(build(), Environment(site=site, earth="flat"), elevation_deg=85.0,
+                          options=FlightOptions(stop="apogee")).summary()
             agl = s0["apogee_altitude_m"] - site.altitude_m
             print(f"{name}: what-if exact impulse fraction: apogee "
                   f"{s0['apogee_altitude_m']:.2f} -> {s1['apogee_altitude_m']:.2f} m "

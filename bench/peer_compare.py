@@ -10,8 +10,9 @@ writes the figures as JSON. Exits 1 when the Calisto acceptance fails: apogee (a
 site) or rail-exit velocity more than 1 % from RocketPy's.
 
 Settings matched to RocketPy (see bench/README.md):
-* ``earth="flat"`` (constant g0, no rotation) against RocketPy with ``gravity=9.80665``
-  and its Earth rotation vector zeroed, in the US-76 / ISA standard atmosphere, calm air;
+* ``Environment(site=..., earth="flat")`` (constant g0, no rotation) against RocketPy
+  with ``gravity=9.80665`` and its Earth rotation vector zeroed, in the US-76 / ISA
+  standard atmosphere, calm air;
 * Calisto: ``config/rockets/calisto.yaml`` (generated from RocketPy's objects);
 * paper: ``config/rockets/paper.yaml`` with its rail made RocketPy's: the rail ends when
   the front button (RocketPy's upper button) leaves, no pivot phase, no friction, no
@@ -38,6 +39,7 @@ sys.path.insert(0, str(ROOT))
 from sounding_ros.env.atmosphere import Atmosphere  # noqa: E402
 from sounding_ros.sim.ascent import FlightOptions, simulate  # noqa: E402
 from sounding_ros.vehicle.rocket import Rail, load_rocket  # noqa: E402
+from sounding_ros.env.environment import Environment  # noqa: E402
 from sounding_ros.env.site import LaunchSite  # noqa: E402
 
 DATA_REL = Path("..") / "shared" / "anchors-data" / "rocketpy-calisto"
@@ -58,8 +60,9 @@ def rocketpy_rail(rocket):
 
 def fly(rocket, site, elevation, azimuth, earth, stop):
     t0 = time.perf_counter()
-    f = simulate(rocket, site=site, elevation_deg=elevation, azimuth_deg=azimuth,
-                 options=FlightOptions(earth=earth, stop=stop))
+    env = Environment(site=site, earth=earth)          # US 1976, calm air
+    f = simulate(rocket, env, elevation_deg=elevation, azimuth_deg=azimuth,
+                 options=FlightOptions(stop=stop))
     return f, time.perf_counter() - t0
 
 

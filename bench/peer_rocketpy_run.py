@@ -6,7 +6,7 @@
 
 For each rocket: a warm-up flight, then ``--repeat`` timed flights to apogee and to impact
 in the "matched" environment (standard atmosphere, calm, constant g = 9.80665 m/s^2, no
-Earth rotation: what our ``earth="flat"`` option models; exact speed of sound, see
+Earth rotation: what our ``Environment(earth="flat")`` models; exact speed of sound, see
 rocketpy_models.environment), plus single flights for sensitivity: tight tolerances
 (RocketPy's own discretisation error), RocketPy's interpolated speed of sound, and its
 default environment (Somigliana gravity varying with height, Coriolis). Also samples

@@ -11,7 +11,7 @@
   cylindrical propellant of fixed position.
 * ``environment(...)``: the standard atmosphere, no wind, and either RocketPy's defaults
   (Somigliana gravity varying with height, Coriolis from the Earth's rotation) or the
-  "matched" setting of our ``earth="flat"`` option (constant 9.80665 m/s^2, no rotation,
+  "matched" setting of our ``Environment(earth="flat")`` (constant 9.80665 m/s^2, no rotation,
   and the speed of sound computed exactly instead of RocketPy's interpolated one).
 
 ``calisto_mapping()`` derives from the RocketPy objects every number that our

@@ -8,7 +8,9 @@ change anywhere inside gives a new one: a cache keyed on it can never hand back 
 computed for another vehicle or environment.
 
 A dataclass field declared with ``metadata={"fingerprint": False}`` is left out (the file
-a rocket was read from names it but does not change its flight).
+a rocket was read from names it but does not change its flight); a class with a
+``fingerprint_content()`` method is hashed by what that returns (a wind profile by its
+layers, not by the text of its provenance).
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ def _feed(h, value) -> None:
         arr = np.ascontiguousarray(value)
         h.update(b"a" + arr.dtype.str.encode() + repr(arr.shape).encode())
         h.update(arr.tobytes())
+    elif hasattr(value, "fingerprint_content") and not isinstance(value, type):
+        h.update(b"C" + type(value).__qualname__.encode())
+        _feed(h, value.fingerprint_content())
     elif dataclasses.is_dataclass(value) and not isinstance(value, type):
         h.update(b"D" + type(value).__qualname__.encode() + b"{")
         for f in dataclasses.fields(value):
@@ -60,8 +65,6 @@ def _feed(h, value) -> None:
             _feed(h, k)
             _feed(h, value[k])
         h.update(b"}")
-    elif hasattr(value, "fingerprint_content"):
-        _feed(h, value.fingerprint_content())
     else:
         raise TypeError(f"cannot fingerprint a {type(value).__name__}: give it a "
                         "fingerprint_content() method or make it a dataclass")

@@ -15,11 +15,13 @@ from sounding_ros.planning.compensation import (
     weighting_curve,
 )
 from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindProfile
-from sounding_ros.io.winds import load_wind
+from sounding_ros.io.winds import load_environment
 
 SITE = LaunchSite.default()
+ENV = Environment(site=SITE)   # US 1976, calm, WGS-84
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -34,7 +36,7 @@ def paper():
 
 @pytest.fixture(scope="module")
 def curve(paper, cache_dir):
-    return weighting_curve(paper, SITE, CompensationSettings())
+    return weighting_curve(paper, ENV, CompensationSettings())
 
 
 def test_weighting_factors_rise_from_zero_to_one(curve):
@@ -51,31 +53,34 @@ def test_weighting_factors_rise_from_zero_to_one(curve):
 
 @pytest.mark.parametrize("east, north", [(7.0, 0.0), (0.0, -12.0), (-3.0, 4.5)])
 def test_ballistic_wind_of_a_constant_profile_is_that_constant(curve, east, north):
-    w = WindProfile.constant(east, north, site=SITE)
+    env = ENV.with_wind(WindProfile.constant(east, north))
     for az in (0.0, 30.0):
-        bw = ballistic_wind(curve, w, az)
+        bw = ballistic_wind(curve, env, az)
         assert bw["east_mps"] == pytest.approx(east, abs=1e-9)
         assert bw["north_mps"] == pytest.approx(north, abs=1e-9)
 
 
 def test_weighting_is_cached_and_keyed_on_its_inputs(paper, curve, cache_dir):
-    again = weighting_curve(paper, SITE, CompensationSettings())
+    again = weighting_curve(paper, ENV, CompensationSettings())
     assert again.from_cache and again.key == curve.key
     np.testing.assert_array_equal(again.factor_range, curve.factor_range)
     faster = dataclasses.replace(paper, motor=dataclasses.replace(
         paper.motor, thrust_n=paper.motor.thrust_n * 1.01))
     s = CompensationSettings()
-    assert curve_key(faster, SITE, s) != curve.key
-    assert curve_key(paper, SITE, dataclasses.replace(s, nominal_azimuth_deg=10.0)) \
+    assert curve_key(faster, ENV, s) != curve.key
+    assert curve_key(paper, ENV, dataclasses.replace(s, nominal_azimuth_deg=10.0)) \
         != curve.key
-    assert curve_key(paper, dataclasses.replace(SITE, altitude_m=1200.0), s) != curve.key
-    assert curve_key(paper, SITE, dataclasses.replace(s, target_q_pa=20.0)) != curve.key
+    assert curve_key(paper, ENV.with_site(dataclasses.replace(SITE, altitude_m=1200.0)),
+                     s) != curve.key
+    assert curve_key(paper, ENV, dataclasses.replace(s, target_q_pa=20.0)) != curve.key
+    # the Earth moved from the settings into the environment: still part of the key
+    assert curve_key(paper, ENV.with_earth("flat"), s) != curve.key
 
 
 @pytest.mark.parametrize("name", ["profile_a", "profile_b", "profile_c", "shear"])
 def test_compensation_meets_the_target_within_a_metre(paper, curve, name):
-    wind = load_wind(name, site=SITE)
-    res = compensate(paper, wind)
+    env = load_environment(name, SITE)
+    res = compensate(paper, env)
     assert res.converged
     assert abs(res.altitude_at_target_q_before_m - 66000.0) > 10.0  # the wind mattered
     assert res.residual_m < 1.0
@@ -85,25 +90,25 @@ def test_compensation_meets_the_target_within_a_metre(paper, curve, name):
 
 
 def test_calm_air_needs_no_compensation(paper, curve):
-    res = compensate(paper, load_wind("calm", site=SITE))
+    res = compensate(paper, load_environment("calm", SITE))
     assert res.elevation_deg == pytest.approx(curve.coefficients["nominal_elevation_deg"],
                                               abs=1e-3)
     assert res.residual_m < 1.0
 
 
 def test_pattern_search_alone_reaches_the_same_altitude(paper, curve):
-    wind = load_wind("profile_a", site=SITE)
-    alone = compensate(paper, wind, CompensationSettings(
+    env = load_environment("profile_a", SITE)
+    alone = compensate(paper, env, CompensationSettings(
         nominal_elevation_deg=curve.coefficients["nominal_elevation_deg"]),
         pattern_search_only=True)
-    combined = compensate(paper, wind)
+    combined = compensate(paper, env)
     assert alone.residual_m < 1.0 and combined.residual_m < 1.0
     assert combined.simulations < alone.simulations
 
 
 def test_impact_objective_brings_the_motor_back(paper):
-    wind = load_wind("profile_a", site=SITE)
+    env = load_environment("profile_a", SITE)
     s = CompensationSettings(objective="impact", nominal_elevation_deg=85.0,
                              error_tolerance_m=20.0, initial_mesh_deg=0.2)
-    res = compensate(paper, wind, s)
+    res = compensate(paper, env, s)
     assert res.converged and res.residual_m < 20.0

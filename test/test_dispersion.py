@@ -18,6 +18,7 @@ from sounding_ros.app import dispersion_cmd
 from sounding_ros.config import ConfigError
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.io.winds import load_wind
 
@@ -33,20 +34,19 @@ def paper():
 
 
 @pytest.fixture(scope="module")
-def wind():
-    return load_wind("profile_a", site=SITE)
+def env():
+    return Environment(site=SITE, wind=load_wind("profile_a"))
 
 
-def _run(paper, wind, **kw):
+def _run(paper, env, **kw):
     kw.setdefault("samples", N)
     kw.setdefault("seed", SEED)
-    return D.run_dispersion(paper, wind, site=SITE, elevation_deg=85.0, azimuth_deg=0.0,
-                            **kw)
+    return D.run_dispersion(paper, env, elevation_deg=85.0, azimuth_deg=0.0, **kw)
 
 
 @pytest.fixture(scope="module")
-def serial(paper, wind):
-    return _run(paper, wind, workers=1)
+def serial(paper, env):
+    return _run(paper, env, workers=1)
 
 
 def _same(a: D.DispersionResult, b: D.DispersionResult) -> None:
@@ -228,9 +228,9 @@ def test_launcher_error_folds_over_the_vertical():
 
 # -- runs --------------------------------------------------------------------------------
 
-def test_zero_uncertainty_lands_on_the_nominal_point(paper, wind):
-    res = _run(paper, wind, model=D.UncertaintyModel.none(), samples=2, workers=1)
-    plain = simulate_mission(paper, site=SITE, wind=wind, elevation_deg=85.0,
+def test_zero_uncertainty_lands_on_the_nominal_point(paper, env):
+    res = _run(paper, env, model=D.UncertaintyModel.none(), samples=2, workers=1)
+    plain = simulate_mission(paper, env, elevation_deg=85.0,
                              azimuth_deg=0.0, options=D.default_options()).summary()
     assert res.failed == 0 and res.ok.all()
     for body in ("sonde", "motor"):
@@ -244,11 +244,11 @@ def test_zero_uncertainty_lands_on_the_nominal_point(paper, wind):
     assert res.summary()["apogee_altitude"]["std_m"] < 1e-6
 
 
-def test_separation_delay_and_timer(paper, wind):
+def test_separation_delay_and_timer(paper, env):
     none = D.UncertaintyModel.none()
     one_s = none.with_distributions(separation__delay_s=D.Distribution.fixed(1.0))
     # exact: the sample's own trigger time, then the delay
-    exact = _run(paper, wind, model=dataclasses.replace(
+    exact = _run(paper, env, model=dataclasses.replace(
         one_s, separation_delay_method="exact"), samples=1, workers=1)
     o = exact.outputs
     assert o["separation_time_s"][0] - o["separation_trigger_time_s"][0] == \
@@ -257,7 +257,7 @@ def test_separation_delay_and_timer(paper, wind):
         exact.nominal["separation_time_s"], abs=1e-9)
     assert o["separation_q_pa"][0] < 10.0            # q keeps falling after the trigger
     # linear (default): the trigger value moved on at the nominal rate, same to first order
-    lin = _run(paper, wind, model=one_s, samples=1, workers=1)
+    lin = _run(paper, env, model=one_s, samples=1, workers=1)
     assert lin.outputs["separation_trigger_value"][0] == pytest.approx(
         lin.outputs["separation_q_pa"][0], abs=1e-6)
     assert lin.outputs["separation_time_s"][0] == pytest.approx(        # 10 % of it
@@ -267,13 +267,16 @@ def test_separation_delay_and_timer(paper, wind):
     # timer: the nominal trigger time, whatever the sample's own trigger does
     timer = dataclasses.replace(none, separation_timing="timer").with_distributions(
         motor__thrust_scale=D.Distribution.fixed(1.01))
-    t = _run(paper, wind, model=timer, samples=1, workers=1)
+    t = _run(paper, env, model=timer, samples=1, workers=1)
     assert t.outputs["separation_time_s"][0] == pytest.approx(
         t.nominal["separation_time_s"], abs=1e-9)
     assert t.outputs["separation_q_pa"][0] != pytest.approx(10.0, abs=0.01)
 
 
-def test_summary_keys_and_json(serial):
+def test_summary_keys_and_json(serial, env):
+    # the result keeps the environment it was flown in
+    assert serial.environment is env
+    assert serial.site == SITE and serial.wind is env.wind
     s = serial.summary()
     text = json.dumps(s, allow_nan=False)
     assert json.loads(text) == s
@@ -300,34 +303,41 @@ def test_summary_keys_and_json(serial):
     assert serial.sample_rocket(0).motor.thrust_n[3] == pytest.approx(
         serial.rocket.motor.thrust_n[3] * serial.inputs["motor.thrust_scale"][0]
         / serial.inputs["motor.burn_time_scale"][0])
-    assert serial.sample_wind(1).n_layers == serial.wind_grid_m.size
+    # the sample's wind: the nominal's (its above-top blend included) scaled, plus the
+    # recorded perturbation on the grid
+    g = serial.wind_grid_m
+    w1 = serial.sample_wind(1)
+    assert np.all(np.isin(g, w1.altitude_m))
+    k = serial.inputs["wind.forecast_error_scale"][1]
+    np.testing.assert_allclose(w1.wind_enu(g)[:, 0] - k * serial.environment.wind_enu(g)[:, 0],
+                               serial.wind_perturbation_east_mps[1], atol=1e-9)
 
 
-def test_same_seed_same_result_on_two_workers(paper, wind, serial):
-    two = _run(paper, wind, workers=2, chunk_size=1)
+def test_same_seed_same_result_on_two_workers(paper, env, serial):
+    two = _run(paper, env, workers=2, chunk_size=1)
     assert two.workers == 2
     _same(serial, two)
 
 
-def test_other_seed_other_result(paper, wind, serial):
-    other = _run(paper, wind, seed=SEED + 1, workers=1)
+def test_other_seed_other_result(paper, env, serial):
+    other = _run(paper, env, seed=SEED + 1, workers=1)
     assert not np.array_equal(other.outputs["sonde_east_m"], serial.outputs["sonde_east_m"])
     assert other.summary()["sonde"] != serial.summary()["sonde"]
 
 
-def test_dask_local_cluster_equals_local_run(paper, wind, serial):
+def test_dask_local_cluster_equals_local_run(paper, env, serial):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        res = _run(paper, wind, scheduler=cluster.scheduler_address)
+        res = _run(paper, env, scheduler=cluster.scheduler_address)
     assert res.scheduler == cluster.scheduler_address and res.workers == 2
     _same(serial, res)
 
 
-def test_failed_samples_are_recorded_and_excluded(paper, wind):
+def test_failed_samples_are_recorded_and_excluded(paper, env):
     model = D.UncertaintyModel.none().with_distributions(
         motor__thrust_scale=D.Distribution.uniform(-0.3, 1.0))
-    res = _run(paper, wind, model=model, samples=5, seed=2, workers=1)
+    res = _run(paper, env, model=model, samples=5, seed=2, workers=1)
     kinds = list(res.failure_kind)
     assert kinds == ["", "", "condition", "error", "error"], kinds
     assert res.failed == 3 and int(res.ok.sum()) == 2
@@ -345,7 +355,7 @@ def test_failed_samples_are_recorded_and_excluded(paper, wind):
     assert s["motor"]["covariance_m2"] == pytest.approx(np.array(ref["covariance_m2"]))
 
 
-def test_progress_and_cancel_serial(paper, wind):
+def test_progress_and_cancel_serial(paper, env):
     cancel = threading.Event()
     seen = []
 
@@ -354,7 +364,7 @@ def test_progress_and_cancel_serial(paper, wind):
         if done >= 2:
             cancel.set()
 
-    res = _run(paper, wind, model=D.UncertaintyModel.none(), samples=5, workers=1,
+    res = _run(paper, env, model=D.UncertaintyModel.none(), samples=5, workers=1,
                chunk_size=1, progress=progress, cancel=cancel)
     assert seen == [(1, 5), (2, 5)]
     assert res.cancelled and res.completed == 2
@@ -364,7 +374,7 @@ def test_progress_and_cancel_serial(paper, wind):
     json.dumps(s, allow_nan=False)
 
 
-def test_progress_and_cancel_pool(paper, wind):
+def test_progress_and_cancel_pool(paper, env):
     cancel = threading.Event()
     seen = []
 
@@ -372,7 +382,7 @@ def test_progress_and_cancel_pool(paper, wind):
         seen.append(done)
         cancel.set()
 
-    res = _run(paper, wind, model=D.UncertaintyModel.none(), samples=8, workers=2,
+    res = _run(paper, env, model=D.UncertaintyModel.none(), samples=8, workers=2,
                chunk_size=1, progress=progress, cancel=cancel)
     assert res.cancelled and 1 <= res.completed < 8
     assert seen == sorted(seen) and seen[-1] == res.completed

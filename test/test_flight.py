@@ -23,6 +23,7 @@ from sounding_ros.sim.ascent import (
 )
 from sounding_ros.vehicle.rocket import load_rocket, rocket_from_section
 from sounding_ros.config import Section
+from sounding_ros.env.environment import Earth, Environment
 from sounding_ros.env.site import LaunchSite
 
 SITE = LaunchSite(latitude_deg=40.0, longitude_deg=100.0, altitude_m=1000.0)
@@ -55,8 +56,9 @@ def test_vacuum_parabola_to_millimetres():
     """No thrust, no air: the analytic parabola under constant g (flat Earth)."""
     g = 9.80665
     v0e, v0u = 120.0, 250.0
-    opts = FlightOptions(earth="flat", gravity_mps2=g, ground_altitude_m=SITE.altitude_m)
-    res = simulate_from_state(body(0.0), level_state(v0e, v0u), site=SITE, options=opts)
+    env = Environment(site=SITE, earth=Earth.flat(g))
+    opts = FlightOptions(ground_altitude_m=SITE.altitude_m)
+    res = simulate_from_state(body(0.0), level_state(v0e, v0u), env, options=opts)
     t = res.time_s
     assert res.event("impact") is not None
     np.testing.assert_allclose(res.east_m, v0e * t, atol=1e-3)
@@ -74,10 +76,9 @@ def test_terminal_velocity_of_a_dropped_sphere():
     g = 9.80665
     site = LaunchSite(altitude_m=0.0)
     b = body(0.5, mass=1.0, diameter=0.3)
-    opts = FlightOptions(earth="flat", gravity_mps2=g, ground_altitude_m=0.0,
-                         q_crossings_pa=())
-    res = simulate_from_state(b, level_state(0.0, -1.0, up0=3000.0), site=site,
-                              options=opts)
+    env = Environment(site=site, earth=Earth.flat(g))
+    opts = FlightOptions(ground_altitude_m=0.0, q_crossings_pa=())
+    res = simulate_from_state(b, level_state(0.0, -1.0, up0=3000.0), env, options=opts)
     rho = 1.225  # US76 at the impact point (0 m)
     v_t = math.sqrt(2 * 1.0 * g / (rho * 0.5 * b.reference_area_m2))
     imp = res.event("impact")
@@ -92,10 +93,10 @@ def test_short_period_matches_linear_estimate():
     b = body(0.0, cna=cna, xcp=xcp, inertia=(1.0, it, it), mass=m, diameter=d)
     v = 200.0
     alpha0 = math.radians(1.0)
-    opts = FlightOptions(earth="flat", gravity_mps2=0.0, t_max_s=3.0, max_step_s=0.002,
-                         q_crossings_pa=())
-    res = simulate_from_state(b, level_state(v, 0.0, alpha_rad=alpha0), site=site,
-                              options=opts)
+    # no gravity: constant speed and density
+    env = Environment(site=site, earth=Earth.flat(0.0))
+    opts = FlightOptions(t_max_s=3.0, max_step_s=0.002, q_crossings_pa=())
+    res = simulate_from_state(b, level_state(v, 0.0, alpha_rad=alpha0), env, options=opts)
     alpha = res.obs[:, core.OBS_ALPHA]
     t = res.time_s
     rho = 0.736116  # US76 at 5 km
@@ -122,7 +123,7 @@ def paper():
 
 @pytest.fixture(scope="module")
 def nominal(paper):
-    return simulate(paper, site=SITE, elevation_deg=85.0,
+    return simulate(paper, Environment(site=SITE), elevation_deg=85.0,
                     options=FlightOptions(stop="apogee"))
 
 
@@ -134,7 +135,7 @@ def test_quaternion_norm_stays_one(nominal):
 
 
 def test_apogee_converges_with_tolerance(paper, nominal):
-    tight = simulate(paper, site=SITE, elevation_deg=85.0,
+    tight = simulate(paper, Environment(site=SITE), elevation_deg=85.0,
                      options=FlightOptions(stop="apogee", rtol=1e-8, atol_position_m=1e-4,
                                            atol_velocity_mps=1e-6, atol_quaternion=1e-8,
                                            atol_rate_radps=1e-7, rail_step_s=1e-5))
@@ -169,13 +170,13 @@ def test_events_are_located_on_their_values(nominal):
 
 def _ctx_args(res):
     from sounding_ros.sim.ascent import _context
-    return _context(load_rocket("paper"), res.site, None, None, res.options).args()
+    return _context(load_rocket("paper"), res.environment).args()
 
 
 def test_sinking_angle_grows_as_elevation_falls(paper):
     sinks = []
     for elev in (88.0, 85.0, 80.0, 75.0, 70.0):
-        s = simulate(paper, site=SITE, elevation_deg=elev,
+        s = simulate(paper, Environment(site=SITE), elevation_deg=elev,
                      options=FlightOptions(stop="apogee")).rail
         sinks.append((s.exit_sinking_angle_deg, s.exit_sinking_rate_deg_s))
     angles = [a for a, _ in sinks]
@@ -196,8 +197,9 @@ def test_rail_slide_matches_work_energy(paper):
     r = dataclasses.replace(paper, motor=dataclasses.replace(motor,
                                                              propellant_mass_kg=1e-6),
                             aero=aero, mass=mass)
-    opts = FlightOptions(earth="flat", stop="apogee", t_max_s=2.0)
-    res = simulate(r, site=SITE, elevation_deg=80.0, options=opts)
+    opts = FlightOptions(stop="apogee", t_max_s=2.0)
+    res = simulate(r, Environment(site=SITE, earth="flat"), elevation_deg=80.0,
+                   options=opts)
     rr = res.rail
     m, g, mu, th = r.mass.mass_liftoff_kg, 9.80665, r.rail.friction_coefficient, math.radians(80)
     acc = (5000.0 - mu * m * g * math.cos(th) - m * g * math.sin(th)) / m
@@ -209,14 +211,16 @@ def test_rail_slide_matches_work_energy(paper):
 
 def test_wgs84_and_flat_agree_near_the_pad(paper):
     """Earth rotation and curvature matter downrange, not in the first seconds."""
-    a = simulate(paper, site=SITE, options=FlightOptions(earth="wgs84", t_max_s=5.0))
-    b = simulate(paper, site=SITE, options=FlightOptions(earth="flat", t_max_s=5.0))
+    a = simulate(paper, Environment(site=SITE, earth="wgs84"),
+                 options=FlightOptions(t_max_s=5.0))
+    b = simulate(paper, Environment(site=SITE, earth="flat"),
+                 options=FlightOptions(t_max_s=5.0))
     assert np.linalg.norm(a.state[-1, :3] - b.state[-1, :3]) < 2.0
 
 
 def test_earth_rotation_moves_the_impact_by_hundreds_of_metres(paper):
-    a = simulate(paper, site=SITE, options=FlightOptions(earth="wgs84")).summary()
-    b = simulate(paper, site=SITE, options=FlightOptions(earth="flat")).summary()
+    a = simulate(paper, Environment(site=SITE, earth="wgs84")).summary()
+    b = simulate(paper, Environment(site=SITE, earth="flat")).summary()
     d = math.hypot(a["impact"]["east_m"] - b["impact"]["east_m"],
                    a["impact"]["north_m"] - b["impact"]["north_m"])
     assert d > 200.0
@@ -249,19 +253,25 @@ def test_physics_never_imports_rclpy():
 
 
 def test_a_soundings_atmosphere_feeds_the_flight(paper):
-    """A profile's measured p and T override US 1976: the same values give the same
+    """A sounding's measured p and T override US 1976: the same values give the same
     flight; a warmer column changes it."""
     from sounding_ros.env.atmosphere import Atmosphere
+    from sounding_ros.env.site import Station
+    from sounding_ros.env.sounding import Sounding
     from sounding_ros.env.wind import WindProfile
     alts = np.linspace(1000.0, 30000.0, 30)
     std = Atmosphere.standard().at(alts)
+    here = Station(SITE.latitude_deg, SITE.longitude_deg, SITE.altitude_m)
 
     def flight(dt_k: float):
         w = WindProfile(altitude_m=alts, east_mps=np.zeros(30), north_mps=np.zeros(30),
-                        temperature_k=std.temperature_k + dt_k, pressure_pa=std.pressure_pa,
-                        site=SITE, source="radiosonde")
-        return simulate(paper, site=SITE, wind=w, options=FlightOptions(stop="apogee"))
-    base = simulate(paper, site=SITE, options=FlightOptions(stop="apogee"))
+                        source="radiosonde")
+        snd = Sounding(wind=w, temperature_k=std.temperature_k + dt_k,
+                       pressure_pa=std.pressure_pa, station=here)
+        env = Environment.from_sounding(snd, SITE)
+        assert not any(n.code == "relocated" for n in env.notes_all())
+        return simulate(paper, env, options=FlightOptions(stop="apogee"))
+    base = simulate(paper, Environment(site=SITE), options=FlightOptions(stop="apogee"))
     same = flight(0.0)
     warm = flight(15.0)
     assert abs(same.event("apogee").altitude_m - base.event("apogee").altitude_m) < 2.0

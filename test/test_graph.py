@@ -202,7 +202,7 @@ def test_four_clients_25_requests_each_all_answered(ros_graph):
     SimulateTrajectory = _types()[3]
     ros_graph.start("trajectory_simulator", name="trajectory_simulator")
     ros_graph.probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)
-    wind = wind_to_msg(Profile.calm(LaunchSite.default()))
+    wind = wind_to_msg(Profile.calm(), LaunchSite.default())
     results: dict[int, list] = {}
     errors: list = []
 

@@ -58,6 +58,7 @@ from sounding_ros.sim.ascent import (
     simulate_from_state,
 )
 from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 
 REPO = Path(__file__).resolve().parent.parent
@@ -211,10 +212,10 @@ def outputs(res, row: int) -> dict[str, float]:
 def fly(case_id: str, t_s: float, tolerances: tuple = tuple(TOLERANCES.items())):
     case = CASES[case_id]
     site, state = initial_state(case)
-    options = FlightOptions(earth="wgs84", t_max_s=t_s, stop="impact",
-                            ground_altitude_m=0.0, **dict(tolerances))
-    return simulate_from_state(vehicle(case["vehicle"]), state, site=site,
-                               options=options)
+    options = FlightOptions(t_max_s=t_s, stop="impact", ground_altitude_m=0.0,
+                            **dict(tolerances))
+    return simulate_from_state(vehicle(case["vehicle"]), state,
+                               Environment(site=site, earth="wgs84"), options=options)
 
 
 def simulated(case_id: str, t_s: float, tolerances: tuple = tuple(TOLERANCES.items())):

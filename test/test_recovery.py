@@ -14,9 +14,11 @@ from sounding_ros.sim.ascent import FlightOptions, _context
 from sounding_ros.sim.mission import MissionOptions, simulate_mission
 from sounding_ros.vehicle.recovery_system import Separation, q_min_pa, v_min_mps
 from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.environment import Earth, Environment
 from sounding_ros.env.site import LaunchSite
 
 SITE = LaunchSite(latitude_deg=40.0, longitude_deg=100.0, altitude_m=1000.0)
+ENV = Environment(site=SITE)   # US 1976, calm, WGS-84
 
 # Paper, Table 1: separation condition -> (time s, deployment s, minimum distance m)
 TABLE1 = {
@@ -34,7 +36,7 @@ def paper():
 
 @pytest.fixture(scope="module")
 def table1(paper):
-    return {key: simulate_mission(paper, site=SITE, options=MissionOptions(
+    return {key: simulate_mission(paper, ENV, options=MissionOptions(
         separation=Separation(*key))) for key in TABLE1}
 
 
@@ -76,7 +78,7 @@ def test_separation_condition(paper, table1):
 
 
 def test_unreachable_trigger_is_an_explicit_failure(paper):
-    m = simulate_mission(paper, site=SITE, options=MissionOptions(
+    m = simulate_mission(paper, ENV, options=MissionOptions(
         separation=Separation("altitude", 200_000.0)))
     s = m.summary()
     assert "never reached" in s["failure_reason"] and s["sonde_landing"]["time_s"] is None
@@ -88,10 +90,10 @@ def test_steady_descent_rate_is_terminal_velocity(paper):
     rec = paper.recovery
     cs = rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2
     m = rec.system_mass_kg
-    opts = FlightOptions(earth="flat")
+    env = Environment(site=SITE, earth="flat")
     atm = Atmosphere.standard()
     for h in (40_000.0, 20_000.0, 5_000.0):
-        ctx = _context(paper, SITE, None, None, opts)
+        ctx = _context(paper, env)
         ctx.par[core.PAR_MASS], ctx.par[core.PAR_CDA] = m, cs
         y0 = np.array([0.0, 0.0, h - SITE.altitude_m, 0.0, 0.0, 0.0])
         ts, ys, *_ = core.integrate(
@@ -106,10 +108,10 @@ def test_steady_descent_rate_is_terminal_velocity(paper):
 def test_reduced_descent_lands_with_the_full_point_mass(paper):
     """The quasi-steady descent (wind + terminal rate) against the full point mass
     integrated all the way down (stiff near the ground: tens of thousands of steps)."""
-    from sounding_ros.io.winds import load_wind
-    wind = load_wind("profile_a", site=SITE)
-    fast = simulate_mission(paper, site=SITE, wind=wind).summary()
-    full = simulate_mission(paper, site=SITE, wind=wind,
+    from sounding_ros.io.winds import load_environment
+    env = load_environment("profile_a", SITE)
+    fast = simulate_mission(paper, env).summary()
+    full = simulate_mission(paper, env,
                             options=MissionOptions(transient_s=1e6)).summary()
     drift = math.hypot(full["sonde_landing"]["east_m"], full["sonde_landing"]["north_m"])
     miss = math.hypot(fast["sonde_landing"]["east_m"] - full["sonde_landing"]["east_m"],
@@ -122,8 +124,7 @@ def test_reduced_descent_lands_with_the_full_point_mass(paper):
 def test_deployment_conserves_mass_and_momentum(paper):
     """Eq 9 with no gravity and no drag: M_f + M_b is constant, and so is the momentum
     M_f v_f + M_b v_b while the cord is drawn out (the tension of eq 11 is internal)."""
-    opts = FlightOptions(earth="flat", gravity_mps2=0.0)
-    ctx = _context(paper, SITE, None, None, opts)
+    ctx = _context(paper, Environment(site=SITE, earth=Earth.flat(0.0)))
     par = ctx.par
     mf0, mb0, rho_l, length = 0.8, 0.35, 0.02, 8.0
     par[core.PAR_DEP_MF], par[core.PAR_DEP_MB] = mf0, mb0
@@ -149,8 +150,8 @@ def test_deployment_conserves_mass_and_momentum(paper):
 
 def test_results_converge_as_the_step_is_refined(paper):
     sep = Separation("dynamic_pressure", 10.0)
-    a = simulate_mission(paper, site=SITE, options=MissionOptions(separation=sep)).summary()
-    b = simulate_mission(paper, site=SITE, options=MissionOptions(
+    a = simulate_mission(paper, ENV, options=MissionOptions(separation=sep)).summary()
+    b = simulate_mission(paper, ENV, options=MissionOptions(
         separation=sep, close_approach_step_s=0.002, descent_rtol=1e-8,
         flight=FlightOptions(rtol=1e-8, atol_position_m=1e-4, atol_velocity_mps=1e-6,
                              atol_quaternion=1e-8, atol_rate_radps=1e-7))).summary()
@@ -177,26 +178,31 @@ def test_reefing_stages_lengthen_inflation(paper):
     r = dataclasses.replace(paper, recovery=dataclasses.replace(paper.recovery,
                                                                 parachute=para),)
     sep = Separation("dynamic_pressure", 10.0)
-    plain = simulate_mission(paper, site=SITE, options=MissionOptions(separation=sep))
-    reefed = simulate_mission(r, site=SITE, options=MissionOptions(separation=sep))
+    plain = simulate_mission(paper, ENV, options=MissionOptions(separation=sep))
+    reefed = simulate_mission(r, ENV, options=MissionOptions(separation=sep))
     assert reefed.inflation["stages"] == 2
     assert reefed.inflation["duration_s"] > 1.0 > plain.inflation["duration_s"]
     assert reefed.inflation["opening_load_n"] < plain.inflation["opening_load_n"]
 
 
-def test_two_body_descent_agrees_with_the_point_mass(paper):
-    """The 9-DoF descent (eqs 16-22) and the reduced point mass land together: the swing
-    does not change where the sonde drifts; the summary says which model was used."""
-    from sounding_ros.io.winds import load_wind
-    wind = load_wind("profile_a", site=SITE)
-    pm = simulate_mission(paper, site=SITE, wind=wind).summary()
-    tb = simulate_mission(paper, site=SITE, wind=wind,
+@pytest.mark.parametrize("earth", ["wgs84", "flat"])
+@pytest.mark.parametrize("wind", ["profile_a", "profile_b", "profile_c", "shear"])
+def test_two_body_descent_agrees_with_the_point_mass(paper, wind, earth):
+    """The 9-DoF descent (eqs 16-22) and the reduced point mass, flown in one
+    environment (one Earth: both take the mission's Earth from the same kernel helpers),
+    land together on every built-in wind: the swing does not change where the sonde
+    drifts (within 0.5 % of the drift); the summary says which model was used."""
+    from sounding_ros.io.winds import load_environment
+    env = load_environment(wind, SITE, earth=earth)
+    pm = simulate_mission(paper, env).summary()
+    tb = simulate_mission(paper, env,
                           options=MissionOptions(descent_model="two_body")).summary()
     assert pm["descent_model"] == "point_mass" and tb["descent_model"] == "two_body"
+    assert pm["earth_model"] == tb["earth_model"] == earth
     drift = math.hypot(pm["sonde_landing"]["east_m"], pm["sonde_landing"]["north_m"])
     miss = math.hypot(pm["sonde_landing"]["east_m"] - tb["sonde_landing"]["east_m"],
                       pm["sonde_landing"]["north_m"] - tb["sonde_landing"]["north_m"])
-    assert drift > 50_000.0 and miss < 0.005 * drift
+    assert drift > 20_000.0 and miss < 0.005 * drift, (miss, drift)
     assert tb["sonde_landing"]["time_s"] == pytest.approx(pm["sonde_landing"]["time_s"],
                                                           rel=0.01)
     assert 0.0 < tb["two_body_descent"]["max_sonde_swing_deg"] < 30.0

@@ -32,6 +32,7 @@ from sounding_ros.planning.compensation import (
 )
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.io.winds import load_wind
 
@@ -91,17 +92,17 @@ def run(tmp_path_factory):
     try:
         rocket = load_rocket("paper")
         site = LaunchSite.default()
-        wind = load_wind("profile_a", site=site)
+        env = Environment(site=site, wind=load_wind("profile_a"))
         settings = CompensationSettings()
-        comp = compensate(rocket, wind, settings, site=site)
-        curve = weighting_curve(rocket, site, settings)
-        direct = simulate_mission(rocket, site=site, wind=wind,
+        comp = compensate(rocket, env, settings)
+        curve = weighting_curve(rocket, env, settings)
+        direct = simulate_mission(rocket, env,
                                   elevation_deg=comp.elevation_deg,
                                   azimuth_deg=comp.azimuth_deg).summary()
         disp = _fake_dispersion(direct)
         d = tmp_path_factory.mktemp("run") / "profile_a"
         t0 = time.perf_counter()
-        out = report.write_run(d, rocket=rocket, wind=wind, site=site,
+        out = report.write_run(d, rocket=rocket, env=env,
                                elevation_deg=comp.elevation_deg,
                                azimuth_deg=comp.azimuth_deg,
                                nominal_elevation_deg=comp.nominal_elevation_deg,

@@ -22,7 +22,8 @@ from sounding_ros.io.bags import (
     wind_typestore,
     write_wind_bag,
 )
-from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.site import Station
+from sounding_ros.env.sounding import Sounding
 from sounding_ros.env.wind import WindError, WindProfile
 
 DATA = Path("/work/shared/data/soundings")
@@ -31,7 +32,7 @@ BOI = DATA / "wyoming_72681_BOI_2010-12-09_12Z.txt"
 BOI_CSV = DATA / "wyoming-csv_72681_BOI_2010-12-09_12Z.csv"
 OAX = DATA / "spc_OAX_2014-06-16_19Z.txt"
 BRW = DATA / "igra2_USM00070026_Utqiagvik_2010-06-01_12Z.txt"
-OAX_SITE = LaunchSite(latitude_deg=41.32, longitude_deg=-96.37, altitude_m=350.0, name="OAX")
+OAX_STATION = Station(latitude_deg=41.32, longitude_deg=-96.37, elevation_m=350.0, name="OAX")
 
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared soundings not present")
 
@@ -49,9 +50,9 @@ def enu(speed: float, direction_from_deg: float) -> tuple[float, float]:
     return -speed * math.sin(rad), -speed * math.cos(rad)
 
 
-def layer_at(profile: WindProfile, pressure_hpa: float, z_gpm: float) -> int:
-    hits = np.flatnonzero((np.abs(profile.pressure_pa - pressure_hpa * 100) < 1e-6)
-                          & (np.abs(profile.altitude_m - geo(z_gpm)) < 1e-6))
+def layer_at(sounding: Sounding, pressure_hpa: float, z_gpm: float) -> int:
+    hits = np.flatnonzero((np.abs(sounding.pressure_pa - pressure_hpa * 100) < 1e-6)
+                          & (np.abs(sounding.wind.altitude_m - geo(z_gpm)) < 1e-6))
     assert hits.size == 1, (pressure_hpa, z_gpm)
     return int(hits[0])
 
@@ -79,9 +80,10 @@ REAL = [
 @pytest.mark.parametrize("path,fmt,rows,layers,dropped,station,stamp,bottom,top", REAL,
                          ids=[r[1] + "-" + r[0].name[:30] for r in REAL])
 def test_real_soundings_load(path, fmt, rows, layers, dropped, station, stamp, bottom, top):
-    res = read_sounding(path, site=OAX_SITE if fmt == "spc" else None)
+    res = read_sounding(path, station=OAX_STATION if fmt == "spc" else None)
     print(res.report())
-    p = res.profile
+    p, snd = res.profile, res.sounding
+    assert res.station is not None
     assert res.fmt == fmt == detect_format(path.read_text())
     assert res.rows == rows and p.n_layers == layers
     assert res.rows == p.n_layers + len(res.dropped)
@@ -97,11 +99,11 @@ def test_real_soundings_load(path, fmt, rows, layers, dropped, station, stamp, b
              "spc": "SPC tabular", "igra2": "IGRA 2"}
     assert p.provenance.startswith(f"{path.name} ({names[fmt]}), station ")
     # where T and p are known, the density is p / (R T); T in a plausible range
-    known = np.isfinite(p.temperature_k) & np.isfinite(p.pressure_pa)
-    assert np.allclose(p.density_kgpm3[known],
-                       p.pressure_pa[known] / (287.05 * p.temperature_k[known]))
-    assert np.all(np.isnan(p.density_kgpm3[~known]))
-    t = p.temperature_k[np.isfinite(p.temperature_k)]
+    known = np.isfinite(snd.temperature_k) & np.isfinite(snd.pressure_pa)
+    assert np.allclose(snd.density_kgpm3[known],
+                       snd.pressure_pa[known] / (287.05 * snd.temperature_k[known]))
+    assert np.all(np.isnan(snd.density_kgpm3[~known]))
+    t = snd.temperature_k[np.isfinite(snd.temperature_k)]
     assert t.size and np.all((t > 180) & (t < 320))
     if dropped is not None:
         assert {d.index: d.reason for d in res.dropped} == dropped
@@ -117,39 +119,47 @@ def test_oun_dropped_rows_and_site():
     assert "station elevation" in below.detail
     # 44.0 hPa at 21 336 m, then 44.0 hPa at 21 330 m: the second (the dip) goes
     assert dip.line == 80 and dip.altitude_m == pytest.approx(geo(21330))
-    kept = layer_at(res.profile, 44.0, 21336)
+    kept = layer_at(res.sounding, 44.0, 21336)
     assert (res.profile.east_mps[kept], res.profile.north_mps[kept]) == pytest.approx(
         enu(4 * KNOT_MPS, 175))
-    assert res.profile.site == LaunchSite(35.18, -97.44, 345.0, "72357 OUN Norman")
+    st = res.station
+    assert (st.latitude_deg, st.longitude_deg, st.elevation_m) == (35.18, -97.44, 345.0)
+    # the WMO number is in the name already, so the station's own id is left empty
+    assert (st.station_id, st.name) == ("72357", "OUN Norman")
+    assert res.profile.station_id == "72357"
 
 
 @needs_data
 def test_oun_500hpa_by_hand():
     # "  500.0   5630  -14.1  -29.1     27   0.69    280     40  315.8 ..."
-    p = read_sounding(OUN).profile
-    i = layer_at(p, 500.0, 5630)
+    snd = read_sounding(OUN).sounding
+    p = snd.wind
+    i = layer_at(snd, 500.0, 5630)
     assert p.altitude_m[i] == pytest.approx(5634.99, abs=0.01)   # geometric from 5630 gpm
     speed = 40 * 0.514444                                        # knots -> m/s
     assert p.east_mps[i] == pytest.approx(20.265, abs=1e-3)      # from 280 deg: towards E
     assert p.north_mps[i] == pytest.approx(-3.573, abs=1e-3)     # ... and slightly S
     assert math.hypot(p.east_mps[i], p.north_mps[i]) == pytest.approx(speed, rel=1e-5)
-    assert p.temperature_k[i] == pytest.approx(259.05)
-    assert p.pressure_pa[i] == 50000.0
-    assert p.density_kgpm3[i] == pytest.approx(50000 / (287.05 * 259.05))
+    assert snd.temperature_k[i] == pytest.approx(259.05)
+    assert snd.pressure_pa[i] == 50000.0
+    assert snd.density_kgpm3[i] == pytest.approx(50000 / (287.05 * 259.05))
 
 
 @needs_data
-def test_spc_850hpa_by_hand_and_site_required():
+def test_spc_850hpa_by_hand_and_station_optional():
     # " 850.00,   1460.00,     21.00,     14.00,    180.00,     50.00" (knots)
-    with pytest.raises(WindError, match="no station position"):
-        read_sounding(OAX)
-    res = read_sounding(OAX, site=OAX_SITE)
-    p = res.profile
-    i = layer_at(p, 850.0, 1460)
+    bare = read_sounding(OAX)          # no position in the file: no station, not an error
+    assert bare.station is None and bare.sounding.station is None
+    res = read_sounding(OAX, station=OAX_STATION)
+    assert np.array_equal(bare.profile.altitude_m, res.profile.altitude_m)
+    assert [(d.index, d.reason) for d in bare.dropped] == [
+        (d.index, d.reason) for d in res.dropped]
+    p, snd = res.profile, res.sounding
+    i = layer_at(snd, 850.0, 1460)
     assert p.east_mps[i] == pytest.approx(0.0, abs=1e-9)    # a southerly blows north
     assert p.north_mps[i] == pytest.approx(50 * KNOT_MPS)
-    assert p.temperature_k[i] == pytest.approx(294.15)
-    assert p.site == OAX_SITE
+    assert snd.temperature_k[i] == pytest.approx(294.15)
+    assert res.station == OAX_STATION
     first = res.dropped[0]
     assert (first.index, first.reason) == (0, "below_ground")   # 1000 hPa at 34 m
     assert "first valid level" in first.detail
@@ -159,31 +169,38 @@ def test_spc_850hpa_by_hand_and_site_required():
 @needs_data
 def test_igra2_units_merge_and_by_hand():
     res = read_sounding(BRW)
-    p = res.profile
+    p, snd = res.profile, res.sounding
     # surface "21     0 100840B   12   -17B 1000     0    20    72": Pa, 0.1 C, 0.1 m/s
     assert p.altitude_m[0] == pytest.approx(geo(12))
-    assert p.pressure_pa[0] == 100840.0 and p.temperature_k[0] == pytest.approx(271.45)
+    assert snd.pressure_pa[0] == 100840.0 and snd.temperature_k[0] == pytest.approx(271.45)
     assert (p.east_mps[0], p.north_mps[0]) == pytest.approx(enu(7.2, 20))
     # the wind-only height levels (listed after the pressure levels) are merged in by height
     i = int(np.argmin(np.abs(p.altitude_m - geo(336))))
     assert p.altitude_m[i] == pytest.approx(geo(336))
     assert p.altitude_m[i - 1] == pytest.approx(geo(79))     # 1000 hPa, 79 gpm
     assert (p.east_mps[i], p.north_mps[i]) == pytest.approx(enu(9.3, 20))
-    assert math.isnan(p.temperature_k[i]) and math.isnan(p.pressure_pa[i])
-    assert p.site == LaunchSite(71.2889, -156.7833, round(geo(12), 3), "USM00070026")
+    assert math.isnan(snd.temperature_k[i]) and math.isnan(snd.pressure_pa[i])
+    st = res.station
+    assert (st.latitude_deg, st.longitude_deg, st.elevation_m) == (
+        71.2889, -156.7833, round(geo(12), 3))
+    assert (st.station_id, st.name) == ("USM00070026", "")
+    assert p.station_id == "USM00070026"
     assert "released 2010-06-01T11:00Z" in p.provenance
 
 
 @needs_data
 def test_boi_text_list_and_csv_agree():
     """The same sounding in knots (TEXT:LIST) and m/s (CSV): units and directions agree."""
-    txt, csv_ = read_sounding(BOI).profile, read_sounding(BOI_CSV).profile
-    assert txt.site.latitude_deg == csv_.site.latitude_deg == 43.56
-    assert txt.site.longitude_deg == csv_.site.longitude_deg == -116.21
-    assert txt.site.altitude_m == pytest.approx(csv_.site.altitude_m, abs=0.5)
+    res_t, res_c = read_sounding(BOI), read_sounding(BOI_CSV)
+    txt, csv_ = res_t.profile, res_c.profile
+    st_t, st_c = res_t.station, res_c.station
+    assert st_t.latitude_deg == st_c.latitude_deg == 43.56
+    assert st_t.longitude_deg == st_c.longitude_deg == -116.21
+    assert st_t.elevation_m == pytest.approx(st_c.elevation_m, abs=0.5)
     matched = 0
     for i in range(txt.n_layers):
-        same_p = np.flatnonzero(np.abs(csv_.pressure_pa - txt.pressure_pa[i]) < 1e-6)
+        same_p = np.flatnonzero(np.abs(res_c.sounding.pressure_pa
+                                       - res_t.sounding.pressure_pa[i]) < 1e-6)
         if not same_p.size:
             continue
         j = same_p[np.argmin(np.abs(csv_.altitude_m[same_p] - txt.altitude_m[i]))]
@@ -194,7 +211,8 @@ def test_boi_text_list_and_csv_agree():
         diff = math.hypot(txt.east_mps[i] - csv_.east_mps[j], txt.north_mps[i]
                           - csv_.north_mps[j])
         assert diff <= 0.28 + speed_c * math.radians(5.0)     # and within 5 deg
-        assert txt.temperature_k[i] == pytest.approx(csv_.temperature_k[j], abs=0.15)
+        assert res_t.sounding.temperature_k[i] == pytest.approx(
+            res_c.sounding.temperature_k[j], abs=0.15)
         matched += 1
     assert matched >= 125
     # the interpolated profiles agree as well
@@ -253,18 +271,20 @@ def test_synthetic_wyoming_quirks(tmp_path):
     assert "below row 4" in res.dropped[2].detail
     for d in res.dropped:
         print(d)
-    p = res.profile
+    p, snd = res.profile, res.sounding
     assert p.n_layers == 5
     assert p.altitude_m == pytest.approx([geo(z) for z in (300, 760, 1000, 1450, 5600)])
     assert (p.east_mps[0], p.north_mps[0]) == pytest.approx((-10 * KNOT_MPS, 0.0), abs=1e-12)
     assert (p.east_mps[1], p.north_mps[1]) == pytest.approx((0.0, 20 * KNOT_MPS), abs=1e-12)
     assert (p.east_mps[2], p.north_mps[2]) == pytest.approx((30 * KNOT_MPS, 0.0), abs=1e-12)
     assert (p.east_mps[3], p.north_mps[3]) == (0.0, 0.0)                  # calm
-    assert math.isnan(p.temperature_k[1]) and math.isnan(p.density_kgpm3[1])
-    assert p.pressure_pa[1] == 92500.0
-    assert p.temperature_k[2] == pytest.approx(287.15)
+    assert math.isnan(snd.temperature_k[1]) and math.isnan(snd.density_kgpm3[1])
+    assert snd.pressure_pa[1] == 92500.0
+    assert snd.temperature_k[2] == pytest.approx(287.15)
     assert p.stamp == utc(2020, 7, 1) and p.station_id == "99999"
-    assert p.site == LaunchSite(10.0, -20.0, 300.0, "99999 TST Test")
+    st = res.station
+    assert (st.latitude_deg, st.longitude_deg, st.elevation_m) == (10.0, -20.0, 300.0)
+    assert (st.station_id, st.name) == ("99999", "TST Test")
 
 
 def test_synthetic_m_per_s_and_ground_override(tmp_path):
@@ -276,9 +296,10 @@ def test_synthetic_m_per_s_and_ground_override(tmp_path):
         (0, "below_ground"), (1, "below_ground"), (2, "below_ground"), (3, "below_ground")]
     assert p.altitude_m[0] == pytest.approx(geo(1000))
     assert (p.east_mps[0], p.north_mps[0]) == pytest.approx((30.0, 0.0), abs=1e-12)
-    assert p.site.altitude_m == 800.0
-    site = LaunchSite(1.0, 2.0, 3.0, "pad")
-    assert read_sounding(f, site=site).profile.site == site
+    assert res.station.elevation_m == 800.0
+    assert (res.station.latitude_deg, res.station.longitude_deg) == (10.0, -20.0)
+    station = Station(1.0, 2.0, 3.0, name="pad")
+    assert read_sounding(f, station=station).station == station
 
 
 def test_synthetic_spc_csv_igra2(tmp_path):
@@ -291,14 +312,15 @@ def test_synthetic_spc_csv_igra2(tmp_path):
                    " 975.00,  200.00,  19.00,  10.00,  360.00,  12.00\n"
                    " 970.00,  197.00,  19.00,  10.00,  280.00,  12.00\n"
                    " 960.00,  300.00, -9999.00, -9999.00,  90.00,  20.00\n%END%\n")
-    res = read_sounding(spc, site=OAX_SITE)
+    res = read_sounding(spc, station=OAX_STATION)
     assert res.fmt == "spc"
     assert [(d.index, d.reason) for d in res.dropped] == [
         (0, "below_ground"), (2, "missing_wind"), (4, "non_increasing")]
     assert res.profile.east_mps == pytest.approx([10 * KNOT_MPS, 0.0, -20 * KNOT_MPS],
                                                  abs=1e-12)
     assert res.profile.north_mps == pytest.approx([0.0, -12 * KNOT_MPS, 0.0], abs=1e-12)
-    assert math.isnan(res.profile.temperature_k[2])
+    assert math.isnan(res.sounding.temperature_k[2])
+    assert res.station == OAX_STATION
     assert res.profile.stamp == utc(2020, 7, 1, 12) and res.profile.station_id == "XYZ"
 
     csv_ = tmp_path / "x.csv"
@@ -314,7 +336,10 @@ def test_synthetic_spc_csv_igra2(tmp_path):
         (2, "missing_wind"), (3, "non_increasing")]
     assert res.profile.east_mps == pytest.approx([10 * KNOT_MPS, 12 * KNOT_MPS])
     assert res.profile.stamp == utc(2020, 7, 1, 11, 2)
-    assert res.profile.site == LaunchSite(50.0, 5.0, round(geo(100), 3), "50.00N 5.00E")
+    st = res.station
+    assert (st.latitude_deg, st.longitude_deg, st.elevation_m) == (
+        50.0, 5.0, round(geo(100), 3))
+    assert (st.station_id, st.name) == ("", "50.00N 5.00E") and res.profile.station_id == ""
 
     igra = tmp_path / "x.txt"
     igra.write_text(
@@ -334,7 +359,7 @@ def test_synthetic_spc_csv_igra2(tmp_path):
     assert p.east_mps == pytest.approx([10.0, -2.0, 0.0], abs=1e-12)
     assert p.north_mps == pytest.approx([0.0, 0.0, 5.0], abs=1e-12)
     assert p.stamp == utc(2020, 6, 30, 23, 30)     # 00Z sounding released the day before
-    assert p.site.latitude_deg == 50.0 and p.site.longitude_deg == 5.0
+    assert res.station.latitude_deg == 50.0 and res.station.longitude_deg == 5.0
 
 
 def test_format_errors(tmp_path):
@@ -364,56 +389,70 @@ def test_geopotential_conversion():
 
 # -- bags ----------------------------------------------------------------------------
 
-def _profiles() -> list[WindProfile]:
-    a = WindProfile(altitude_m=[345.0, 1500.0, 12000.0], east_mps=[1.5, -3.25, 40.0],
-                    north_mps=[0.0, 2.0, -7.5], up_mps=[math.nan, 0.25, math.nan],
-                    temperature_k=[288.0, math.nan, 216.65],
-                    pressure_pa=[97000.0, 85000.0, math.nan],
-                    density_kgpm3=[1.17, math.nan, math.nan],
-                    site=LaunchSite(35.18, -97.44, 345.0, "OUN"), stamp=1545480000.0,
-                    source="radiosonde", provenance="test sounding A", station_id="72357")
-    b = WindProfile(altitude_m=[10.0, 20000.0], east_mps=[0.0, 5.0], north_mps=[0.0, 5.0],
-                    site=LaunchSite(-10.5, 120.25, 10.0, ""), stamp=1545483600.25,
-                    source="synthetic", provenance="B: ünïcode ok")
+def _profiles() -> list[Sounding]:
+    # the stations as read_sounding gives them: an id that the name carries is not repeated
+    a = Sounding(
+        wind=WindProfile(altitude_m=[345.0, 1500.0, 12000.0], east_mps=[1.5, -3.25, 40.0],
+                         north_mps=[0.0, 2.0, -7.5], up_mps=[math.nan, 0.25, math.nan],
+                         stamp=1545480000.0, source="radiosonde",
+                         provenance="test sounding A", station_id="72357"),
+        temperature_k=[288.0, math.nan, 216.65], pressure_pa=[97000.0, 85000.0, math.nan],
+        density_kgpm3=[1.17, math.nan, math.nan],
+        station=Station(35.18, -97.44, 345.0, station_id="72357", name="OUN"))
+    b = Sounding(
+        wind=WindProfile(altitude_m=[10.0, 20000.0], east_mps=[0.0, 5.0],
+                         north_mps=[0.0, 5.0], stamp=1545483600.25, source="synthetic",
+                         provenance="B: ünïcode ok"),
+        station=Station(-10.5, 120.25, 10.0))
     return [a, b]
 
 
-def _same(got: WindProfile, want: WindProfile) -> None:
-    for name in ("altitude_m", "east_mps", "north_mps", "up_mps", "temperature_k",
-                 "pressure_pa", "density_kgpm3"):
+def _same(got: Sounding, want: Sounding) -> None:
+    assert isinstance(got, Sounding)
+    for name in ("altitude_m", "east_mps", "north_mps", "up_mps"):
+        assert np.array_equal(getattr(got.wind, name), getattr(want.wind, name),
+                              equal_nan=True), name
+    for name in ("temperature_k", "pressure_pa", "density_kgpm3"):
         assert np.array_equal(getattr(got, name), getattr(want, name), equal_nan=True), name
-    assert got.stamp == pytest.approx(want.stamp, abs=1e-6)
-    assert (got.site, got.source, got.provenance, got.station_id) == (
-        want.site, want.source, want.provenance, want.station_id)
+    assert got.wind.stamp == pytest.approx(want.wind.stamp, abs=1e-6)
+    assert (got.wind.source, got.wind.provenance, got.wind.station_id) == (
+        want.wind.source, want.wind.provenance, want.wind.station_id)
+    assert got.station == want.station
 
 
 @pytest.mark.parametrize("storage,name", [("mcap", "bag_mcap"), ("sqlite3", "bag_sqlite"),
                                           ("ros1", "wind.bag")])
 def test_bag_round_trip(tmp_path, storage, name):
-    profiles = _profiles()
-    path = write_wind_bag(tmp_path / name, profiles, storage=storage)
+    # a bare wind profile is written as a sounding without T/p/rho and without a station
+    bare = WindProfile(altitude_m=[0.0, 3000.0], east_mps=[2.0, -1.0], north_mps=[0.5, 4.0],
+                       stamp=1545487200.0, source="synthetic", provenance="C: wind only",
+                       station_id="C1")
+    items = _profiles() + [bare]
+    path = write_wind_bag(tmp_path / name, items, storage=storage)
     got = read_wind_bag(path)
-    assert [t for t, _ in got] == [1545480000_000000000, 1545483600_250000000]
-    for (_, g), want in zip(got, profiles):
+    assert [t for t, _ in got] == [1545480000_000000000, 1545483600_250000000,
+                                   1545487200_000000000]
+    for (_, g), want in zip(got, _profiles() + [Sounding.of_wind(bare)]):
         _same(g, want)
+    assert got[2][1].station is None and not got[2][1].has_thermodynamics
     with pytest.raises(WindError, match="no sounding_ros_interfaces/msg/WindProfile topic"):
         read_wind_bag(path, topic="/other")
     with pytest.raises(WindError, match="exists already"):
-        write_wind_bag(path, profiles, storage=storage)
+        write_wind_bag(path, items, storage=storage)
 
 
 @needs_data
 def test_bag_round_trip_of_a_sounding(tmp_path):
-    prof = read_sounding(BRW).profile
-    path = write_wind_bag(tmp_path / "b", [prof], storage="mcap", topic="/w",
+    snd = read_sounding(BRW).sounding
+    path = write_wind_bag(tmp_path / "b", [snd], storage="mcap", topic="/w",
                           log_times_ns=[123])
     [(t, got)] = read_wind_bag(path, topic="/w")
     assert t == 123
-    _same(got, prof)
+    _same(got, snd)
     # the .mcap inside the rosbag2 folder also reads as a plain MCAP file
     [(t2, got2)] = read_wind_bag(next(path.glob("*.mcap")), topic=None)
     assert t2 == 123
-    _same(got2, prof)
+    _same(got2, snd)
 
 
 def _msg_dict(profile_frame="enu", temperature=0.0, source=2):
@@ -456,10 +495,12 @@ def test_plain_mcap_from_mcap_ros2(tmp_path):
     p0, p1 = got[0][1], got[1][1]
     # 0 temperature / pressure / density mean "unknown"
     assert np.all(np.isnan(p0.temperature_k)) and np.all(np.isnan(p0.pressure_pa))
-    assert np.all(np.isnan(p0.density_kgpm3)) and np.all(np.isnan(p0.up_mps))
+    assert np.all(np.isnan(p0.density_kgpm3)) and np.all(np.isnan(p0.wind.up_mps))
     assert np.all(p1.temperature_k == 250.0)
-    assert p0.stamp == 1700000000.5 and p0.source == "radiosonde"
-    assert p0.site == LaunchSite(1.0, 2.0, 30.0, "pad") and p0.station_id == "S1"
+    assert p0.wind.stamp == 1700000000.5 and p0.wind.source == "radiosonde"
+    st = p0.station
+    assert (st.latitude_deg, st.longitude_deg, st.elevation_m) == (1.0, 2.0, 30.0)
+    assert (st.station_id, st.name) == ("S1", "pad") and p0.wind.station_id == "S1"
 
 
 def test_bad_message_in_rosbag2_names_its_index(tmp_path):

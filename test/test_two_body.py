@@ -360,7 +360,9 @@ def test_landing_point_converges_with_the_step():
                               swing_azimuth_deg=30.0)
             for h in (0.02, 0.01)]
     assert all(r.landed for r in runs)
-    assert runs[0].state[-1, 2] == 0.0
+    # the ground crossing is located on the step's interpolant (bisection, 2^-60 of a step)
+    assert abs(runs[0].state[-1, 2]) < 1e-9 and runs[0].altitude_m[-1] == pytest.approx(
+        site, abs=1e-9)
     moved = np.linalg.norm(runs[0].landing_point_enu_m - runs[1].landing_point_enu_m)
     assert moved < 1e-3
     assert abs(runs[0].landing_time_s - runs[1].landing_time_s) < 1e-3

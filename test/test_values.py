@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.fingerprint import fingerprint
 from sounding_ros.planning.compensation import CompensationSettings, curve_key
@@ -19,11 +20,12 @@ from sounding_ros.sim.ascent import FlightOptions, simulate
 from sounding_ros.vehicle.rocket import ROCKETS_DIR, load_rocket
 
 SITE = LaunchSite(40.0, 100.0, 1000.0)
+ENV = Environment(site=SITE)
 APOGEE = FlightOptions(stop="apogee", q_crossings_pa=())
 
 
 def _apogee(rocket) -> float:
-    return simulate(rocket, site=SITE, elevation_deg=85.0, options=APOGEE) \
+    return simulate(rocket, ENV, elevation_deg=85.0, options=APOGEE) \
         .event("apogee").altitude_m
 
 
@@ -109,6 +111,6 @@ def test_weighting_cache_key_sees_in_memory_changes():
         mass_burnout_kg=paper.mass.mass_burnout_kg + 1.0))
     draggier = dataclasses.replace(paper, aero=dataclasses.replace(paper.aero,
                                                                    axial_scale=1.05))
-    keys = {curve_key(r, SITE, s) for r in (paper, heavier, draggier)}
+    keys = {curve_key(r, ENV, s) for r in (paper, heavier, draggier)}
     assert len(keys) == 3
-    assert curve_key(load_rocket("paper"), SITE, s) == curve_key(paper, SITE, s)
+    assert curve_key(load_rocket("paper"), ENV, s) == curve_key(paper, ENV, s)

@@ -19,6 +19,8 @@ import csv
 import json
 import math
 import sys
+
+from sounding_ros.app.options import add_environment_options, environment
 from pathlib import Path
 
 __all__ = ["main", "format_summary"]
@@ -77,12 +79,6 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-def _site(args):
-    from sounding_ros.env.site import LaunchSite
-    site = LaunchSite.load(args.site) if args.site else LaunchSite.default()
-    return site
-
-
 def _separation(args, rocket):
     """The --separation* options as a recovery.Separation (None: the rocket's own)."""
     from dataclasses import replace
@@ -104,17 +100,13 @@ def cmd_simulate(args) -> int:
     from sounding_ros.sim.ascent import FlightOptions, simulate
     from sounding_ros.sim.mission import MissionOptions, simulate_mission
     from sounding_ros.vehicle.rocket import load_rocket
-    from sounding_ros.io.winds import load_wind
 
     rocket = load_rocket(args.rocket)
-    site = _site(args)
-    wind = load_wind(args.wind, site=site)
-    opts = FlightOptions(earth=args.earth, stop=args.stop,
-                         q_crossings_pa=tuple(args.q_pa), rtol=args.rtol)
+    env = environment(args)
+    opts = FlightOptions(stop=args.stop, q_crossings_pa=tuple(args.q_pa), rtol=args.rtol)
     mission = None
     if rocket.recovery is not None and args.stop == "impact":
-        mission = simulate_mission(rocket, site=site, wind=wind,
-                                   elevation_deg=args.elevation_deg,
+        mission = simulate_mission(rocket, env, elevation_deg=args.elevation_deg,
                                    azimuth_deg=args.azimuth_deg,
                                    options=MissionOptions(flight=opts,
                                                           separation=_separation(args, rocket),
@@ -122,10 +114,10 @@ def cmd_simulate(args) -> int:
         res = mission.ascent
         summary = mission.summary()
     else:
-        res = simulate(rocket, site=site, wind=wind, elevation_deg=args.elevation_deg,
+        res = simulate(rocket, env, elevation_deg=args.elevation_deg,
                        azimuth_deg=args.azimuth_deg, options=opts)
         summary = res.summary()
-    summary["wind"] = wind.provenance
+    summary["wind"] = "calm" if env.wind is None else env.wind.provenance
     print(format_summary(summary))
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
@@ -172,17 +164,16 @@ def _write_mission_tracks(mission, json_path: Path) -> None:
 def cmd_compensate(args) -> int:
     from sounding_ros.planning.compensation import CompensationSettings, compensate
     from sounding_ros.vehicle.rocket import load_rocket
-    from sounding_ros.io.winds import load_wind
 
     rocket = load_rocket(args.rocket)
-    site = _site(args)
-    wind = load_wind(args.wind, site=site)
+    env = environment(args)
+    wind = env.wind
     settings = CompensationSettings(
         target_q_pa=args.target_q_pa, target_altitude_m=args.target_altitude_m,
         objective="separation_altitude" if args.objective == "separation" else "impact",
         impact_body=args.impact_body, nominal_elevation_deg=args.nominal_elevation_deg,
-        nominal_azimuth_deg=args.azimuth_deg, earth=args.earth)
-    res = compensate(rocket, wind, settings, site=site, use_cache=not args.no_cache,
+        nominal_azimuth_deg=args.azimuth_deg)
+    res = compensate(rocket, env, settings, use_cache=not args.no_cache,
                      pattern_search_only=args.pattern_search_only)
     print(f"wind {wind.provenance}: ballistic wind {res.ballistic_wind_range_mps:+.2f} m/s "
           f"downrange, {res.ballistic_wind_cross_mps:+.2f} m/s cross")
@@ -219,15 +210,11 @@ def build_parser() -> argparse.ArgumentParser:
     def common(sp, elevation: bool = True):
         sp.add_argument("--rocket", default="paper",
                         help="rocket YAML file or built-in name (default: paper)")
-        sp.add_argument("--wind", default="calm",
-                        help="wind file (.yaml, .csv) or built-in name (default: calm)")
-        sp.add_argument("--site", default=None,
-                        help="launch-site YAML (default: config/site.yaml)")
+        add_environment_options(sp)
         if elevation:   # compensate and mission find the elevation themselves
             sp.add_argument("--elevation-deg", type=float, default=85.0)
         sp.add_argument("--azimuth-deg", type=float, default=0.0,
                         help="launch azimuth, deg clockwise from north")
-        sp.add_argument("--earth", choices=("wgs84", "flat"), default="wgs84")
 
     s = sub.add_parser("simulate", help="fly one trajectory")
     common(s)

@@ -11,9 +11,9 @@ import sys
 import threading
 import time
 from pathlib import Path
+from sounding_ros.app.options import add_environment_options, environment
 from sounding_ros.config import ConfigError
 from sounding_ros.sim.mission import MissionOptions
-from sounding_ros.env.site import LaunchSite
 from sounding_ros.planning.dispersion import (BODIES, SAMPLE_FLIGHT, UNCERTAINTY_YAML,
     UncertaintyModel, run_dispersion)
 
@@ -25,12 +25,9 @@ def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
                               "mission (sonde and spent motor)")
     d.add_argument("--rocket", default="paper",
                    help="rocket YAML file or built-in name (default: paper)")
-    d.add_argument("--wind", default="calm",
-                   help="wind file (.yaml, .csv) or built-in name (default: calm)")
-    d.add_argument("--site", default=None, help="launch-site YAML (default: config/site.yaml)")
+    add_environment_options(d)
     d.add_argument("--elevation-deg", type=float, default=85.0)
     d.add_argument("--azimuth-deg", type=float, default=0.0)
-    d.add_argument("--earth", choices=("wgs84", "flat"), default="wgs84")
     d.add_argument("--rtol", type=float, default=SAMPLE_FLIGHT.rtol,
                    help="ascent rtol of the samples (default 1e-5)")
     d.add_argument("--uncertainty", default=None,
@@ -110,14 +107,11 @@ def cmd_dispersion(args) -> int:
     cancelled by Ctrl-C (the partial results are still written)."""
     from sounding_ros.report import exports
     from sounding_ros.vehicle.rocket import load_rocket
-    from sounding_ros.io.winds import load_wind
 
     rocket = load_rocket(args.rocket)
-    site = LaunchSite.load(args.site) if args.site else LaunchSite.default()
-    wind = load_wind(args.wind, site=site)
+    env = environment(args)
     model = UncertaintyModel.from_yaml(args.uncertainty or UNCERTAINTY_YAML)
-    options = MissionOptions(flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol,
-                                                        earth=args.earth),
+    options = MissionOptions(flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol),
                              close_approach_window_s=0.0, descent_model="point_mass")
     cancel = threading.Event()
     line = _ProgressLine(sys.stdout) if sys.stdout.isatty() else None
@@ -131,7 +125,7 @@ def cmd_dispersion(args) -> int:
                   "abort)", file=sys.stderr)
         old = signal.signal(signal.SIGINT, _on_sigint)
     try:
-        res = run_dispersion(rocket, wind, site=site, elevation_deg=args.elevation_deg,
+        res = run_dispersion(rocket, env, elevation_deg=args.elevation_deg,
                              azimuth_deg=args.azimuth_deg, model=model,
                              samples=args.samples, seed=args.seed, workers=args.workers,
                              scheduler=args.scheduler, progress=line, cancel=cancel,

@@ -92,7 +92,7 @@ def format_solution(sol, disp=None) -> str:
 def run_mission(args) -> int:
     from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution
 
-    from sounding_ros.ros.convert import wind_from_msg
+    from sounding_ros.ros.convert import environment_from_msg
     from sounding_ros.app.probe import GraphProbe
     from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
     from sounding_ros.env.site import LaunchSite
@@ -124,7 +124,8 @@ def run_mission(args) -> int:
         graph.start("trajectory_simulator", name="trajectory_simulator", params_files=pf,
                     params={"rocket": args.rocket, "earth": args.earth})
         graph.start("recovery_predictor", name="recovery_predictor", params_files=pf,
-                    params={"rocket": args.rocket, "samples": args.samples,
+                    params={"rocket": args.rocket, "earth": args.earth,
+                            "samples": args.samples,
                             "seed": args.seed})
         graph.start("wind_compensator", name="wind_compensator", params_files=pf,
                     params={"target_q_pa": args.target_q_pa,
@@ -132,6 +133,7 @@ def run_mission(args) -> int:
                             "nominal_azimuth_deg": args.azimuth_deg})
         graph.start("wind_profile_publisher", name="wind_profile_publisher", params_files=pf,
                     params={"wind": args.wind, "site_name": site.name,
+                            "sounding_heights": args.sounding_heights,
                             "site_latitude_deg": site.latitude_deg,
                             "site_longitude_deg": site.longitude_deg,
                             "site_altitude_m": site.altitude_m})
@@ -155,7 +157,8 @@ def run_mission(args) -> int:
                    "wind": sol.wind.provenance, "bag": str(out / "bag")}
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         rc = 0 if sol.success else 1
-        report = _write_report(out, args, sol, disp, wind_from_msg(sol.wind))
+        report = _write_report(out, args, sol, disp,
+                               environment_from_msg(sol.wind, earth=args.earth))
         if report:
             _say(f"report {report}")
     except (TimeoutError, RuntimeError) as exc:
@@ -184,7 +187,7 @@ def _msg_dict(msg) -> dict:
     return message_to_dict(msg)
 
 
-def _write_report(out: Path, args, sol, disp, wind):
+def _write_report(out: Path, args, sol, disp, env):
     """The HTML report of the run (figures of the compensated mission and dispersion)."""
     try:
         from sounding_ros.report.html import render_report, write_run
@@ -209,10 +212,10 @@ def _write_report(out: Path, args, sol, disp, wind):
     from sounding_ros.planning.compensation import CompensationSettings, weighting_curve
     rocket = load_rocket(args.rocket)
     # the weighting curve of Figure 4 (from this machine's cache when it has it)
-    curve = weighting_curve(rocket, wind.site, CompensationSettings(
+    curve = weighting_curve(rocket, env, CompensationSettings(
         target_q_pa=args.target_q_pa, target_altitude_m=args.target_altitude_m,
-        nominal_azimuth_deg=args.azimuth_deg, earth=args.earth))
-    run_dir = write_run(out, rocket=rocket, wind=wind, site=wind.site, weighting=curve,
+        nominal_azimuth_deg=args.azimuth_deg))
+    run_dir = write_run(out, rocket=rocket, env=env, weighting=curve,
                         elevation_deg=sol.elevation_deg, azimuth_deg=sol.azimuth_deg,
                         nominal_elevation_deg=sol.nominal_elevation_deg,
                         nominal_azimuth_deg=sol.nominal_azimuth_deg,

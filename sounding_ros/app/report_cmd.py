@@ -43,15 +43,14 @@ def main_demo(run_dir: str | Path, *, dispersion=None, title: str | None = None,
     )
     from sounding_ros.vehicle.rocket import load_rocket
     from sounding_ros.env.site import LaunchSite
-    from sounding_ros.io.winds import load_wind
+    from sounding_ros.io.winds import load_environment
 
     rocket = load_rocket("paper")
-    site = LaunchSite.default()
-    prof = load_wind(wind, site=site)
+    env = load_environment(wind, LaunchSite.default())
     settings = CompensationSettings()
-    comp = compensate(rocket, prof, settings, site=site, use_cache=use_cache)
-    curve = weighting_curve(rocket, site, settings, use_cache=use_cache)
-    write_run(run_dir, rocket=rocket, wind=prof, site=site,
+    comp = compensate(rocket, env, settings, use_cache=use_cache)
+    curve = weighting_curve(rocket, env, settings, use_cache=use_cache)
+    write_run(run_dir, rocket=rocket, env=env,
               elevation_deg=comp.elevation_deg, azimuth_deg=comp.azimuth_deg,
               nominal_elevation_deg=comp.nominal_elevation_deg,
               nominal_azimuth_deg=comp.nominal_azimuth_deg, compensation=comp,

@@ -42,6 +42,7 @@ pressure follows hydrostatically.
 from __future__ import annotations
 
 import hashlib
+import math
 from collections.abc import Sequence
 from typing import NamedTuple, Union
 
@@ -312,6 +313,10 @@ class Atmosphere:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"{type(self).__name__} is immutable")
 
+    def __reduce__(self):
+        """Pickled by its constructor's arguments (worker processes get a copy)."""
+        return (type(self), (self._knot_m, self._dt_k, self._dlnp, self._dlnrho))
+
     def __repr__(self) -> str:
         if not self._knot_m.size:
             return "Atmosphere.standard()"
@@ -412,6 +417,15 @@ class Atmosphere:
             column(f.log_pressure), column(f.log_density),
             column(_speed_of_sound_mps(f.temperature_k, f.molecular_weight_kgpmol)),
             column(_viscosity_pas(f.temperature_k)))
+
+    def fingerprint_content(self):
+        """What ``sounding_ros.fingerprint`` hashes: the model tag and the offsets."""
+        return (_MODEL_TAG, self._knot_m, self._dt_k, self._dlnp, self._dlnrho)
+
+    @property
+    def top_m(self) -> float:
+        """Where the offsets from the standard end (NaN for the standard itself)."""
+        return float(self._knot_m[-1]) if self._knot_m.size else math.nan
 
     def cache_key(self) -> str:
         """16 hex digits that change with the model or the profile's offsets."""

@@ -11,7 +11,8 @@ from typing import Sequence
 import numpy as np
 from sounding_ros.paths import msg_dir
 from sounding_ros.env.wind import SOURCES, WindError, WindProfile
-from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.site import Station
+from sounding_ros.env.sounding import Sounding
 
 
 #: The message type of a profile in a recording.
@@ -52,8 +53,10 @@ def _stamp_from(t) -> float:
     return sec + nsec * 1e-9
 
 
-def _profile_from_msg(msg) -> WindProfile:
-    """The field mapping of ``sounding_ros.ros.convert.wind_from_msg`` on a rosbags object."""
+def _profile_from_msg(msg) -> Sounding:
+    """The field mapping of ``sounding_ros.ros.convert.sounding_from_msg`` on a rosbags
+    object: the message's site is where the profile applies (its station); a NaN
+    latitude or longitude there means "not said"."""
     frame = msg.header.frame_id
     if frame not in ("", "enu"):
         raise WindError(f"header.frame_id {frame!r}: wind components must be given in the "
@@ -67,19 +70,41 @@ def _profile_from_msg(msg) -> WindProfile:
         if zero_unknown:  # a message's fields start at 0: 0 K, 0 Pa mean "not given"
             arr[arr == 0.0] = np.nan
         return arr
-    try:
-        site = LaunchSite(latitude_deg=float(msg.site.latitude_deg),
-                          longitude_deg=float(msg.site.longitude_deg),
-                          altitude_m=float(msg.site.altitude_m), name=msg.site.name)
-    except ValueError as exc:
-        raise WindError(str(exc)) from None
-    return WindProfile(
+    station = station_from_fields(msg.site.latitude_deg, msg.site.longitude_deg,
+                                  msg.site.altitude_m, msg.site.name, msg.station_id)
+    wind = WindProfile(
         altitude_m=col("altitude_m"), east_mps=col("wind_east_mps"),
         north_mps=col("wind_north_mps"), up_mps=col("wind_up_mps"),
-        temperature_k=col("temperature_k", True), pressure_pa=col("pressure_pa", True),
-        density_kgpm3=col("density_kgpm3", True), site=site,
         stamp=_stamp_from(msg.header.stamp), source=SOURCES[msg.source],
         provenance=msg.provenance, station_id=msg.station_id)
+    return Sounding(wind=wind, temperature_k=col("temperature_k", True),
+                    pressure_pa=col("pressure_pa", True),
+                    density_kgpm3=col("density_kgpm3", True), station=station)
+
+
+def station_from_fields(lat, lon, alt, name: str, station_id: str = "") -> Station | None:
+    """A message's ``site`` (and its ``station_id``) as a Station; None when its position
+    is NaN (not said). The inverse of :func:`station_fields` with the wind's id."""
+    lat, lon, alt = float(lat), float(lon), float(alt)
+    if math.isnan(lat) or math.isnan(lon):
+        return None
+    try:
+        return Station(latitude_deg=lat, longitude_deg=lon, elevation_m=alt,
+                       station_id=station_id, name=name)
+    except ValueError as exc:
+        raise WindError(f"site: {exc}") from None
+
+
+def station_fields(station: Station | None) -> tuple[float, float, float, str]:
+    """(lat, lon, altitude, name) for a message's ``site``; NaN for an unknown one."""
+    if station is None:
+        return math.nan, math.nan, math.nan, ""
+    return (float(station.latitude_deg), float(station.longitude_deg),
+            float(station.elevation_m), station.name)
+
+
+def as_sounding(item: Sounding | WindProfile) -> Sounding:
+    return item if isinstance(item, Sounding) else Sounding.of_wind(item)
 
 
 def _split_stamp(stamp: float) -> tuple[int, int]:
@@ -93,35 +118,35 @@ def _split_stamp(stamp: float) -> tuple[int, int]:
     return int(sec), nsec
 
 
-def _to_msg(profile: WindProfile, store, ros1: bool):
+def _to_msg(sounding: Sounding, store, ros1: bool):
     T = store.types
+    profile = sounding.wind
     sec, nsec = _split_stamp(profile.stamp)
     t = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
     if ros1:
         header = T["std_msgs/msg/Header"](seq=0, stamp=t, frame_id="enu")
     else:
         header = T["std_msgs/msg/Header"](stamp=t, frame_id="enu")
-    s = profile.site
-    site = T[f"{_PKG}/msg/LaunchSite"](name=s.name, latitude_deg=float(s.latitude_deg),
-                                       longitude_deg=float(s.longitude_deg),
-                                       altitude_m=float(s.altitude_m))
+    lat, lon, alt, name = station_fields(sounding.station)
+    site = T[f"{_PKG}/msg/LaunchSite"](name=name, latitude_deg=lat, longitude_deg=lon,
+                                       altitude_m=alt)
     Layer = T[f"{_PKG}/msg/WindLayer"]
     layers = [Layer(altitude_m=float(a), wind_east_mps=float(e), wind_north_mps=float(n),
                     wind_up_mps=float(u), temperature_k=float(tk), pressure_pa=float(p),
                     density_kgpm3=float(r))
               for a, e, n, u, tk, p, r in zip(profile.altitude_m, profile.east_mps,
                                               profile.north_mps, profile.up_mps,
-                                              profile.temperature_k, profile.pressure_pa,
-                                              profile.density_kgpm3)]
+                                              sounding.temperature_k, sounding.pressure_pa,
+                                              sounding.density_kgpm3)]
     return T[WIND_PROFILE_TYPE](header=header, site=site, source=SOURCES.index(profile.source),
                                 provenance=profile.provenance,
                                 station_id=profile.station_id, layers=layers)
 
 
-def write_wind_bag(path: str | Path, profiles: Sequence[WindProfile], *,
+def write_wind_bag(path: str | Path, profiles: Sequence[Sounding | WindProfile], *,
                    storage: str = "mcap", topic: str = "/wind/profile",
                    log_times_ns: Sequence[int] | None = None) -> Path:
-    """Record profiles as WindProfile messages, without ROS.
+    """Record soundings (or bare wind profiles) as WindProfile messages, without ROS.
 
     ``storage``: ``"mcap"`` or ``"sqlite3"`` (a rosbag2 folder, metadata version 8, created
     at ``path``), or ``"ros1"`` (a ROS 1 ``.bag`` file; the name must end in ``.bag``). The
@@ -130,15 +155,15 @@ def write_wind_bag(path: str | Path, profiles: Sequence[WindProfile], *,
     writing. ``path`` must not exist. Returns the path.
     """
     path = Path(path)
-    profiles = list(profiles)
+    profiles = [as_sounding(p) for p in profiles]
     if log_times_ns is not None and len(log_times_ns) != len(profiles):
         raise WindError(f"{len(log_times_ns)} log times for {len(profiles)} profiles")
     times = []
     for i, p in enumerate(profiles):
         if log_times_ns is not None:
             times.append(int(log_times_ns[i]))
-        elif math.isfinite(p.stamp) and p.stamp > 0:
-            sec, nsec = _split_stamp(p.stamp)
+        elif math.isfinite(p.wind.stamp) and p.wind.stamp > 0:
+            sec, nsec = _split_stamp(p.wind.stamp)
             times.append(sec * 1_000_000_000 + nsec)
         else:
             times.append(time.time_ns())
@@ -167,7 +192,7 @@ def write_wind_bag(path: str | Path, profiles: Sequence[WindProfile], *,
     return path
 
 
-def _convert(path: Path, items, topic: str) -> list[tuple[int, WindProfile]]:
+def _convert(path: Path, items, topic: str) -> list[tuple[int, Sounding]]:
     out = []
     for i, (t, decode) in enumerate(items):
         try:
@@ -182,7 +207,7 @@ def _convert(path: Path, items, topic: str) -> list[tuple[int, WindProfile]]:
     return out
 
 
-def _read_plain_mcap(path: Path, topic: str | None) -> list[tuple[int, WindProfile]]:
+def _read_plain_mcap(path: Path, topic: str | None) -> list[tuple[int, Sounding]]:
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -226,8 +251,8 @@ def _read_plain_mcap(path: Path, topic: str | None) -> list[tuple[int, WindProfi
 
 
 def read_wind_bag(path: str | Path, *, topic: str | None = "/wind/profile"
-                  ) -> list[tuple[int, WindProfile]]:
-    """Every WindProfile message on ``topic`` (None: on any topic) of a recording, with its
+                  ) -> list[tuple[int, Sounding]]:
+    """Every WindProfile message (as a Sounding) on ``topic`` (None: on any topic) of a recording, with its
     log time in ns, in log-time order.
 
     ``path``: a rosbag2 folder (MCAP or SQLite3 storage), a ROS 1 ``.bag`` file, or a plain

@@ -130,8 +130,9 @@ from typing import Iterable
 
 import numpy as np
 
+from sounding_ros.env.site import Station
+from sounding_ros.env.sounding import Sounding
 from sounding_ros.env.wind import MAX_HORIZONTAL_WIND_MPS, WindError, WindProfile
-from sounding_ros.env.site import LaunchSite
 
 __all__ = [
     "read_sounding", "SoundingResult", "DroppedLevel", "FORMATS", "detect_format",
@@ -184,10 +185,19 @@ class DroppedLevel:
 class SoundingResult:
     """A sounding read by :func:`read_sounding`."""
 
-    profile: WindProfile
+    sounding: Sounding
     dropped: list[DroppedLevel]
     fmt: str
     rows: int = 0       # data rows read; rows == profile.n_layers + len(dropped)
+
+    @property
+    def profile(self) -> WindProfile:
+        """The wind."""
+        return self.sounding.wind
+
+    @property
+    def station(self) -> Station | None:
+        return self.sounding.station
 
     def dropped_by_reason(self) -> dict[str, list[DroppedLevel]]:
         out: dict[str, list[DroppedLevel]] = {}
@@ -630,13 +640,24 @@ def _clean(parsed: _Parsed, ground_altitude_m: float | None
     return cols, dropped, ground, why
 
 
-def read_sounding(path: str | Path, *, fmt: str = "auto", site: LaunchSite | None = None,
+def _name_without_id(label: str, station_id: str) -> str:
+    """The station's name: its label without a leading id (which has its own field)."""
+    label = label.strip()
+    if station_id and label.startswith(station_id):
+        return label[len(station_id):].strip()
+    return label
+
+
+def read_sounding(path: str | Path, *, fmt: str = "auto", station: Station | None = None,
                   ground_altitude_m: float | None = None) -> SoundingResult:
     """Read a radiosonde sounding file; see the module docstring for the rules.
 
-    ``fmt`` is one of :data:`FORMATS` or ``"auto"``. ``site`` overrides the station as the
-    profile's site; ``ground_altitude_m`` (geometric, m above MSL) overrides the ground
-    below which rows are dropped (and the site altitude when no ``site`` is given).
+    ``fmt`` is one of :data:`FORMATS` or ``"auto"``. ``station`` gives the station's
+    position for a format that has none (SPC) or overrides the file's;
+    ``ground_altitude_m`` (geometric, m above MSL) overrides the ground below which rows
+    are dropped (and the station's elevation when no ``station`` is given). A file with
+    no station position and no ``station`` gives a sounding whose station is None:
+    flying it is then reported as an assumption (``Environment.from_sounding``).
     """
     path = Path(path)
     try:
@@ -660,14 +681,15 @@ def read_sounding(path: str | Path, *, fmt: str = "auto", site: LaunchSite | Non
         if not cols["altitude_m"]:
             raise WindError("no level with a wind above the ground: "
                             + "; ".join(str(d) for d in dropped[:5]))
-        if site is None:
-            if parsed.latitude is None or parsed.longitude is None:
-                raise WindError(f"the {_FORMAT_NAMES[fmt]} file gives no station position; "
-                                "pass site=LaunchSite(...) for the launcher")
+        if station is None and parsed.latitude is not None \
+                and parsed.longitude is not None:
             try:
-                site = LaunchSite(latitude_deg=parsed.latitude,
+                station = Station(latitude_deg=parsed.latitude,
                                   longitude_deg=parsed.longitude,
-                                  altitude_m=round(ground, 3), name=parsed.station_label)
+                                  elevation_m=round(ground, 3),
+                                  station_id=parsed.station_id or "",
+                                  name=_name_without_id(parsed.station_label,
+                                                        parsed.station_id))
             except ValueError as exc:
                 raise WindError(f"station position: {exc}") from None
         stamp_dt = parsed.release or parsed.nominal
@@ -675,18 +697,22 @@ def read_sounding(path: str | Path, *, fmt: str = "auto", site: LaunchSite | Non
         if parsed.release is not None:
             rel = f"released {_fmt_time(parsed.release)}"
             when = f"{when} ({rel})" if when else rel
-        station = parsed.station_label
-        if parsed.station_id and parsed.station_id not in station:
-            station = f"{parsed.station_id} {station}".strip()
-        provenance = (f"{path.name} ({_FORMAT_NAMES[fmt]}), station {station or 'unknown'}, "
+        label = parsed.station_label
+        if parsed.station_id and parsed.station_id not in label:
+            label = f"{parsed.station_id} {label}".strip()
+        provenance = (f"{path.name} ({_FORMAT_NAMES[fmt]}), station {label or 'unknown'}, "
                       f"{when or 'time unknown'}")
-        profile = WindProfile(**cols, site=site,
-                              stamp=stamp_dt.timestamp() if stamp_dt else math.nan,
-                              source="radiosonde", provenance=provenance,
-                              station_id=parsed.station_id)
+        wind = WindProfile(altitude_m=cols["altitude_m"], east_mps=cols["east_mps"],
+                           north_mps=cols["north_mps"],
+                           stamp=stamp_dt.timestamp() if stamp_dt else math.nan,
+                           source="radiosonde", provenance=provenance,
+                           station_id=parsed.station_id)
+        sounding = Sounding(wind=wind, temperature_k=cols["temperature_k"],
+                            pressure_pa=cols["pressure_pa"],
+                            density_kgpm3=cols["density_kgpm3"], station=station)
     except WindError as exc:
         raise WindError(f"{path}: {exc}") from None
-    return SoundingResult(profile=profile, dropped=dropped, fmt=fmt, rows=len(parsed.rows))
+    return SoundingResult(sounding=sounding, dropped=dropped, fmt=fmt, rows=len(parsed.rows))
 
 
 # -- bags ----------------------------------------------------------------------------

@@ -1,16 +1,11 @@
-"""Wind profiles: validated layers of wind over a launch site.
+"""Wind files: profile YAML/CSV, radiosonde soundings and bags, read as soundings.
 
-Conventions (the same as ``msg/WindLayer.msg``):
-
-* altitudes are geometric heights above mean sea level, m;
-* wind components are the velocity of the air, the direction it blows *towards*, in the
-  site's local ENU frame: a westerly (a wind from the west) has ``east_mps > 0``;
-* optional quantities (vertical wind, temperature, pressure, density) are NaN when
-  unknown.
-
-Interpolation rule: linear in altitude between layers; below the lowest layer the
-lowest layer's wind holds down to the ground, above the top layer the top layer's wind
-holds (a measured profile is extended at constant wind, never extrapolated linearly).
+Conventions (the same as ``msg/WindLayer.msg`` and ``sounding_ros.env.wind``): altitudes
+are geometric heights above mean sea level, m; wind components are the velocity of the
+air, the direction it blows *towards*, ENU; optional quantities (vertical wind,
+temperature, pressure, density) are NaN when unknown. A file gives a
+:class:`~sounding_ros.env.sounding.Sounding`; what the air does beyond its layers, and
+where it is flown from, is the :class:`~sounding_ros.env.environment.Environment`'s.
 """
 
 from __future__ import annotations
@@ -20,17 +15,17 @@ import math
 from datetime import datetime, timezone
 from pathlib import Path
 
-
 from sounding_ros.config import ConfigError, Section, load_yaml
-from sounding_ros.paths import config_dir
-from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.environment import AboveTop, Earth, Environment
+from sounding_ros.env.site import LaunchSite, Station
+from sounding_ros.env.sounding import Sounding
 from sounding_ros.env.wind import SOURCES, WindError, WindProfile
+from sounding_ros.io.bags import read_wind_bag
+from sounding_ros.io.radiosonde import detect_format, read_sounding
+from sounding_ros.paths import config_dir
 
-__all__ = [
-    "LaunchSite", "WindProfile", "WindError", "load_wind", "builtin_wind_names",
-    "resolve_wind_path",
-    "WINDS_DIR", "SOURCES", "MAX_HORIZONTAL_WIND_MPS", "MAX_VERTICAL_WIND_MPS",
-]
+__all__ = ["load_sounding", "load_wind", "load_environment", "builtin_wind_names",
+           "resolve_wind_path", "WINDS_DIR"]
 
 #: Folder of the shipped profiles; ``load_wind("calm")`` finds ``calm*.yaml`` there.
 WINDS_DIR = config_dir() / "winds"
@@ -100,10 +95,22 @@ def _layers_from_rows(rows: list[dict[str, float]], where: str) -> dict[str, lis
     return cols
 
 
-def _load_yaml_profile(path: Path, site: LaunchSite | None) -> WindProfile:
+def _sounding(cols: dict[str, list[float]], station: Station | None, **meta) -> Sounding:
+    wind = WindProfile(altitude_m=cols["altitude_m"], east_mps=cols["east_mps"],
+                       north_mps=cols["north_mps"], up_mps=cols["up_mps"], **meta)
+    return Sounding(wind=wind, temperature_k=cols["temperature_k"],
+                    pressure_pa=cols["pressure_pa"], density_kgpm3=cols["density_kgpm3"],
+                    station=station)
+
+
+def _load_yaml_profile(path: Path) -> Sounding:
     sec = load_yaml(path)
-    site_sec = sec.section("site", None)
-    file_site = LaunchSite.from_section(site_sec) if "site" in sec else None
+    station = None
+    if "site" in sec:
+        ss = sec.section("site")
+        where = LaunchSite.from_section(ss)
+        station = Station(where.latitude_deg, where.longitude_deg, where.altitude_m,
+                          name=where.name)
     rows = []
     for lsec in sec.sections("layers"):
         row = {}
@@ -113,8 +120,7 @@ def _load_yaml_profile(path: Path, site: LaunchSite | None) -> WindProfile:
         lsec.finish()
         rows.append(row)
     cols = _layers_from_rows(rows, str(path))
-    prof = dict(
-        site=site or file_site or LaunchSite(),
+    meta = dict(
         stamp=_parse_stamp(sec, "stamp"),
         source=sec.str("source", "file", choices=SOURCES),
         provenance=sec.str("provenance", str(path)),
@@ -123,12 +129,12 @@ def _load_yaml_profile(path: Path, site: LaunchSite | None) -> WindProfile:
     sec.str("description", "")
     sec.finish()
     try:
-        return WindProfile(**cols, **prof)
+        return _sounding(cols, station, **meta)
     except WindError as exc:
         raise WindError(f"{path}: {exc}") from None
 
 
-def _load_csv_profile(path: Path, site: LaunchSite | None) -> WindProfile:
+def _load_csv_profile(path: Path) -> Sounding:
     with open(path, newline="") as fh:
         lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
     reader = csv.DictReader(lines)
@@ -151,42 +157,55 @@ def _load_csv_profile(path: Path, site: LaunchSite | None) -> WindProfile:
         rows.append(row)
     cols = _layers_from_rows(rows, str(path))
     try:
-        return WindProfile(**cols, site=site or LaunchSite(), source="file",
-                           provenance=str(path))
+        return _sounding(cols, None, source="file", provenance=str(path))
     except WindError as exc:
         raise WindError(f"{path}: {exc}") from None
 
 
-def load_wind(name_or_path: str | Path, site: LaunchSite | None = None) -> WindProfile:
-    """Load a wind file or a built-in profile by name.
+def load_sounding(name_or_path: str | Path) -> Sounding:
+    """Load a wind file or a built-in profile by name, as a :class:`Sounding`: the wind,
+    whatever thermodynamic columns it has, and its station when the file names one.
 
-    Profile files are YAML or CSV (the columns of ``_LAYER_KEYS``); radiosonde soundings
-    (University of Wyoming TEXT:LIST and CSV, SPC, IGRA2) are recognised by their content
-    and cleaned by ``sounding_ros.io.radiosonde.read_sounding``; rosbag2 bags (a folder or an
-    ``.mcap``/``.db3`` file) and ROS 1 ``.bag`` files give their last profile. ``site``
-    overrides the file's site (the profile is then taken to be valid over the launcher).
+    Profile files are YAML or CSV (the columns of ``_LAYER_KEYS``; a YAML ``site``
+    section is where it was measured); radiosonde soundings (University of Wyoming
+    TEXT:LIST and CSV, SPC, IGRA2) are recognised by their content and cleaned by
+    ``sounding_ros.io.radiosonde.read_sounding``; rosbag2 bags (a folder or an
+    ``.mcap``/``.db3`` file) and ROS 1 ``.bag`` files give their last profile.
     """
-    from sounding_ros.io import radiosonde as soundings
     path = resolve_wind_path(name_or_path)
     try:
         if path.is_dir() or path.suffix.lower() in (".mcap", ".db3", ".bag"):
-            profiles = soundings.read_wind_bag(path, topic=None)
-            if not profiles:
+            found = read_wind_bag(path, topic=None)
+            if not found:
                 raise WindError(f"{path}: no wind profile messages in the bag")
-            prof = profiles[-1][1]
-            return prof if site is None else prof.with_site(site)
+            return found[-1][1]
         if path.suffix.lower() in (".yaml", ".yml"):
-            return _load_yaml_profile(path, site)
+            return _load_yaml_profile(path)
         head = path.read_text(errors="replace")[:4096]
         if path.suffix.lower() == ".csv":
             first = head.lstrip().splitlines()[0] if head.strip() else ""
             if all(c.strip() in _LAYER_KEYS for c in first.split(",") if c.strip()):
-                return _load_csv_profile(path, site)
-        if soundings.detect_format(path.read_text(errors="replace")) is not None:
-            return soundings.read_sounding(path, site=site).profile
+                return _load_csv_profile(path)
+        if detect_format(path.read_text(errors="replace")) is not None:
+            return read_sounding(path).sounding
     except ConfigError as exc:
         raise WindError(str(exc)) from None
     except OSError as exc:
         raise WindError(f"{path}: cannot read ({exc.strerror})") from None
     raise WindError(f"{path}: not a wind profile (YAML/CSV), a known radiosonde format "
                     "(Wyoming, SPC, IGRA2) or a bag")
+
+
+def load_wind(name_or_path: str | Path) -> WindProfile:
+    """The wind of :func:`load_sounding` (wind only: no site, no atmosphere)."""
+    return load_sounding(name_or_path).wind
+
+
+def load_environment(name_or_path: str | Path, site: LaunchSite, *, heights: str = "msl",
+                     earth: Earth | str | None = None,
+                     above_top: AboveTop | None = None) -> Environment:
+    """The environment of a wind file flown from ``site``: its wind, its measured
+    atmosphere (US 1976 where it has none), a reported relocation when it was measured
+    elsewhere (``Environment.from_sounding``)."""
+    return Environment.from_sounding(load_sounding(name_or_path), site, heights=heights,
+                                     earth=earth, above_top=above_top)

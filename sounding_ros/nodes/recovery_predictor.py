@@ -23,7 +23,7 @@ from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
 
 from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
 from sounding_ros.vehicle.rocket import load_rocket
-from sounding_ros.ros.convert import site_to_msg, wind_from_msg
+from sounding_ros.ros.convert import site_to_msg, environment_from_msg
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
@@ -33,6 +33,8 @@ from sounding_ros.env.wind import WindError
 PARAMS = [
     Param("rocket", "paper", "Rocket YAML or built-in name (the simulator's).",
           read_only=True),
+    Param("earth", "wgs84", "Earth model of every sample: wgs84 or flat (the "
+          "simulator's).", read_only=True),
     Param("samples", 200, "Monte Carlo samples per solution.", (1, 1_000_000)),
     Param("seed", 1, "Random seed (the same seed gives the same samples).", (0, 2**31 - 1)),
     Param("workers", 0, "Local worker processes (0: all cores).", (0, 1024)),
@@ -92,8 +94,8 @@ class RecoveryPredictor(Node):
             self.status.error("bad_solution", f"launch solution not usable: {sol.message}")
             return
         try:
-            wind = wind_from_msg(sol.wind)
-        except WindError as exc:
+            env = environment_from_msg(sol.wind, earth=self.p["earth"])
+        except (WindError, ValueError) as exc:
             self.status.error("bad_solution", f"launch solution's wind rejected: {exc}")
             return
         with self._lock:
@@ -101,11 +103,11 @@ class RecoveryPredictor(Node):
                 self._cancel.set()          # a newer solution supersedes the running one
             cancel = threading.Event()
             self._cancel = cancel
-            job = threading.Thread(target=self._run, args=(sol, wind, cancel), daemon=True)
+            job = threading.Thread(target=self._run, args=(sol, env, cancel), daemon=True)
             self._job = job
         job.start()
 
-    def _run(self, sol: LaunchSolution, wind, cancel: threading.Event) -> None:
+    def _run(self, sol: LaunchSolution, env, cancel: threading.Event) -> None:
         n = self.p["samples"]
         self.status.set("computing", f"{n} samples at elevation {sol.elevation_deg:.4f} deg",
                         Status.OK, progress=0.0)
@@ -115,8 +117,7 @@ class RecoveryPredictor(Node):
                 self.status.set("computing", f"{done}/{total} samples", Status.OK,
                                 progress=done / total)
         try:
-            res = run_dispersion(self.rocket, wind, site=wind.site,
-                                 elevation_deg=sol.elevation_deg,
+            res = run_dispersion(self.rocket, env, elevation_deg=sol.elevation_deg,
                                  azimuth_deg=sol.azimuth_deg, model=self.model, samples=n,
                                  seed=self.p["seed"], workers=self.p["workers"] or None,
                                  scheduler=self.p["scheduler"] or None, progress=progress,
@@ -136,7 +137,7 @@ class RecoveryPredictor(Node):
         out = LandingDispersion()
         out.header.stamp = self.get_clock().now().to_msg()
         out.header.frame_id = "enu"
-        out.site = site_to_msg(wind.site)
+        out.site = site_to_msg(env.site)
         out.elevation_deg = float(sol.elevation_deg)
         out.azimuth_deg = float(sol.azimuth_deg)
         out.samples = int(s["samples"])

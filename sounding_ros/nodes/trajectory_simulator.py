@@ -29,11 +29,13 @@ from sounding_ros.sim.ascent import FlightOptions, simulate
 from sounding_ros.sim.mission import DESCENT_MODELS, MissionOptions, simulate_mission
 from sounding_ros.vehicle.recovery_system import Separation, q_min_pa
 from sounding_ros.vehicle.rocket import load_rocket
-from sounding_ros.ros.convert import summary_to_msg, wind_from_msg
+from sounding_ros.ros.convert import environment_from_msg, summary_to_msg
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import SERVICE, SERVICE_EVENTS, SIMULATE_SERVICE
 from sounding_ros.ros.status import StatusReporter
+from sounding_ros.env.environment import Earth, Environment
+from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindError
 
 PARAMS = [
@@ -72,7 +74,9 @@ class TrajectorySimulator(Node):
         self._lock = threading.Lock()
         self._in_flight = 0
         t0 = time.perf_counter()
-        simulate(self.rocket, options=self._options(True))  # compile / warm the core
+        self.earth = Earth(self.p["earth"])
+        simulate(self.rocket, Environment.standard(LaunchSite(), earth=self.earth),
+                 options=self._options(True))  # compile / warm the core
         self.get_logger().info(f"rocket {self.rocket.name!r} ready "
                                f"({time.perf_counter() - t0:.1f} s warm-up)")
         self.srv = self.create_service(SimulateTrajectory, SIMULATE_SERVICE, self.on_request,
@@ -85,7 +89,7 @@ class TrajectorySimulator(Node):
     def _options(self, ascent_only: bool, q_list=(), separation: Separation | None = None
                  ) -> FlightOptions:
         trig = separation.trigger if (ascent_only and separation) else None
-        return FlightOptions(earth=self.p["earth"], rtol=self.p["rtol"],
+        return FlightOptions(rtol=self.p["rtol"],
                              stop="apogee" if ascent_only else "impact",
                              q_crossings_pa=tuple(q_list) or (20.0, 10.0, 5.0),
                              separation_trigger=trig,
@@ -126,11 +130,11 @@ class TrajectorySimulator(Node):
             self._in_flight += 1
         try:
             reason = self._check(req)
-            wind = None
+            env = None
             if reason is None:
                 try:
-                    wind = wind_from_msg(req.wind)
-                except WindError as exc:
+                    env = environment_from_msg(req.wind, earth=self.earth)
+                except (WindError, ValueError) as exc:
                     reason = f"wind: {exc}"
             if reason is not None:
                 resp.success = False
@@ -142,8 +146,7 @@ class TrajectorySimulator(Node):
             resp.rocket_id = self.rocket_id
             try:
                 if req.ascent_only or self.rocket.recovery is None:
-                    res = simulate(self.rocket, site=wind.site, wind=wind,
-                                   elevation_deg=req.elevation_deg,
+                    res = simulate(self.rocket, env, elevation_deg=req.elevation_deg,
                                    azimuth_deg=req.azimuth_deg % 360.0, options=opts)
                     summary = res.summary()
                     resp.success = res.status == "event"
@@ -159,8 +162,7 @@ class TrajectorySimulator(Node):
                                         f"{sep.value:g}) was never reached")
                 else:
                     mission = simulate_mission(
-                        self.rocket, site=wind.site, wind=wind,
-                        elevation_deg=req.elevation_deg,
+                        self.rocket, env, elevation_deg=req.elevation_deg,
                         azimuth_deg=req.azimuth_deg % 360.0,
                         options=MissionOptions(flight=opts, separation=sep,
                                                descent_model=self.p["descent_model"]))

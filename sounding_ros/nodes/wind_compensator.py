@@ -30,8 +30,10 @@ from rclpy.node import Node
 from sounding_ros_interfaces.msg import LaunchSolution, Status, WindProfile as WindProfileMsg
 from sounding_ros_interfaces.srv import SimulateTrajectory
 
-from sounding_ros.planning.compensation import CompensationSettings, compensate
-from sounding_ros.ros.convert import site_to_msg, wind_from_msg, wind_to_msg
+from sounding_ros.env.environment import Environment
+from sounding_ros.planning.compensation import (CompensationSettings, compensate,
+                                                curve_environment)
+from sounding_ros.ros.convert import environment_from_msg, site_to_msg, wind_to_msg
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import (
@@ -75,7 +77,8 @@ class ServiceEvaluator:
         self.count = 0
         self._lock = threading.Lock()
         self._rocket_id: str | None = None
-        self.site = None
+        self.env: Environment | None = None        # the solution's environment ...
+        self.msg: WindProfileMsg | None = None     # ... as received (T, p, rho and all)
 
     def _call(self, req: SimulateTrajectory.Request) -> SimulateTrajectory.Response:
         deadline = time.monotonic() + self.timeout_s
@@ -98,12 +101,22 @@ class ServiceEvaluator:
             self._rocket_id = resp.rocket_id or self._rocket_id
         return resp
 
-    def _request(self, elev: float, az: float, wind: WindProfile | None, *,
+    def _request(self, elev: float, az: float, env: Environment | None, *,
                  ascent_only: bool) -> SimulateTrajectory.Request:
+        """The request to fly ``env``: the received message for the solution's own
+        environment, else the environment's wind over its site in standard air (the
+        weighting curve's flights, ``curve_environment``)."""
         req = SimulateTrajectory.Request()
         req.elevation_deg = float(elev)
         req.azimuth_deg = float(az)
-        req.wind = wind_to_msg(wind or WindProfile.calm(self.site))
+        if env is self.env and self.msg is not None:
+            req.wind = self.msg
+        else:
+            env = env or curve_environment(self.env)
+            if math.isfinite(env.atmosphere.top_m):
+                raise ValueError("only the solution's own environment may carry a "
+                                 "measured atmosphere")
+            req.wind = wind_to_msg(env.wind or WindProfile.calm(), env.site)
         req.ascent_only = ascent_only
         if ascent_only:
             req.separation_trigger = SimulateTrajectory.Request.TRIGGER_DYNAMIC_PRESSURE
@@ -118,22 +131,22 @@ class ServiceEvaluator:
             self._call(req)
         return self._rocket_id or "unknown"
 
-    def at_target_q(self, elev: float, az: float, wind: WindProfile | None) -> dict:
-        resp = self._call(self._request(elev, az, wind, ascent_only=True))
+    def at_target_q(self, elev: float, az: float, env: Environment | None) -> dict:
+        resp = self._call(self._request(elev, az, env, ascent_only=True))
         s = resp.summary
         if not resp.success or math.isnan(s.separation_altitude_m):
             return {"altitude_m": math.nan, "gamma_deg": math.nan, "psi_deg": math.nan}
         return {"altitude_m": s.separation_altitude_m,
                 "gamma_deg": s.separation_flight_path_deg, "psi_deg": s.separation_heading_deg}
 
-    def impact(self, elev: float, az: float, wind: WindProfile | None) -> np.ndarray:
-        resp = self._call(self._request(elev, az, wind, ascent_only=False))
+    def impact(self, elev: float, az: float, env: Environment | None) -> np.ndarray:
+        resp = self._call(self._request(elev, az, env, ascent_only=False))
         p = (resp.summary.sonde_landing if self.s.impact_body == "sonde"
              else resp.summary.motor_landing)
         return np.array([p.east_m, p.north_m])
 
-    def mission(self, elev: float, az: float, wind: WindProfile):
-        return self._call(self._request(elev, az, wind, ascent_only=False))
+    def mission(self, elev: float, az: float, env: Environment):
+        return self._call(self._request(elev, az, env, ascent_only=False))
 
 
 class WindCompensator(Node):
@@ -159,7 +172,7 @@ class WindCompensator(Node):
         self.sub = self.create_subscription(WindProfileMsg, WIND_TOPIC, self._on_wind, WIND,
                                             event_callbacks=events, callback_group=group)
         self._cv = threading.Condition()
-        self._pending: tuple[WindProfile, WindProfileMsg] | None = None
+        self._pending: tuple[Environment, WindProfileMsg] | None = None
         self._last_key: bytes | None = None
         self._stale = False
         self._running = True
@@ -169,13 +182,11 @@ class WindCompensator(Node):
     # -- callbacks ------------------------------------------------------------------------
     def _on_wind(self, msg: WindProfileMsg) -> None:
         try:
-            profile = wind_from_msg(msg)
-        except WindError as exc:
+            profile = environment_from_msg(msg)
+        except (WindError, ValueError) as exc:
             self.status.error("bad_profile", f"rejected wind profile: {exc}")
             return
-        key = bytes(np.concatenate([profile.altitude_m, profile.east_mps, profile.north_mps,
-                                    [profile.site.latitude_deg, profile.site.longitude_deg,
-                                     profile.site.altitude_m]]).tobytes())
+        key = profile.fingerprint()
         with self._cv:
             if key == self._last_key and self._pending is None:
                 return  # the same profile again (a late re-delivery): nothing to do
@@ -222,17 +233,18 @@ class WindCompensator(Node):
                 self.get_logger().error(f"compensation failed: {exc!r}")
                 self.status.set("failed", f"compensation failed: {exc!r}", Status.ERROR)
 
-    def _solve(self, profile: WindProfile, msg: WindProfileMsg) -> None:
-        self.status.set("computing", f"compensating {profile.n_layers}-layer wind from "
-                        f"{profile.provenance}", Status.OK)
+    def _solve(self, env: Environment, msg: WindProfileMsg) -> None:
+        wind = env.wind
+        self.status.set("computing", f"compensating {wind.n_layers}-layer wind from "
+                        f"{wind.provenance}", Status.OK)
         ev = ServiceEvaluator(self, self.client, self.settings, self.p["service_timeout_s"])
-        ev.site = profile.site
-        res = compensate(None, profile, self.settings, site=profile.site, evaluator=ev)
-        flight = ev.mission(res.elevation_deg, res.azimuth_deg, profile)
+        ev.env, ev.msg = env, msg
+        res = compensate(None, env, self.settings, evaluator=ev)
+        flight = ev.mission(res.elevation_deg, res.azimuth_deg, env)
         out = LaunchSolution()
         out.header.stamp = self.get_clock().now().to_msg()
         out.header.frame_id = "enu"
-        out.site = site_to_msg(profile.site)
+        out.site = site_to_msg(env.site)
         out.success = bool(res.converged and flight.success)
         out.message = res.message or flight.message
         for name in ("elevation_deg", "azimuth_deg", "preliminary_elevation_deg",

@@ -18,6 +18,7 @@ dropped in place) the new profile is published; a file that fails to load is rep
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -25,14 +26,16 @@ import time
 from rclpy.node import Node
 from sounding_ros_interfaces.msg import Status, WindProfile as WindProfileMsg
 
-from sounding_ros.ros.convert import wind_to_msg
+from sounding_ros.env.environment import HEIGHTS, Environment
+from sounding_ros.env.sounding import Sounding
+from sounding_ros.ros.convert import environment_to_msg
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import WIND, WIND_TOPIC
 from sounding_ros.ros.status import StatusReporter
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindError
-from sounding_ros.io.winds import load_wind, resolve_wind_path
+from sounding_ros.io.winds import load_sounding, resolve_wind_path
 
 PARAMS = [
     Param("wind", "calm", "Wind source: a profile file (.yaml, .csv), a radiosonde file "
@@ -42,8 +45,11 @@ PARAMS = [
     Param("site_latitude_deg", 40.0, "Launcher WGS-84 latitude, deg.", (-90.0, 90.0)),
     Param("site_longitude_deg", 100.0, "Launcher WGS-84 longitude, deg.", (-180.0, 180.0)),
     Param("site_altitude_m", 1000.0, "Launcher altitude above MSL, m.", (-500.0, 9000.0)),
-    Param("site_from_source", False, "Keep the site the source gives (a bag's or a "
-          "sounding's station) instead of the parameters above."),
+    Param("site_from_source", False, "Launch from the site the source gives (a bag's "
+          "site or a sounding's station) instead of the parameters above."),
+    Param("sounding_heights", "msl", "A sounding measured elsewhere keeps its heights "
+          "above sea level (msl) or above the ground (agl); either way its relocation is "
+          "reported."),
     Param("watch_period_s", 1.0, "How often to check a file for changes, s (0: never).",
           (0.0, 3600.0)),
     Param("rate", 1.0, "Bag replay speed (1: as recorded; 0: all at once).", (0.0, 1000.0)),
@@ -94,23 +100,45 @@ class WindProfilePublisher(Node):
         if fp is not None and fp == self._seen:
             return
         try:
-            site = None if self.p["site_from_source"] else self.site
-            profile = load_wind(self.p["wind"], site=site)
-        except (WindError, OSError) as exc:
+            sounding = load_sounding(self.p["wind"])
+            env = self._environment(sounding)
+        except (WindError, OSError, ValueError) as exc:
             if fp != self._seen or self.status.state != "bad_profile":
                 self.status.error("bad_profile", str(exc))
             self._seen = fp
             return
         self._seen = fp
-        self._publish(profile)
+        self._publish(env, sounding)
 
-    def _publish(self, profile) -> None:
-        self.pub.publish(wind_to_msg(profile))
+    def _environment(self, sounding: Sounding) -> Environment:
+        site = self.site
+        if self.p["site_from_source"]:
+            st = sounding.station
+            if st is None:
+                what = sounding.wind.provenance or "the source"
+                raise WindError(f"site_from_source: {what} gives no station position")
+            site = LaunchSite(st.latitude_deg, st.longitude_deg,
+                              st.elevation_m if math.isfinite(st.elevation_m)
+                              else self.site.altitude_m, st.name)
+        heights = self.p["sounding_heights"]
+        if heights not in HEIGHTS:
+            raise ValueError(f"parameter sounding_heights = {heights!r}: must be one of "
+                             f"{HEIGHTS}")
+        return Environment.from_sounding(sounding, site, heights=heights)
+
+    def _publish(self, env: Environment, sounding: Sounding) -> None:
+        self.pub.publish(environment_to_msg(env, sounding))
+        wind = env.wind
         self.status.requests_served += 1
-        self.status.set("published", f"{profile.n_layers} layers from {profile.provenance}",
-                        Status.OK)
-        self.get_logger().info(
-            f"published {profile.n_layers}-layer profile from {profile.provenance}")
+        relocated = [n for n in env.notes if n.code in ("relocated", "no_station")]
+        text = f"{wind.n_layers} layers from {wind.provenance}"
+        if relocated:
+            text += "; " + "; ".join(n.message for n in relocated)
+        self.status.set("published", text, Status.WARN if relocated else Status.OK)
+        for n in relocated:
+            self.get_logger().warning(n.message)
+        self.get_logger().info(f"published {wind.n_layers}-layer profile from "
+                               f"{wind.provenance}")
 
     # -- bags ---------------------------------------------------------------------------
     def _start_replay(self, path) -> None:
@@ -124,8 +152,11 @@ class WindProfilePublisher(Node):
             self.status.error("bad_bag", f"{path}: no wind profiles on "
                               f"{self.p['bag_topic'] or 'any topic'}")
             return
-        if not self.p["site_from_source"]:
-            items = [(t, prof.with_site(self.site)) for t, prof in items]
+        try:
+            items = [(t, self._environment(s), s) for t, s in items]
+        except (WindError, ValueError) as exc:
+            self.status.error("bad_bag", f"{path}: {exc}")
+            return
         self._replay = items
         self._replay_index = 0
         self._replay_t0 = time.monotonic()
@@ -138,11 +169,11 @@ class WindProfilePublisher(Node):
         rate = self.p["rate"]
         t_first = items[0][0]
         while self._replay_index < len(items):
-            t_ns, prof = items[self._replay_index]
+            t_ns, env, sounding = items[self._replay_index]
             due = 0.0 if rate == 0.0 else (t_ns - t_first) * 1e-9 / rate
             if time.monotonic() - self._replay_t0 < due:
                 return
-            self._publish(prof)
+            self._publish(env, sounding)
             self._replay_index += 1
         if self.p["loop"]:
             self._replay_index = 0

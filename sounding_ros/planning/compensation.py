@@ -24,9 +24,15 @@ the dynamic pressure falls to the target on the way up; elevation only, azimuth 
 cross-wind correction) and ``impact`` (the spent rocket's impact point, or the sonde's
 landing point, brought to its no-wind position; elevation and azimuth).
 
+Environments: the solution is flown in the environment it is given (its site, Earth,
+atmosphere, wind and above-top policy). The weighting curve is a property of the rocket
+at the site: its unit-wind flights are flown over the same site and Earth in the
+standard atmosphere (calm above the step), whatever the measured atmosphere, so that one
+curve serves every sounding; the pattern search then works in the real environment.
+
 The weighting factors and coefficients are cached on disk, keyed by everything they
-depend on (the rocket file's content, the site, the nominal setting, the target, the
-Earth model, the layer grid, this module's version), and recomputed when any changes.
+depend on (the rocket's content hash, the curve's environment, the nominal setting, the
+target, the layer grid, this module's version), and recomputed when any changes.
 """
 
 from __future__ import annotations
@@ -43,17 +49,20 @@ from pathlib import Path
 
 import numpy as np
 
+from sounding_ros.env.environment import Environment
 from sounding_ros.sim.ascent import FlightOptions, dcm_from_quaternions, simulate
+from sounding_ros.sim.mission import MissionOptions, simulate_mission
 from sounding_ros.vehicle.rocket import Rocket
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindProfile
 
 __all__ = ["CompensationSettings", "WeightingCurve", "CompensationResult",
            "LocalEvaluator", "weighting_curve", "ballistic_wind", "compensate",
-           "rocket_fingerprint", "curve_key", "OBJECTIVES", "CACHE_VERSION"]
+           "rocket_fingerprint", "curve_key", "curve_environment", "OBJECTIVES",
+           "CACHE_VERSION"]
 
 OBJECTIVES = ("separation_altitude", "impact")
-CACHE_VERSION = "3"   # 3: rockets keyed by their content hash
+CACHE_VERSION = "4"   # 4: keyed by the rocket's and the environment's content
 
 #: Default layer tops for the weighting curve, m above the launcher.
 DEFAULT_LAYERS_M = tuple([250.0, 500.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 5000.0,
@@ -83,7 +92,6 @@ class CompensationSettings:
     expansion: float = 2.0
     contraction: float = 0.5                  # beta
     max_iterations: int = 60
-    earth: str = "wgs84"
     rtol: float = 1e-7
     threads: int = 2
 
@@ -163,17 +171,17 @@ class CompensationResult:
 class LocalEvaluator:
     """Runs (and counts) the simulations the method needs, in this process.
 
-    Any object with the same three methods and ``count`` can stand in for it: the
-    ``wind_compensator`` node passes one that calls the trajectory-simulator service.
-    Methods may be called from several threads at once.
+    Each call names the environment to fly in. Any object with the same three methods
+    and ``count`` can stand in for it: the ``wind_compensator`` node passes one that
+    calls the trajectory-simulator service. Methods may be called from several threads.
     """
 
-    def __init__(self, rocket: Rocket, site: LaunchSite, settings: CompensationSettings):
-        self.rocket, self.site, self.s = rocket, site, settings
+    def __init__(self, rocket: Rocket, settings: CompensationSettings):
+        self.rocket, self.s = rocket, settings
         self.count = 0
         self._lock = threading.Lock()
         self._ascent_opts = FlightOptions(
-            earth=settings.earth, rtol=settings.rtol, stop="apogee", q_crossings_pa=(),
+            rtol=settings.rtol, stop="apogee", q_crossings_pa=(),
             separation_trigger="dynamic_pressure", separation_value=settings.target_q_pa)
 
     def fingerprint(self) -> str:
@@ -183,11 +191,11 @@ class LocalEvaluator:
         with self._lock:
             self.count += 1
 
-    def at_target_q(self, elev: float, az: float, wind: WindProfile | None) -> dict:
+    def at_target_q(self, elev: float, az: float, env: Environment) -> dict:
         """Altitude, velocity elevation and azimuth where q falls to the target."""
         self._counted()
-        res = simulate(self.rocket, site=self.site, wind=wind, elevation_deg=elev,
-                       azimuth_deg=az, options=self._ascent_opts)
+        res = simulate(self.rocket, env, elevation_deg=elev, azimuth_deg=az,
+                       options=self._ascent_opts)
         ev = res.event("separation")
         if ev is None:
             return {"altitude_m": math.nan, "gamma_deg": math.nan, "psi_deg": math.nan}
@@ -196,25 +204,28 @@ class LocalEvaluator:
                 "gamma_deg": math.degrees(math.atan2(v[2], math.hypot(v[0], v[1]))),
                 "psi_deg": math.degrees(math.atan2(v[0], v[1]))}
 
-    def impact(self, elev: float, az: float, wind: WindProfile | None) -> np.ndarray:
+    def impact(self, elev: float, az: float, env: Environment) -> np.ndarray:
         """ENU (east, north) of the chosen body's landing point."""
         self._counted()
         if self.s.impact_body == "sonde":
-            from sounding_ros.sim.mission import MissionOptions, simulate_mission
-            m = simulate_mission(self.rocket, site=self.site, wind=wind, elevation_deg=elev,
-                                 azimuth_deg=az, options=MissionOptions(
-                                     flight=FlightOptions(earth=self.s.earth,
-                                                          rtol=self.s.rtol, q_crossings_pa=()),
+            m = simulate_mission(self.rocket, env, elevation_deg=elev, azimuth_deg=az,
+                                 options=MissionOptions(
+                                     flight=FlightOptions(rtol=self.s.rtol,
+                                                          q_crossings_pa=()),
                                      close_approach_window_s=0.0))
             p = m.sonde.position_enu_m[-1] if m.sonde is not None else (math.nan,) * 3
         else:
-            res = simulate(self.rocket, site=self.site, wind=wind, elevation_deg=elev,
-                           azimuth_deg=az, options=FlightOptions(earth=self.s.earth,
-                                                                 rtol=self.s.rtol,
-                                                                 q_crossings_pa=()))
+            res = simulate(self.rocket, env, elevation_deg=elev, azimuth_deg=az,
+                           options=FlightOptions(rtol=self.s.rtol, q_crossings_pa=()))
             ev = res.event("impact")
             p = ev.state[:3] if ev is not None else (math.nan,) * 3
         return np.array([p[0], p[1]])
+
+
+def curve_environment(env: Environment) -> Environment:
+    """The environment of the weighting curve's flights: the site, Earth and policy of
+    ``env`` in calm standard air (module docstring)."""
+    return Environment(site=env.site, earth=env.earth, above_top=env.above_top)
 
 
 def _unit_vectors(azimuth_deg: float) -> tuple[np.ndarray, np.ndarray]:
@@ -229,7 +240,8 @@ def _unit_vectors(azimuth_deg: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _step_wind(site: LaunchSite, top_m: float, vec_en: np.ndarray,
                ceiling_m: float = 150_000.0) -> WindProfile:
-    """A constant wind from the ground up to ``top_m`` (above MSL), calm above."""
+    """A constant wind from the ground up to ``top_m`` (above MSL), calm above (up to
+    ``ceiling_m``; the environment's policy above that blends it into calm anyway)."""
     lo = min(site.altitude_m, top_m - 2.0)
     if top_m >= ceiling_m - 1.0:
         alts = [lo, ceiling_m]
@@ -239,8 +251,8 @@ def _step_wind(site: LaunchSite, top_m: float, vec_en: np.ndarray,
         alts = [lo, top_m, top_m + 1.0, ceiling_m]
         e = [vec_en[0], vec_en[0], 0.0, 0.0]
         n = [vec_en[1], vec_en[1], 0.0, 0.0]
-    return WindProfile(altitude_m=alts, east_mps=e, north_mps=n, site=site,
-                       source="synthetic", provenance=f"step wind to {top_m:.0f} m")
+    return WindProfile(altitude_m=alts, east_mps=e, north_mps=n, source="synthetic",
+                       provenance=f"step wind to {top_m:.0f} m")
 
 
 # -- weighting curve -------------------------------------------------------------------
@@ -258,25 +270,29 @@ def rocket_fingerprint(rocket: Rocket) -> str:
     return rocket.fingerprint()
 
 
-def curve_key(rocket: Rocket | str, site: LaunchSite, s: CompensationSettings) -> str:
-    """The cache key: a rocket (or its fingerprint), the site and the settings."""
+def curve_key(rocket: Rocket | str, env: Environment, s: CompensationSettings) -> str:
+    """The cache key: a rocket (or its fingerprint), the curve's environment (its
+    content hash: site, Earth, atmosphere, policy) and the settings."""
     fp = rocket if isinstance(rocket, str) else rocket_fingerprint(rocket)
     parts = {"v": CACHE_VERSION, "rocket": fp,
-             "site": [site.latitude_deg, site.longitude_deg, site.altitude_m],
+             "environment": curve_environment(env).fingerprint(),
              "elev": s.nominal_elevation_deg, "az": s.nominal_azimuth_deg,
              "target_m": s.target_altitude_m if s.nominal_elevation_deg is None else None,
-             "q": s.target_q_pa, "earth": s.earth, "rtol": s.rtol,
+             "q": s.target_q_pa, "rtol": s.rtol,
              "layers": list(s.layers_m), "w": s.weighting_wind_mps,
              "objective": s.objective, "body": s.impact_body}
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:24]
 
 
-def weighting_curve(rocket: Rocket | None, site: LaunchSite,
+def weighting_curve(rocket: Rocket | None, env: Environment,
                     settings: CompensationSettings, *, use_cache: bool = True,
                     evaluator=None) -> WeightingCurve:
-    """The weighting factors and unit-wind coefficients, from the disk cache if valid."""
-    ev = evaluator or LocalEvaluator(rocket, site, settings)
-    key = curve_key(ev.fingerprint(), site, settings)
+    """The weighting factors and unit-wind coefficients at ``env``'s site, from the disk
+    cache if valid (flown in :func:`curve_environment`)."""
+    ev = evaluator or LocalEvaluator(rocket, settings)
+    calm = curve_environment(env)
+    site = calm.site
+    key = curve_key(ev.fingerprint(), calm, settings)
     path = _cache_dir() / f"weighting-{key}.json"
     if use_cache and path.exists():
         try:
@@ -289,19 +305,21 @@ def weighting_curve(rocket: Rocket | None, site: LaunchSite,
     t0 = time.perf_counter()
     count0 = ev.count
     s = settings
-    e0, a0 = _nominal_elevation(ev, s), s.nominal_azimuth_deg
+    e0, a0 = _nominal_elevation(ev, s, calm), s.nominal_azimuth_deg
     rng, cross = _unit_vectors(a0)
     w = s.weighting_wind_mps
     tops = [site.altitude_m + h for h in s.layers_m]
 
-    jobs = [("nominal", e0, a0, None), ("elev+", e0 + 0.5, a0, None)]
-    jobs += [(f"r{i}", e0, a0, _step_wind(site, h, w * rng)) for i, h in enumerate(tops)]
-    jobs += [(f"c{i}", e0, a0, _step_wind(site, h, w * cross)) for i, h in enumerate(tops)]
-    jobs += [("r_full", e0, a0, _step_wind(site, 150_000.0, w * rng)),
-             ("r_full-", e0, a0, _step_wind(site, 150_000.0, -w * rng)),
-             ("c_full", e0, a0, _step_wind(site, 150_000.0, w * cross)),
-             ("c_full-", e0, a0, _step_wind(site, 150_000.0, -w * cross)),
-             ("elev-", e0 - 0.5, a0, None)]
+    def step(top: float, vec: np.ndarray) -> Environment:
+        return calm.with_wind(_step_wind(site, top, vec))
+    jobs = [("nominal", e0, a0, calm), ("elev+", e0 + 0.5, a0, calm)]
+    jobs += [(f"r{i}", e0, a0, step(h, w * rng)) for i, h in enumerate(tops)]
+    jobs += [(f"c{i}", e0, a0, step(h, w * cross)) for i, h in enumerate(tops)]
+    jobs += [("r_full", e0, a0, step(150_000.0, w * rng)),
+             ("r_full-", e0, a0, step(150_000.0, -w * rng)),
+             ("c_full", e0, a0, step(150_000.0, w * cross)),
+             ("c_full-", e0, a0, step(150_000.0, -w * cross)),
+             ("elev-", e0 - 0.5, a0, calm)]
     with ThreadPoolExecutor(max_workers=s.threads) as pool:
         out = dict(zip([j[0] for j in jobs],
                        pool.map(lambda j: ev.at_target_q(j[1], j[2], j[3]), jobs)))
@@ -324,11 +342,11 @@ def weighting_curve(rocket: Rocket | None, site: LaunchSite,
                                            - out["r_full-"]["gamma_deg"]) / (2 * w),
     }
     if s.objective == "impact":
-        base = ev.impact(e0, a0, None)
+        base = ev.impact(e0, a0, calm)
         coeff["impact_nominal_en_m"] = base.tolist()
-        d_range = ev.impact(e0, a0, _step_wind(site, 150_000.0, w * rng)) - base
-        d_cross = ev.impact(e0, a0, _step_wind(site, 150_000.0, w * cross)) - base
-        d_elev = ev.impact(e0 - 0.5, a0, None) - base
+        d_range = ev.impact(e0, a0, step(150_000.0, w * rng)) - base
+        d_cross = ev.impact(e0, a0, step(150_000.0, w * cross)) - base
+        d_elev = ev.impact(e0 - 0.5, a0, calm) - base
         coeff["dimpact_dwind_range_en_m_per_mps"] = (d_range / w).tolist()
         coeff["dimpact_dwind_cross_en_m_per_mps"] = (d_cross / w).tolist()
         coeff["dimpact_delev_en_m_per_deg"] = (d_elev / -0.5).tolist()
@@ -345,7 +363,7 @@ def weighting_curve(rocket: Rocket | None, site: LaunchSite,
     return curve
 
 
-def _nominal_elevation(ev, s: CompensationSettings) -> float:
+def _nominal_elevation(ev, s: CompensationSettings, calm: Environment) -> float:
     """The given nominal elevation, or the one that meets the target in calm air."""
     if s.nominal_elevation_deg is not None:
         return s.nominal_elevation_deg
@@ -354,7 +372,7 @@ def _nominal_elevation(ev, s: CompensationSettings) -> float:
     from scipy.optimize import brentq
 
     def g(e: float) -> float:
-        return ev.at_target_q(e, s.nominal_azimuth_deg, None)["altitude_m"] - \
+        return ev.at_target_q(e, s.nominal_azimuth_deg, calm)["altitude_m"] - \
             s.target_altitude_m
     hi = g(90.0)
     if not hi >= 0.0:
@@ -381,11 +399,12 @@ def _wrap(deg: float) -> float:
     return (deg + 180.0) % 360.0 - 180.0
 
 
-def ballistic_wind(curve: WeightingCurve, wind: WindProfile,
+def ballistic_wind(curve: WeightingCurve, env: Environment,
                    azimuth_deg: float) -> dict:
-    """Eq 26: the ballistic wind of a profile, east/north and range/cross, m/s."""
+    """Eq 26: the ballistic wind of the environment's wind (its policies included),
+    east/north and range/cross, m/s."""
     rng, cross = _unit_vectors(azimuth_deg)
-    base = wind.site.altitude_m
+    base = env.site.altitude_m
     edges = np.concatenate([[min(base, curve.altitude_m[0] - 1.0)], curve.altitude_m])
     out = {}
     for name, factors, unit in (("range", curve.factor_range, rng),
@@ -395,7 +414,7 @@ def ballistic_wind(curve: WeightingCurve, wind: WindProfile,
         for i in range(1, len(edges)):
             # mean wind of the layer (edges[i-1], edges[i]]: Simpson on the profile
             hs = np.linspace(edges[i - 1], edges[i], 5)
-            wv = wind.wind_enu(hs)[:, :2]
+            wv = env.wind_enu(hs)[:, :2]
             mean = (wv[0] + 4 * wv[1] + 2 * wv[2] + 4 * wv[3] + wv[4]) / 12.0
             total += (p[i] - p[i - 1]) * mean
         out[name] = float(total @ unit)
@@ -458,11 +477,10 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
     return x, fx, it, converged, trace
 
 
-def compensate(rocket: Rocket | None, wind: WindProfile,
-               settings: CompensationSettings | None = None, *,
-               site: LaunchSite | None = None, use_cache: bool = True,
+def compensate(rocket: Rocket | None, env: Environment,
+               settings: CompensationSettings | None = None, *, use_cache: bool = True,
                pattern_search_only: bool = False, evaluator=None) -> CompensationResult:
-    """The launcher setting that compensates ``wind`` (the combined method).
+    """The launcher setting that compensates the wind of ``env`` (the combined method).
 
     ``pattern_search_only`` skips the wind weighting and starts the pattern search from
     the uncompensated nominal setting (the comparison of the paper's method).
@@ -470,23 +488,22 @@ def compensate(rocket: Rocket | None, wind: WindProfile,
     """
     t0 = time.perf_counter()
     s = settings or CompensationSettings()
-    site = site or wind.site
     a0 = s.nominal_azimuth_deg
-    ev = evaluator or LocalEvaluator(rocket, site, s)
+    ev = evaluator or LocalEvaluator(rocket, s)
     count0 = ev.count
     curve = None
     if pattern_search_only:
         e0 = s.nominal_elevation_deg if s.nominal_elevation_deg is not None else 85.0
     else:
-        curve = weighting_curve(rocket, site, s, use_cache=use_cache, evaluator=ev)
+        curve = weighting_curve(rocket, env, s, use_cache=use_cache, evaluator=ev)
         e0 = curve.coefficients["nominal_elevation_deg"]
-    before = ev.at_target_q(e0, a0, wind)
+    before = ev.at_target_q(e0, a0, env)
     bw = {"east_mps": math.nan, "north_mps": math.nan, "range_mps": math.nan,
           "cross_mps": math.nan}
     if pattern_search_only:
         prelim = (e0, a0)
     else:
-        bw = ballistic_wind(curve, wind, a0)
+        bw = ballistic_wind(curve, env, a0)
         c = curve.coefficients
         if s.objective == "separation_altitude":
             de = (s.target_altitude_m - c["h_nominal_m"]
@@ -511,7 +528,7 @@ def compensate(rocket: Rocket | None, wind: WindProfile,
         az_fixed = prelim[1]
 
         def f(x):
-            r = ev.at_target_q(min(90.0, float(x[0])), az_fixed, wind)
+            r = ev.at_target_q(min(90.0, float(x[0])), az_fixed, env)
             return abs(r["altitude_m"] - s.target_altitude_m)
         slope = None if curve is None else curve.coefficients["dh_delev_m_per_deg"]
         x, fx, it, conv, trace = _pattern_search(f, np.array([prelim[0]]), s, s.threads,
@@ -520,14 +537,14 @@ def compensate(rocket: Rocket | None, wind: WindProfile,
         trace = [(t[0], az_fixed, t[1]) for t in trace]
     else:
         target = (np.array(curve.coefficients["impact_nominal_en_m"]) if curve is not None
-                  else ev.impact(e0, a0, None))
+                  else ev.impact(e0, a0, curve_environment(env)))
 
         def f(x):
-            p = ev.impact(min(90.0, float(x[0])), float(x[1]), wind)
+            p = ev.impact(min(90.0, float(x[0])), float(x[1]), env)
             return float(np.linalg.norm(p - target))
         x, fx, it, conv, trace = _pattern_search(f, np.array(prelim), s, s.threads)
         elev, az = float(x[0]), float(x[1])
-    after = ev.at_target_q(elev, az, wind)
+    after = ev.at_target_q(elev, az, env)
     residual = (abs(after["altitude_m"] - s.target_altitude_m)
                 if s.objective == "separation_altitude" else fx)
     msg = "" if conv else f"pattern search stopped after {it} iterations"

@@ -99,6 +99,7 @@ from sounding_ros.sim.ascent import FlightOptions, simulate
 from sounding_ros.paths import config_dir
 from sounding_ros.sim.mission import MissionOptions, simulate_mission
 from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindProfile
 
@@ -377,13 +378,17 @@ class WindUncertainty:
         s = np.array([p[1] for p in self.sigma_table])
         return np.interp(np.asarray(h_m, float), a, s)
 
-    def grid(self, wind: WindProfile, site: LaunchSite) -> np.ndarray:
-        """The perturbation levels: the profile's own and a regular grid to the top."""
-        lo = min(float(wind.altitude_m[0]), site.altitude_m)
-        hi = max(float(wind.altitude_m[-1]), self.top_m, lo + self.step_m)
+    def grid(self, env: Environment) -> np.ndarray:
+        """The perturbation levels: the profile's own and a regular grid to the top (the
+        draws depend on these levels, not on the environment's policies)."""
+        wind = env.wind
+        layers = np.zeros(0) if wind is None else wind.altitude_m
+        lo = min(float(layers[0]) if layers.size else env.site.altitude_m,
+                 env.site.altitude_m)
+        hi = max(float(layers[-1]) if layers.size else lo, self.top_m, lo + self.step_m)
         n = int(math.ceil((hi - lo) / self.step_m))
         reg = lo + self.step_m * np.arange(n + 1)
-        g = np.unique(np.concatenate([wind.altitude_m, reg[reg <= hi], [hi]]))
+        g = np.unique(np.concatenate([layers, reg[reg <= hi], [hi]]))
         # merge levels closer than a metre (the profile's and the grid's)
         keep = np.concatenate([[True], np.diff(g) > 1.0])
         return g[keep]
@@ -739,19 +744,28 @@ def perturb_rocket(rocket: Rocket, values: dict[str, float],
     return replace(rocket, **changes) if changes else rocket
 
 
-def _perturbed_wind(wind: WindProfile, grid: np.ndarray, scale: float, de: np.ndarray,
-                    dn: np.ndarray, index: int) -> WindProfile:
+def _perturbed_wind(env: Environment, grid: np.ndarray, scale: float, de: np.ndarray,
+                    dn: np.ndarray, index: int) -> WindProfile | None:
+    """The sample's wind: the wind the nominal flies (the environment's, its above-top
+    blend included) on the grid, scaled and perturbed. Everything else of the
+    environment (site, Earth, measured atmosphere) is the nominal's."""
     if scale == 1.0 and not np.any(de) and not np.any(dn):
-        return wind
-    e = scale * np.interp(grid, wind.altitude_m, wind.east_mps) + de
-    n = scale * np.interp(grid, wind.altitude_m, wind.north_mps) + dn
-    up = None
-    if np.any(np.isfinite(wind.up_mps)):
-        up = np.interp(grid, wind.altitude_m, np.nan_to_num(wind.up_mps, nan=0.0))
-    return WindProfile(altitude_m=grid, east_mps=e, north_mps=n, up_mps=up, site=wind.site,
-                       stamp=wind.stamp, source=wind.source,
-                       provenance=f"{wind.provenance} (dispersion sample {index})",
-                       station_id=wind.station_id)
+        return env.wind
+    # the nominal's wind at the grid and at every point of its table within the grid
+    # (so that, unperturbed, it is the nominal's wind exactly), plus the perturbation
+    # drawn on the grid and interpolated between its levels
+    knots, _ = env.wind_table()
+    h = np.unique(np.concatenate([grid, knots[(knots > grid[0]) & (knots < grid[-1])]]))
+    w = env.wind_enu(h)
+    base = env.wind
+    up = None if base is None or not np.any(np.isfinite(base.up_mps)) else w[:, 2]
+    return WindProfile(altitude_m=h, east_mps=scale * w[:, 0] + np.interp(h, grid, de),
+                       north_mps=scale * w[:, 1] + np.interp(h, grid, dn), up_mps=up,
+                       stamp=math.nan if base is None else base.stamp,
+                       source="synthetic" if base is None else base.source,
+                       provenance=(f"{'calm' if base is None else base.provenance} "
+                                   f"(dispersion sample {index})"),
+                       station_id="" if base is None else base.station_id)
 
 
 def _launcher(el: float, az: float, d_el: float, d_az: float) -> tuple[float, float]:
@@ -766,9 +780,7 @@ class _Base:
     """What every sample shares (sent once per worker)."""
 
     rocket: Rocket
-    site: LaunchSite
-    wind: WindProfile
-    atmosphere: Any
+    env: Environment
     elevation_deg: float
     azimuth_deg: float
     options: MissionOptions
@@ -790,7 +802,7 @@ OUTPUTS = ("elevation_deg", "azimuth_deg", "separation_trigger_time_s",
            "sample_wall_time_s")
 
 
-def _separation_for(base: _Base, rocket: Rocket, wind, el: float, az: float,
+def _separation_for(base: _Base, rocket: Rocket, env: Environment, el: float, az: float,
                     values: dict[str, float], out: dict):
     """The sample's Separation: the plan's (its ejection velocity perturbed), delayed."""
     sep0 = rocket.recovery.separation          # perturb_rocket scaled its velocity
@@ -820,8 +832,7 @@ def _separation_for(base: _Base, rocket: Rocket, wind, el: float, az: float,
     fo = base.options.flight
     fopts = FlightOptions(**{**fo.__dict__, "separation_trigger": sep0.trigger,
                              "separation_value": sep0.value, "stop": "impact"})
-    asc = simulate(rocket, site=base.site, wind=wind, atmosphere=base.atmosphere,
-                   elevation_deg=el, azimuth_deg=az, options=fopts)
+    asc = simulate(rocket, env, elevation_deg=el, azimuth_deg=az, options=fopts)
     ev = asc.event("separation") or (asc.event("apogee") if sep0.trigger == "apogee"
                                      else None)
     if ev is None:
@@ -839,16 +850,16 @@ def _fly_sample(base: _Base, index: int, values: dict[str, float], de: np.ndarra
                            "failure_reason": "", "out": out}
     try:
         rocket = perturb_rocket(base.rocket, values, base.keeps_impulse)
-        wind = _perturbed_wind(base.wind, base.grid_m,
-                               values.get("wind.forecast_error_scale", 1.0), de, dn, index)
+        env = base.env.with_wind(_perturbed_wind(
+            base.env, base.grid_m, values.get("wind.forecast_error_scale", 1.0), de, dn,
+            index))
         el, az = _launcher(base.elevation_deg, base.azimuth_deg,
                            values.get("launcher.elevation_error_deg", 0.0),
                            values.get("launcher.azimuth_error_deg", 0.0))
         out["elevation_deg"], out["azimuth_deg"] = el, az
-        sep = _separation_for(base, rocket, wind, el, az, values, out)
+        sep = _separation_for(base, rocket, env, el, az, values, out)
         opts = replace(base.options, separation=sep)
-        m = simulate_mission(rocket, site=base.site, wind=wind, atmosphere=base.atmosphere,
-                             elevation_deg=el, azimuth_deg=az, options=opts)
+        m = simulate_mission(rocket, env, elevation_deg=el, azimuth_deg=az, options=opts)
         _fill_outputs(m, out)
         rec["descent_model"] = m.descent_model
         if m.failure_reason:
@@ -1109,8 +1120,7 @@ class DispersionResult:
     seed: int
     model: UncertaintyModel
     rocket: Rocket
-    wind: WindProfile
-    site: LaunchSite
+    environment: Environment
     elevation_deg: float
     azimuth_deg: float
     wind_provenance: str
@@ -1131,6 +1141,14 @@ class DispersionResult:
     chunk_size: int
     cancelled: bool = False
     _stats: dict | None = field(default=None, repr=False)
+
+    @property
+    def site(self) -> LaunchSite:
+        return self.environment.site
+
+    @property
+    def wind(self) -> WindProfile | None:
+        return self.environment.wind
 
     @property
     def ok(self) -> np.ndarray:
@@ -1234,7 +1252,8 @@ class DispersionResult:
             "flight_rtol": self.options.flight.rtol,
             "descent_rtol": self.options.descent_rtol,
             "close_approach_window_s": self.options.close_approach_window_s,
-            "earth_model": self.options.flight.earth,
+            "earth_model": self.environment.earth.name,
+            "environment": self.environment.describe(),
             "site": {"name": self.site.name, "lat_deg": self.site.latitude_deg,
                      "lon_deg": self.site.longitude_deg,
                      "altitude_m": self.site.altitude_m},
@@ -1256,9 +1275,9 @@ class DispersionResult:
         """Sample ``index``'s drawn scalar inputs."""
         return {k: float(v[index]) for k, v in self.inputs.items()}
 
-    def sample_wind(self, index: int) -> WindProfile:
-        """The wind profile sample ``index`` flew."""
-        return _perturbed_wind(self.wind, self.wind_grid_m,
+    def sample_wind(self, index: int) -> WindProfile | None:
+        """The wind profile sample ``index`` flew (in ``environment``'s air)."""
+        return _perturbed_wind(self.environment, self.wind_grid_m,
                                float(self.inputs["wind.forecast_error_scale"][index]),
                                self.wind_perturbation_east_mps[index],
                                self.wind_perturbation_north_mps[index], index)
@@ -1303,15 +1322,17 @@ def _nominal_summary(m) -> dict:
                    "failure_reason": s["failure_reason"], "status": s["status"]})
 
 
-def run_dispersion(rocket: Rocket, wind: WindProfile | None = None, *,
-                   site: LaunchSite | None = None, elevation_deg: float = 85.0,
+def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
                    azimuth_deg: float = 0.0, model: UncertaintyModel | None = None,
                    samples: int = 1000, seed: int = 1, workers: int | None = None,
                    scheduler=None, progress: Callable[[int, int], None] | None = None,
                    cancel: threading.Event | None = None,
-                   options: MissionOptions | None = None, atmosphere=None,
+                   options: MissionOptions | None = None,
                    chunk_size: int | None = None) -> DispersionResult:
-    """Fly ``samples`` perturbed missions and gather their landing points.
+    """Fly ``samples`` perturbed missions in ``env`` and gather their landing points.
+
+    Every sample flies the environment's site, Earth and atmosphere; its wind is the
+    environment's (the above-top policy included) scaled and perturbed.
 
     ``workers``: local processes (default: all cores; 1 runs in this process);
     ``scheduler``: a Dask scheduler address or ``distributed.Client`` (then ``workers``
@@ -1329,13 +1350,12 @@ def run_dispersion(rocket: Rocket, wind: WindProfile | None = None, *,
         raise ValueError(f"seed = {seed!r}: must be a non-negative integer")
     model = model or UncertaintyModel.default()
     options = options or default_options()
-    site = site or (wind.site if wind is not None else LaunchSite.default())
-    wind = wind if wind is not None else WindProfile.calm(site)
+    if not isinstance(env, Environment):
+        raise TypeError(f"env must be an Environment, got {type(env).__name__}")
 
     # the nominal mission (also validates the setting: its exception is the caller's)
-    nominal_m = simulate_mission(rocket, site=site, wind=wind, atmosphere=atmosphere,
-                                 elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
-                                 options=options)
+    nominal_m = simulate_mission(rocket, env, elevation_deg=elevation_deg,
+                                 azimuth_deg=azimuth_deg, options=options)
     nominal = _nominal_summary(nominal_m)
     t_trig = None
     if model.separation_timing == "timer":
@@ -1351,11 +1371,10 @@ def run_dispersion(rocket: Rocket, wind: WindProfile | None = None, *,
     if (model.separation_delay_method == "linear" and model.separation_timing == "trigger"
             and sep_plan.trigger in ("dynamic_pressure", "altitude")
             and not (delay_d.is_constant and delay_d.nominal == 0.0)):
-        rate = _trigger_rate(rocket, site, wind, atmosphere, elevation_deg, azimuth_deg,
-                             options, sep_plan)
-    grid = model.wind.grid(wind, site)
+        rate = _trigger_rate(rocket, env, elevation_deg, azimuth_deg, options, sep_plan)
+    grid = model.wind.grid(env)
     values, de, dn = sample_inputs(model, int(seed), samples, grid)
-    base = _Base(rocket=rocket, site=site, wind=wind, atmosphere=atmosphere,
+    base = _Base(rocket=rocket, env=env,
                  elevation_deg=float(elevation_deg), azimuth_deg=float(azimuth_deg),
                  options=options, keeps_impulse=model.burn_time_keeps_impulse,
                  timing=model.separation_timing, nominal_trigger_time_s=t_trig,
@@ -1393,9 +1412,9 @@ def run_dispersion(rocket: Rocket, wind: WindProfile | None = None, *,
             outputs[k][i] = v
         descent = r.get("descent_model", descent)
     return DispersionResult(
-        samples=samples, seed=int(seed), model=model, rocket=rocket, wind=wind, site=site,
+        samples=samples, seed=int(seed), model=model, rocket=rocket, environment=env,
         elevation_deg=float(elevation_deg), azimuth_deg=float(azimuth_deg),
-        wind_provenance=wind.provenance, inputs={k: np.asarray(v) for k, v in values.items()},
+        wind_provenance="calm" if env.wind is None else env.wind.provenance, inputs={k: np.asarray(v) for k, v in values.items()},
         outputs=outputs, status=status.astype(str), failure_kind=kind.astype(str),
         failure_reason=reason.astype(str), wind_grid_m=grid,
         wind_perturbation_east_mps=de, wind_perturbation_north_mps=dn, nominal=nominal,
@@ -1403,7 +1422,7 @@ def run_dispersion(rocket: Rocket, wind: WindProfile | None = None, *,
         workers=n_workers, scheduler=sched_name, chunk_size=size, cancelled=cancelled)
 
 
-def _trigger_rate(rocket, site, wind, atmosphere, el, az, options, sep) -> float | None:
+def _trigger_rate(rocket, env, el, az, options, sep) -> float | None:
     """d(value)/dt of a q or altitude trigger at the nominal separation: a central
     difference of the times at which two nominal ascents reach value (1 -+ 1 %)."""
     if sep.trigger not in ("dynamic_pressure", "altitude") or not sep.value > 0.0:
@@ -1412,8 +1431,8 @@ def _trigger_rate(rocket, site, wind, atmosphere, el, az, options, sep) -> float
     for f in (0.99, 1.01):
         fo = FlightOptions(**{**options.flight.__dict__, "separation_trigger": sep.trigger,
                               "separation_value": sep.value * f, "stop": "impact"})
-        ev = simulate(rocket, site=site, wind=wind, atmosphere=atmosphere,
-                      elevation_deg=el, azimuth_deg=az, options=fo).event("separation")
+        ev = simulate(rocket, env, elevation_deg=el, azimuth_deg=az,
+                      options=fo).event("separation")
         if ev is None:
             return None
         times.append(ev.time_s)

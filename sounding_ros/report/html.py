@@ -149,16 +149,17 @@ def _read_json(path: Path) -> Any:
 
 # -- write_run -------------------------------------------------------------------------
 
-def _track_columns(track, site, wind, atmosphere=None) -> dict[str, np.ndarray]:
-    """A body's track after separation with lat/lon, airspeed and dynamic pressure."""
-    from sounding_ros.env.atmosphere import Atmosphere
+def _track_columns(track, env) -> dict[str, np.ndarray]:
+    """A body's track after separation with lat/lon, airspeed and dynamic pressure, in
+    the environment it flew (its wind and atmosphere)."""
     from sounding_ros.env.earth import enu_to_geodetic, site_frame
+    site = env.site
     p, v, alt = track.position_enu_m, track.velocity_enu_mps, track.altitude_m
     sf = site_frame(site.latitude_deg, site.longitude_deg, site.altitude_m)
     lat, lon, _ = enu_to_geodetic(sf, p[:, 0], p[:, 1], p[:, 2])
-    air = v - (np.zeros_like(v) if wind is None else np.asarray(wind.wind_enu(alt)))
+    air = v - np.asarray(env.wind_enu(alt))
     airspeed = np.linalg.norm(air, axis=1)
-    rho = np.asarray((atmosphere or Atmosphere.standard()).at(alt).density_kgpm3)
+    rho = np.asarray(env.atmosphere.at(alt).density_kgpm3)
     return {"time_s": track.time_s, "phase": track.phase, "east_m": p[:, 0],
             "north_m": p[:, 1], "up_m": p[:, 2], "altitude_m": alt, "lat_deg": lat,
             "lon_deg": lon, "vel_east_mps": v[:, 0], "vel_north_mps": v[:, 1],
@@ -166,14 +167,20 @@ def _track_columns(track, site, wind, atmosphere=None) -> dict[str, np.ndarray]:
             "dynamic_pressure_pa": 0.5 * rho * airspeed ** 2}
 
 
-def _wind_columns(wind) -> dict[str, np.ndarray]:
+def _wind_columns(env) -> dict[str, np.ndarray]:
+    """The measured layers (calm: the two ends of the flight) with the air the flight
+    had there (the environment's atmosphere: measured, or US 1976)."""
+    from sounding_ros.env.wind import WindProfile
+    wind = env.wind or WindProfile.calm(env.site.altitude_m, 120_000.0)
     e, n = wind.east_mps, wind.north_mps
+    air = env.atmosphere.at(wind.altitude_m)
     return {"altitude_m": wind.altitude_m, "east_mps": e, "north_mps": n,
             "up_mps": wind.up_mps, "speed_mps": np.hypot(e, n),
             # meteorological: the direction the wind blows from, clockwise from north
             "direction_from_deg": np.degrees(np.arctan2(-e, -n)) % 360.0,
-            "temperature_k": wind.temperature_k, "pressure_pa": wind.pressure_pa,
-            "density_kgpm3": wind.density_kgpm3}
+            "temperature_k": np.asarray(air.temperature_k),
+            "pressure_pa": np.asarray(air.pressure_pa),
+            "density_kgpm3": np.asarray(air.density_kgpm3)}
 
 
 def _flight_point(res, name: str) -> dict | None:
@@ -220,16 +227,15 @@ def _derived_launch_solution(setting: dict, comp: dict | None) -> dict:
     return ls
 
 
-def write_run(run_dir: str | Path, *, rocket, wind, site, elevation_deg: float,
+def write_run(run_dir: str | Path, *, rocket, env, elevation_deg: float,
               azimuth_deg: float, nominal_elevation_deg: float,
               nominal_azimuth_deg: float, compensation=None, weighting=None,
               dispersion=None, launch_solution: Mapping | None = None,
               extra: Mapping | None = None, options=None) -> Path:
     """Fly the missions of a run and write the data the figures need into ``run_dir``.
 
-    ``rocket``: a ``Rocket`` or a built-in name / YAML path; ``wind``: a
-    ``WindProfile``, a built-in name / file, or None (calm); ``site``: a ``LaunchSite``
-    or None (the wind's). ``elevation_deg``/``azimuth_deg``: the (compensated) setting
+    ``rocket``: a ``Rocket`` or a built-in name / YAML path; ``env``: the
+    ``Environment`` every flight of the run flies in. ``elevation_deg``/``azimuth_deg``: the (compensated) setting
     flown as the full mission; ``nominal_*``: the no-wind setting, flown in this wind
     (the uncompensated trajectory) and in calm air. ``compensation``: a
     ``CompensationResult`` or its ``to_json()`` dict; ``weighting``: a ``WeightingCurve``
@@ -241,19 +247,13 @@ def write_run(run_dir: str | Path, *, rocket, wind, site, elevation_deg: float,
     from sounding_ros.sim.ascent import simulate
     from sounding_ros.sim.mission import MissionOptions, simulate_mission
     from sounding_ros.vehicle.rocket import Rocket, load_rocket
-    from sounding_ros.env.site import LaunchSite
-    from sounding_ros.env.wind import WindProfile
-    from sounding_ros.io.winds import load_wind
 
     t0 = time.perf_counter()
     run = Path(run_dir)
     run.mkdir(parents=True, exist_ok=True)
     if not isinstance(rocket, Rocket):
         rocket = load_rocket(rocket)
-    if site is None:
-        site = wind.site if isinstance(wind, WindProfile) else LaunchSite.default()
-    if wind is not None and not isinstance(wind, WindProfile):
-        wind = load_wind(wind, site=site)
+    site, wind = env.site, env.wind
     comp = _as_dict(compensation)
     curve = _as_dict(weighting)
     disp = _as_dict(dispersion)
@@ -271,14 +271,14 @@ def write_run(run_dir: str | Path, *, rocket, wind, site, elevation_deg: float,
             target_alt = float(src["target_altitude_m"])
             break
 
-    mission = simulate_mission(rocket, site=site, wind=wind, elevation_deg=elevation_deg,
+    mission = simulate_mission(rocket, env, elevation_deg=elevation_deg,
                                azimuth_deg=azimuth_deg, options=opts)
     qs = tuple(sorted(set(opts.flight.q_crossings_pa) | {target_q}, reverse=True))
     fopts = dataclasses.replace(opts.flight, stop="apogee", separation_trigger=None,
                                 separation_value=math.nan, q_crossings_pa=qs)
-    unc = simulate(rocket, site=site, wind=wind, elevation_deg=nominal_elevation_deg,
+    unc = simulate(rocket, env, elevation_deg=nominal_elevation_deg,
                    azimuth_deg=nominal_azimuth_deg, options=fopts)
-    calm = simulate(rocket, site=site, wind=None, elevation_deg=nominal_elevation_deg,
+    calm = simulate(rocket, env.with_wind(None), elevation_deg=nominal_elevation_deg,
                     azimuth_deg=nominal_azimuth_deg, options=fopts)
 
     files = []
@@ -300,9 +300,8 @@ def write_run(run_dir: str | Path, *, rocket, wind, site, elevation_deg: float,
     for name, track in (("sonde_track.csv", mission.sonde), ("motor_track.csv",
                                                                mission.motor)):
         if track is not None:
-            csv_out(name, _track_columns(track, site, wind))
-    csv_out("wind.csv", _wind_columns(wind if wind is not None
-                                      else WindProfile.calm(site)))
+            csv_out(name, _track_columns(track, env))
+    csv_out("wind.csv", _wind_columns(env))
     for name, data in (("weighting.json", curve), ("compensation.json", comp),
                        ("dispersion.json", disp)):
         if data is not None:

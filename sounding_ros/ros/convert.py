@@ -13,11 +13,15 @@ from builtin_interfaces.msg import Time
 from sounding_ros_interfaces.msg import LaunchSite as LaunchSiteMsg
 from sounding_ros_interfaces.msg import WindLayer, WindProfile as WindProfileMsg
 
+from sounding_ros.env.environment import AboveTop, Earth, Environment
+from sounding_ros.env.site import LaunchSite, Station
+from sounding_ros.env.sounding import Sounding
 from sounding_ros.env.wind import SOURCES, WindError, WindProfile
-from sounding_ros.env.site import LaunchSite
+from sounding_ros.io.bags import station_from_fields
 
-__all__ = ["site_to_msg", "site_from_msg", "wind_to_msg", "wind_from_msg",
-           "stamp_to_msg", "stamp_from_msg"]
+__all__ = ["site_to_msg", "site_from_msg", "wind_to_msg", "sounding_from_msg",
+           "environment_from_msg", "environment_to_msg", "stamp_to_msg", "stamp_from_msg",
+           "summary_to_msg"]
 
 
 def stamp_to_msg(posix_s: float) -> Time:
@@ -47,16 +51,21 @@ def site_from_msg(msg: LaunchSiteMsg) -> LaunchSite:
         raise WindError(str(exc)) from None
 
 
-def wind_to_msg(profile: WindProfile) -> WindProfileMsg:
+def wind_to_msg(profile: Sounding | WindProfile, site: LaunchSite) -> WindProfileMsg:
+    """A sounding (or a bare wind) as the message, valid over ``site``: the graph's
+    profiles are prepared for the launcher (``Environment.from_sounding`` decides how a
+    sounding from elsewhere is moved there, and reports it)."""
+    sounding = profile if isinstance(profile, Sounding) else Sounding.of_wind(profile)
+    wind = sounding.wind
     msg = WindProfileMsg()
-    msg.header.stamp = stamp_to_msg(profile.stamp)
+    msg.header.stamp = stamp_to_msg(wind.stamp)
     msg.header.frame_id = "enu"
-    msg.site = site_to_msg(profile.site)
-    msg.source = SOURCES.index(profile.source)
-    msg.provenance = profile.provenance
-    msg.station_id = profile.station_id
-    cols = zip(profile.altitude_m, profile.east_mps, profile.north_mps, profile.up_mps,
-               profile.temperature_k, profile.pressure_pa, profile.density_kgpm3)
+    msg.site = site_to_msg(site)
+    msg.source = SOURCES.index(wind.source)
+    msg.provenance = wind.provenance
+    msg.station_id = wind.station_id
+    cols = zip(wind.altitude_m, wind.east_mps, wind.north_mps, wind.up_mps,
+               sounding.temperature_k, sounding.pressure_pa, sounding.density_kgpm3)
     msg.layers = [WindLayer(altitude_m=float(a), wind_east_mps=float(e),
                             wind_north_mps=float(n), wind_up_mps=float(u),
                             temperature_k=float(t), pressure_pa=float(p),
@@ -65,8 +74,33 @@ def wind_to_msg(profile: WindProfile) -> WindProfileMsg:
     return msg
 
 
-def wind_from_msg(msg: WindProfileMsg) -> WindProfile:
-    """Validate a received profile; raises :class:`WindError` saying what is wrong."""
+def environment_to_msg(env: Environment, sounding: Sounding | None = None) -> WindProfileMsg:
+    """The environment's wind over its site as the message; the measured atmosphere
+    rides along as the layers' T, p, rho: the sounding's own values where the wind
+    kept the sounding's heights, else the environment's atmosphere at the layers (a
+    sounding whose wind was moved to another ground, ``heights="agl"``)."""
+    wind = env.wind or WindProfile.calm()
+    if sounding is None or not sounding.has_thermodynamics:
+        return wind_to_msg(wind, env.site)
+    if np.array_equal(sounding.wind.altitude_m, wind.altitude_m):
+        same = Sounding(wind=wind, temperature_k=sounding.temperature_k,
+                        pressure_pa=sounding.pressure_pa,
+                        density_kgpm3=sounding.density_kgpm3)
+        return wind_to_msg(same, env.site)
+    st = env.atmosphere.at(wind.altitude_m)
+    top = env.atmosphere.top_m - env.above_top.blend_m
+    inside = wind.altitude_m <= top
+    nan = np.full(wind.n_layers, np.nan)
+    moved = Sounding(wind=wind,
+                     temperature_k=np.where(inside, st.temperature_k, nan),
+                     pressure_pa=np.where(inside, st.pressure_pa, nan),
+                     density_kgpm3=np.where(inside, st.density_kgpm3, nan))
+    return wind_to_msg(moved, env.site)
+
+
+def sounding_from_msg(msg: WindProfileMsg) -> Sounding:
+    """Validate a received profile; raises :class:`WindError` saying what is wrong. The
+    message's site becomes the sounding's station (where the profile applies)."""
     if msg.header.frame_id not in ("", "enu"):
         raise WindError(f"header.frame_id {msg.header.frame_id!r}: wind components must "
                         "be given in the site's ENU frame ('enu')")
@@ -80,13 +114,32 @@ def wind_from_msg(msg: WindProfileMsg) -> WindProfile:
             arr[arr == 0.0] = np.nan
         return arr
 
-    return WindProfile(
+    wind = WindProfile(
         altitude_m=col("altitude_m"), east_mps=col("wind_east_mps"),
         north_mps=col("wind_north_mps"), up_mps=col("wind_up_mps"),
-        temperature_k=col("temperature_k", True), pressure_pa=col("pressure_pa", True),
-        density_kgpm3=col("density_kgpm3", True), site=site_from_msg(msg.site),
         stamp=stamp_from_msg(msg.header.stamp), source=SOURCES[msg.source],
         provenance=msg.provenance, station_id=msg.station_id)
+    return Sounding(wind=wind, temperature_k=col("temperature_k", True),
+                    pressure_pa=col("pressure_pa", True),
+                    density_kgpm3=col("density_kgpm3", True),
+                    station=station_from_fields(msg.site.latitude_deg,
+                                                msg.site.longitude_deg,
+                                                msg.site.altitude_m, msg.site.name,
+                                                msg.station_id))
+
+
+def environment_from_msg(msg: WindProfileMsg, *, earth: Earth | str | None = None,
+                         above_top: AboveTop | None = None) -> Environment:
+    """The environment a profile message describes: its site is the launch site, its
+    wind the wind, its T/p/rho (where given) the atmosphere over US 1976. Cached by the
+    message. The kernels' tables built from it are cached by content."""
+    site = site_from_msg(msg.site)
+    sounding = sounding_from_msg(msg)
+    return Environment.from_sounding(
+        Sounding(wind=sounding.wind, temperature_k=sounding.temperature_k,
+                 pressure_pa=sounding.pressure_pa, density_kgpm3=sounding.density_kgpm3,
+                 station=Station.at_site(site)),
+        site, earth=earth, above_top=above_top)
 
 
 def _f(value) -> float:

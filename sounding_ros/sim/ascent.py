@@ -19,40 +19,37 @@ metres, is neglected) or, with ``earth="flat"``, above the flat ground's sea lev
 from __future__ import annotations
 
 import math
-import threading
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
 from sounding_ros.sim.kernels import core
-from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.env.environment import EarthModel, Environment
 from sounding_ros.env.earth import (
     OMEGA_EARTH_RADPS,
     enu_to_geodetic,
     normal_gravity_mps2,
     site_frame,
 )
-from sounding_ros.fingerprint import fingerprint
-from sounding_ros.vehicle.rocket import Rocket, mass_state
+from sounding_ros.sim.tables import atmosphere_table, burn_table
+from sounding_ros.vehicle.rocket import Rocket
 from sounding_ros.env.site import LaunchSite
-from sounding_ros.env.wind import WindProfile
 from sounding_ros.vehicle.recovery_system import SEPARATION_TRIGGERS
 
 __all__ = ["FlightOptions", "InitialState", "Event", "RailResult", "FlightResult",
            "simulate", "simulate_from_state", "quaternion_from_dcm", "attitude_dcm",
            "EARTH_MODELS"]
 
-EARTH_MODELS = ("wgs84", "flat")
+EARTH_MODELS = tuple(m.value for m in EarthModel)
 PHASES = ("rail", "powered", "coast", "descent")
 
 
 @dataclass(frozen=True)
 class FlightOptions:
-    """How to fly: Earth model, tolerances, what to report, where to stop."""
+    """How to fly: tolerances, what to report, where to stop (the Earth, the air and
+    the site are the Environment's)."""
 
-    earth: str = "wgs84"
     rtol: float = 1e-7
     atol_position_m: float = 1e-3
     atol_velocity_mps: float = 1e-5
@@ -64,7 +61,6 @@ class FlightOptions:
     stop: str = "impact"             # "apogee" or "impact"
     t_max_s: float = 3600.0
     ground_altitude_m: float | None = None   # None: the site's altitude
-    gravity_mps2: float = 9.80665   # flat Earth only: the constant gravity
     max_steps: int = 2_000_000
     # recompute the observables (Mach, q, angles...) at every step of the history; off
     # for Monte Carlo samples, which need the events only (saves ~15 % of an ascent)
@@ -75,8 +71,6 @@ class FlightOptions:
     separation_value: float = math.nan
 
     def __post_init__(self) -> None:
-        if self.earth not in EARTH_MODELS:
-            raise ValueError(f"earth = {self.earth!r}: must be one of {EARTH_MODELS}")
         if self.stop not in ("apogee", "impact"):
             raise ValueError(f"stop = {self.stop!r}: must be 'apogee' or 'impact'")
         if not (0.0 < self.rtol < 1e-2):
@@ -194,103 +188,12 @@ def dcm_from_quaternions(q: np.ndarray) -> np.ndarray:
 
 # -- compiled-core context ------------------------------------------------------------
 
-def measured_atmosphere(wind: WindProfile | None) -> Atmosphere | None:
-    """The atmosphere a wind profile measured (a radiosonde's p, T, rho), over US 1976.
-
-    None when the profile carries no thermodynamic data; cached per profile object, so
-    the many flights of a compensation or dispersion build its table once.
-    """
-    if wind is None:
-        return None
-    return _measured_atmosphere(wind)
-
-
-@lru_cache(maxsize=32)
-def _measured_atmosphere(wind: WindProfile) -> Atmosphere | None:
-    cols = (wind.temperature_k, wind.pressure_pa, wind.density_kgpm3)
-    if not any(np.any(np.isfinite(c)) for c in cols):
-        return None
-    return Atmosphere.from_profile(wind.altitude_m, *cols)
-
-
-@lru_cache(maxsize=32)
-def _atm_table_of(atmosphere: Atmosphere) -> tuple[np.ndarray, float, float]:
-    return _atm_array(atmosphere)
-
-
-@lru_cache(maxsize=8)
-def _standard_table() -> np.ndarray:
-    return _atm_array(Atmosphere.standard())
-
-
-def _atm_array(atm: Atmosphere) -> tuple[np.ndarray, float, float]:
-    tab = atm.table()
-    arr = np.ascontiguousarray(np.vstack([tab.temperature_k, tab.log_pressure,
-                                          tab.log_density, tab.speed_of_sound_mps,
-                                          tab.dynamic_viscosity_pas]))
-    return arr, float(tab.h0_m), float(tab.step_m)
-
-
-def _burn_arrays(rocket: Rocket) -> tuple[np.ndarray, np.ndarray]:
-    """Mass, CM, test-stand thrust and inertia (and inverse) on a time grid.
-
-    A pure function of the rocket's motor and mass properties, cached under their
-    content hash: a rocket changed in memory gets its own table."""
-    return _burn_table_of(fingerprint((rocket.motor, rocket.mass)), rocket.motor,
-                          rocket.mass)
-
-
-def _burn_table_of(key: str, motor, mass) -> tuple[np.ndarray, np.ndarray]:
-    hit = _BURN_CACHE.get(key)
-    if hit is not None:
-        return hit
-    if motor is None:
-        t = np.array([0.0])
-        thrust = np.zeros(1)
-    else:
-        fine = np.linspace(0.0, motor.burn_time_s, 801)
-        t = np.unique(np.concatenate([motor.time_s, fine]))
-        thrust = np.interp(t, motor.time_s, motor.thrust_n)
-    m, cm, inertia = mass_state(motor, mass, t)
-    tab = np.empty((t.size, core.N_BURN))
-    tab[:, core.BURN_MASS] = m
-    tab[:, core.BURN_XCM] = cm
-    tab[:, core.BURN_THRUST] = thrust
-    tab[:, core.BURN_I:core.BURN_I + 9] = inertia.reshape(-1, 9)
-    tab[:, core.BURN_IINV:core.BURN_IINV + 9] = np.linalg.inv(inertia).reshape(-1, 9)
-    out = (_read_only(t), _read_only(tab))
-    with _BURN_LOCK:
-        if len(_BURN_CACHE) >= 64:
-            _BURN_CACHE.pop(next(iter(_BURN_CACHE)))
-        _BURN_CACHE[key] = out
-    return out
-
-
-#: burn tables by content hash of (motor, mass properties); bounded, oldest dropped
-_BURN_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-_BURN_LOCK = threading.Lock()
-
-
-def _read_only(a: np.ndarray) -> np.ndarray:
-    arr = np.ascontiguousarray(a)
-    arr.setflags(write=False)
-    return arr
-
-
 def _aero_arrays(rocket: Rocket) -> tuple[np.ndarray, np.ndarray]:
     a = rocket.aero
     tab = np.vstack([a.axial_power_off, a.axial_power_on, a.normal_slope_per_rad,
                      a.cp_from_nose_m, a.pitch_damping_cmq, a.roll_damping_clp,
                      a.roll_forcing_per_rad])
     return np.ascontiguousarray(a.mach), np.ascontiguousarray(tab)
-
-
-def _wind_arrays(wind: WindProfile | None) -> tuple[np.ndarray, np.ndarray]:
-    if wind is None:
-        return np.array([0.0]), np.zeros((3, 1))
-    up = np.nan_to_num(wind.up_mps, nan=0.0)
-    return (np.ascontiguousarray(wind.altitude_m, dtype=float),
-            np.ascontiguousarray(np.vstack([wind.east_mps, wind.north_mps, up])))
 
 
 @dataclass
@@ -310,8 +213,9 @@ class _Context:
                 self.burn_tab, self.atm, self.wind_h, self.wind_v)
 
 
-def _context(rocket: Rocket, site: LaunchSite, atmosphere: Atmosphere | None,
-             wind: WindProfile | None, options: FlightOptions) -> _Context:
+def _context(rocket: Rocket, env: Environment) -> _Context:
+    """The kernels' arrays for this rocket in this environment."""
+    site = env.site
     par = np.zeros(core.N_PAR)
     par[core.PAR_SREF] = rocket.reference_area_m2
     par[core.PAR_DREF] = rocket.diameter_m
@@ -332,26 +236,21 @@ def _context(rocket: Rocket, site: LaunchSite, atmosphere: Atmosphere | None,
     par[core.PAR_CASCALE] = rocket.aero.axial_scale
     par[core.PAR_DRAGONLY] = 1.0 if rocket.aero.drag_only else 0.0
     par[core.PAR_HSITE] = site.altitude_m
-    par[core.PAR_G0] = options.gravity_mps2
+    par[core.PAR_G0] = env.earth.gravity_mps2
     sf = site_frame(site.latitude_deg, site.longitude_deg, site.altitude_m)
-    if options.earth == "wgs84":
+    if env.earth.model is EarthModel.WGS84:
         par[core.PAR_EARTH] = core.EARTH_WGS84
         lat = math.radians(site.latitude_deg)
         par[core.PAR_OMEGA:core.PAR_OMEGA + 3] = (0.0, OMEGA_EARTH_RADPS * math.cos(lat),
                                                    OMEGA_EARTH_RADPS * math.sin(lat))
     else:
         par[core.PAR_EARTH] = core.EARTH_FLAT
-    if atmosphere is None:
-        atmosphere = measured_atmosphere(wind)
-    if atmosphere is None:
-        atm, h0, dh = _standard_table()
-    else:
-        atm, h0, dh = _atm_table_of(atmosphere)
+    atm, h0, dh = atmosphere_table(env.atmosphere)
     par[core.PAR_ATM_H0] = h0
     par[core.PAR_ATM_DH] = dh
     mach_tab, aero_tab = _aero_arrays(rocket)
-    burn_t, burn_tab = _burn_arrays(rocket)
-    wind_h, wind_v = _wind_arrays(wind)
+    burn_t, burn_tab = burn_table(rocket.motor, rocket.mass)
+    wind_h, wind_v = env.wind_table()
     return _Context(par, sf, mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h, wind_v)
 
 
@@ -367,7 +266,7 @@ class FlightResult:
     """
 
     rocket: str
-    site: LaunchSite
+    environment: Environment
     elevation_deg: float
     azimuth_deg: float
     options: FlightOptions
@@ -381,6 +280,10 @@ class FlightResult:
     n_rhs: int
     wall_time_s: float
     context: object = field(default=None, repr=False)
+
+    @property
+    def site(self) -> LaunchSite:
+        return self.environment.site
 
     def _ctx_args(self) -> tuple:
         return self.context.args()
@@ -493,7 +396,8 @@ class FlightResult:
             "rocket": self.rocket,
             "elevation_deg": self.elevation_deg,
             "azimuth_deg": self.azimuth_deg,
-            "earth_model": self.options.earth,
+            "earth_model": self.environment.earth.name,
+            "environment": self.environment.describe(),
             "status": self.status,
             "site": {"name": self.site.name, "lat_deg": self.site.latitude_deg,
                      "lon_deg": self.site.longitude_deg,
@@ -523,14 +427,14 @@ class FlightResult:
 
 # -- driver ---------------------------------------------------------------------------
 
-def _run_rail(rocket: Rocket, ctx: _Context, site: LaunchSite, elevation_deg: float,
-              options: FlightOptions, atmosphere: Atmosphere | None):
+def _run_rail(rocket: Rocket, ctx: _Context, env: Environment, elevation_deg: float,
+              options: FlightOptions):
     """Integrate the rail phase: (time, [travel, V_x, theta, omega] history, t_front)."""
     rail = rocket.rail
     length = rocket.length_m
-    atm = atmosphere or Atmosphere.standard()
-    st = atm.at(site.altitude_m)
-    if options.earth == "wgs84":
+    site = env.site
+    st = env.atmosphere.at(site.altitude_m)
+    if env.earth.model is EarthModel.WGS84:
         g = float(normal_gravity_mps2(site.latitude_deg, site.altitude_m))
     else:
         g = ctx.par[core.PAR_G0]
@@ -654,7 +558,7 @@ def _fly(rocket: Rocket, ctx: _Context, y0: np.ndarray, t0: float,
     return np.concatenate(ts_all), np.vstack(ys_all), events, status, n_rhs
 
 
-def _finish(rocket: Rocket, ctx: _Context, site: LaunchSite, elevation_deg: float,
+def _finish(rocket: Rocket, ctx: _Context, env: Environment, elevation_deg: float,
             azimuth_deg: float, options: FlightOptions, ts, ys, raw_events, status,
             n_rhs, rail: RailResult | None, t_start: float) -> FlightResult:
     if options.observables:
@@ -670,22 +574,17 @@ def _finish(rocket: Rocket, ctx: _Context, site: LaunchSite, elevation_deg: floa
     phase = np.where(ts < rocket.burn_time_s, "powered", "coast").astype(object)
     if apo is not None:
         phase[ts > apo.time_s] = "descent"
-    return FlightResult(rocket=rocket.name, site=site, elevation_deg=elevation_deg,
+    return FlightResult(rocket=rocket.name, environment=env, elevation_deg=elevation_deg,
                         azimuth_deg=azimuth_deg, options=options, time_s=ts, state=ys,
                         obs=obs, phase=phase.astype(str), events=events, rail=rail,
                         status=_STATUS[status], n_rhs=n_rhs,
                         wall_time_s=time.perf_counter() - t_start, context=ctx)
 
 
-def simulate(rocket: Rocket, *, site: LaunchSite | None = None,
-             wind: WindProfile | None = None, atmosphere: Atmosphere | None = None,
-             elevation_deg: float = 85.0, azimuth_deg: float = 0.0,
-             options: FlightOptions | None = None) -> FlightResult:
-    """Fly ``rocket`` from its launch rail at the given launcher setting.
-
-    ``site`` defaults to the wind profile's site (or a site at 1000 m); ``wind`` to calm
-    air; ``atmosphere`` to US 1976.
-    """
+def simulate(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
+             azimuth_deg: float = 0.0, options: FlightOptions | None = None) -> FlightResult:
+    """Fly ``rocket`` from its launch rail at the given launcher setting, in ``env``
+    (site, Earth, atmosphere and wind: see ``sounding_ros.env.environment``)."""
     t_start = time.perf_counter()
     options = options or FlightOptions()
     if not (0.0 < elevation_deg <= 90.0):
@@ -695,10 +594,10 @@ def simulate(rocket: Rocket, *, site: LaunchSite | None = None,
     if rocket.motor is None or rocket.rail.length_m <= 0.0:
         raise ValueError(f"rocket {rocket.name!r} has no motor or no rail: use "
                          "simulate_from_state() for an unpowered body")
-    site = site or (wind.site if wind is not None else LaunchSite())
-    ctx = _context(rocket, site, atmosphere, wind, options)
-    rts, rss, t_front = _run_rail(rocket, ctx, site, elevation_deg, options,
-                                  atmosphere or measured_atmosphere(wind))
+    _check_env(env)
+    site = env.site
+    ctx = _context(rocket, env)
+    rts, rss, t_front = _run_rail(rocket, ctx, env, elevation_deg, options)
     omega = ctx.par[core.PAR_OMEGA:core.PAR_OMEGA + 3].copy()
     y0 = _initial_from_rail(rocket, float(rts[-1]), rss[-1], elevation_deg, azimuth_deg,
                             omega)
@@ -708,19 +607,18 @@ def simulate(rocket: Rocket, *, site: LaunchSite | None = None,
     ts, ys, events, status, n_rhs = _fly(rocket, ctx, y0, rail.exit_time_s, options,
                                          ground)
     events.append(("rail_exit", rail.exit_time_s, y0, math.nan))
-    return _finish(rocket, ctx, site, elevation_deg, azimuth_deg, options, ts, ys,
+    return _finish(rocket, ctx, env, elevation_deg, azimuth_deg, options, ts, ys,
                    events, status, n_rhs, rail, t_start)
 
 
-def simulate_from_state(rocket: Rocket, state: InitialState, *,
-                        site: LaunchSite | None = None, wind: WindProfile | None = None,
-                        atmosphere: Atmosphere | None = None,
+def simulate_from_state(rocket: Rocket, state: InitialState, env: Environment, *,
                         options: FlightOptions | None = None) -> FlightResult:
     """Free flight from a given state (no rail): check-cases, bodies without a motor."""
     t_start = time.perf_counter()
     options = options or FlightOptions()
-    site = site or (wind.site if wind is not None else LaunchSite())
-    ctx = _context(rocket, site, atmosphere, wind, options)
+    _check_env(env)
+    site = env.site
+    ctx = _context(rocket, env)
     q = np.asarray(state.quaternion, float)
     q = q / np.linalg.norm(q)
     c = dcm_from_quaternions(q[None, :])[0]
@@ -730,5 +628,11 @@ def simulate_from_state(rocket: Rocket, state: InitialState, *,
     ground = site.altitude_m if options.ground_altitude_m is None \
         else options.ground_altitude_m
     ts, ys, events, status, n_rhs = _fly(rocket, ctx, y0, state.time_s, options, ground)
-    return _finish(rocket, ctx, site, math.nan, math.nan, options, ts, ys, events,
+    return _finish(rocket, ctx, env, math.nan, math.nan, options, ts, ys, events,
                    status, n_rhs, None, t_start)
+
+
+def _check_env(env) -> None:
+    if not isinstance(env, Environment):
+        raise TypeError(f"env must be an Environment (site, Earth, atmosphere, wind), got "
+                        f"{type(env).__name__}")

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sounding_ros.sim.kernels import core
-from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.earth import enu_to_geodetic, site_frame
 from sounding_ros.sim.ascent import (
     FlightOptions,
@@ -41,7 +41,6 @@ from sounding_ros.sim.ascent import (
 )
 from sounding_ros.vehicle.rocket import Rocket
 from sounding_ros.env.site import LaunchSite
-from sounding_ros.env.wind import WindProfile
 from sounding_ros.vehicle.recovery_system import (RecoverySystem, Separation, q_min_pa,
     v_min_mps)
 
@@ -86,7 +85,7 @@ class Track:
 @dataclass
 class MissionResult:
     ascent: FlightResult
-    site: LaunchSite
+    environment: Environment
     recovery: RecoverySystem
     separation: dict
     motor: Track | None
@@ -100,6 +99,10 @@ class MissionResult:
     failure_reason: str
     wall_time_s: float
     two_body: dict | None = None      # swing angles etc. of the 9-DoF descent
+
+    @property
+    def site(self) -> LaunchSite:
+        return self.environment.site
 
     def _landing(self, track: Track | None, landed: bool) -> dict:
         if track is None or not landed:
@@ -138,8 +141,8 @@ class MissionResult:
         return s
 
 
-def _point_context(rocket, site, atmosphere, wind, flight_opts, mass, cda):
-    ctx = _context(rocket, site, atmosphere, wind, flight_opts)
+def _point_context(rocket, env, mass, cda):
+    ctx = _context(rocket, env)
     ctx.par[core.PAR_MASS] = mass
     ctx.par[core.PAR_CDA] = cda
     return ctx
@@ -158,23 +161,23 @@ def _ground_event(ground: float):
     return ("ground", core.OBS_ALT, ground, -1, core.COND_DESCENDING, True)
 
 
-def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
-                     wind: WindProfile | None = None, atmosphere: Atmosphere | None = None,
-                     elevation_deg: float = 85.0, azimuth_deg: float = 0.0,
+def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
+                     azimuth_deg: float = 0.0,
                      options: MissionOptions | None = None) -> MissionResult:
-    """The whole mission: rail, free flight, separation, both bodies to the ground."""
+    """The whole mission in ``env``: rail, free flight, separation, every body to the
+    ground, all on the environment's one Earth, atmosphere and wind."""
     t_start = time.perf_counter()
     options = options or MissionOptions()
     if rocket.recovery is None:
         raise ValueError(f"rocket {rocket.name!r} has no recovery section")
     rec = rocket.recovery
     sep = options.separation or rec.separation
-    site = site or (wind.site if wind is not None else LaunchSite())
+    site = env.site
     fo = options.flight
     fopts = FlightOptions(**{**fo.__dict__, "separation_trigger": sep.trigger,
                              "separation_value": sep.value, "stop": "impact"})
-    ascent = simulate(rocket, site=site, wind=wind, atmosphere=atmosphere,
-                      elevation_deg=elevation_deg, azimuth_deg=azimuth_deg, options=fopts)
+    ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
+                      options=fopts)
     ground = site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
     ev = ascent.event("separation") or (ascent.event("apogee") if sep.trigger == "apogee"
                                         else None)
@@ -182,7 +185,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
     if ev is None:
         reason = (f"the separation trigger ({sep.trigger} {sep.value:g}) was never "
                   "reached: the rocket came down unseparated")
-        return MissionResult(ascent, site, rec, {"time_s": None, "altitude_m": None,
+        return MissionResult(ascent, env, rec, {"time_s": None, "altitude_m": None,
                                                  "dynamic_pressure_pa": None,
                                                  "q_min_pa": q_min_pa(rec),
                                                  "condition_ok": False},
@@ -192,14 +195,12 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
                              time.perf_counter() - t_start)
 
     # --- separation (eqs 23-25) ---------------------------------------------------------
-    ctx6 = _context(rocket, site, atmosphere, wind, fopts)
+    ctx6 = _context(rocket, env)
     o = core.observe(core.MODEL_6DOF, np.array([ev.time_s]), ev.state[None, :],
                      *ctx6.args())[0]
     t_sep = ev.time_s
     q_sep = float(o[core.OBS_Q])
-    from sounding_ros.sim.ascent import measured_atmosphere
-    atm = atmosphere or measured_atmosphere(wind) or Atmosphere.standard()
-    rho_sep = float(atm.at(ev.altitude_m).density_kgpm3)
+    rho_sep = float(env.atmosphere.at(ev.altitude_m).density_kgpm3)
     g = 9.80665
     qmin = q_min_pa(rec, g)
     cond_ok = q_sep >= qmin
@@ -231,7 +232,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
     win_end = t_sep + options.close_approach_window_s
 
     # --- spent motor: point mass, tumbling ----------------------------------------------
-    ctx_m = _point_context(rocket, site, atmosphere, wind, fopts, m_motor,
+    ctx_m = _point_context(rocket, env, m_motor,
                            rec.motor_tumbling_drag_area_m2)
     qev = [(f"q_{q:g}", core.OBS_Q, float(q), -1, core.COND_ASCENDING, False)
            for q in fo.q_crossings_pa if q < q_sep]
@@ -269,7 +270,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
 
     # --- deployment (eqs 9-11) ----------------------------------------------------------
     para = rec.parachute
-    ctx_d = _context(rocket, site, atmosphere, wind, fopts)
+    ctx_d = _context(rocket, env)
     par = ctx_d.par
     par[core.PAR_DEP_MF] = rec.sonde_mass_kg
     par[core.PAR_DEP_MB] = para.pack_mass_kg
@@ -305,7 +306,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
         # snatch at line stretch: the two bodies share their momentum
         v_snatch = (mf * yl[3:6] + mb * yl[9:12]) / (mf + mb)
         t1 = float(d_ts[-1])
-        v_air = v_snatch - np.asarray(_wind_at(wind, float(d_obs[-1, core.OBS_ALT])))
+        v_air = v_snatch - np.asarray(env.wind_enu(float(d_obs[-1, core.OBS_ALT])))
         v_l = float(np.linalg.norm(v_air))
         deployment["line_stretch_velocity_mps"] = v_l
         # --- inflation (eqs 12-15), with reefing stages --------------------------------
@@ -321,7 +322,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
         t_m = para.fill_constant * para.nominal_diameter_m / v_l     # eq 14
         stages.append((t_prev, t_prev + t_m, psi_prev, area_full))
         m_sys_all = rec.system_mass_kg
-        ctx_i = _point_context(rocket, site, atmosphere, wind, fopts, m_sys_all,
+        ctx_i = _point_context(rocket, env, m_sys_all,
                                area_full + rec.sonde_drag_area_m2)
         y = np.concatenate([yl[0:3], v_snatch])
         t_cur = t1
@@ -365,7 +366,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
         # rocket is close: the distance of Figure 9), then the chosen model: the
         # quasi-steady point mass (wind + terminal rate) or the 9-DoF system
         if not sonde_landed:
-            ctx_s = _point_context(rocket, site, atmosphere, wind, fopts, m_sys_all,
+            ctx_s = _point_context(rocket, env, m_sys_all,
                                    area_full + rec.sonde_drag_area_m2)
             t_close = max(win_end, t_cur + options.transient_s)
             parts = []
@@ -390,7 +391,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
                     sonde_landed = True
             t_last, y_last = float(parts[-1][0][-1]), parts[-1][1][-1].copy()
             if not sonde_landed and options.descent_model == "two_body":
-                tb = _two_body_descent(rec, ctx_s, y_last, t_last, ground, site, fopts)
+                tb = _two_body_descent(rec, ctx_s, y_last, t_last, ground, env)
                 tracks_t.append(tb.time_s[1:])
                 tracks_p.append(tb.position_enu_m[1:])
                 tracks_v.append(tb.velocity_enu_mps[1:])
@@ -436,7 +437,7 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
     dist = np.linalg.norm(ps - pm, axis=1)
     # the minimum after separation: once the bodies have first moved apart
     deployment["min_distance_m"] = _min_after_opening(dist)
-    return MissionResult(ascent=ascent, site=site, recovery=rec, separation=separation,
+    return MissionResult(ascent=ascent, environment=env, recovery=rec, separation=separation,
                          motor=motor, sonde=sonde, deployment=deployment,
                          inflation=inflation, distance_time_s=grid - t_sep,
                          distance_m=dist, motor_events=motor_events,
@@ -446,25 +447,24 @@ def simulate_mission(rocket: Rocket, *, site: LaunchSite | None = None,
 
 
 def _two_body_descent(rec: RecoverySystem, ctx, y: np.ndarray, t0: float, ground: float,
-                      site: LaunchSite, fopts: FlightOptions):
-    """The steady descent as the 9-DoF parachute-sonde system (paper eqs 16-22).
-
-    Its frame is flat: wind horizontal and gravity vertical in it, as in the local frame
-    the body descends through. Correcting only its altitude for the Earth's curvature
-    would be inconsistent: drifting along the flat horizontal would then climb away
-    from the ground, a false updraft of wind x distance / R."""
+                      env: Environment):
+    """The steady descent as the 9-DoF parachute-sonde system (paper eqs 16-22), on the
+    mission's Earth: the kernel takes the same Earth parameters and site frame as every
+    other phase (``ctx.par``, ``ctx.site``), so altitude, local vertical, gravity and the
+    local wind axes are those of the point-mass descent and the ascent."""
     from sounding_ros.sim.two_body import TwoBodyParams, simulate_two_body
     para = rec.parachute
     params = TwoBodyParams.meteorological(
         sonde_mass_kg=rec.sonde_mass_kg, canopy_diameter_m=para.nominal_diameter_m,
         canopy_drag_coefficient=para.drag_coefficient, canopy_mass_kg=para.pack_mass_kg,
         sonde_drag_area_m2=max(rec.sonde_drag_area_m2, 1e-6))
-    g = fopts.gravity_mps2 if fopts.earth == "flat" else 9.80665
+    site = env.site
     return simulate_two_body(
         params, position_enu_m=tuple(y[0:3]), velocity_enu_mps=tuple(y[3:6]), time_s=t0,
         site_altitude_m=site.altitude_m, ground_altitude_m=ground, atm=ctx.atm,
         atm_h0=ctx.par[core.PAR_ATM_H0], atm_dh=ctx.par[core.PAR_ATM_DH],
-        wind_h=ctx.wind_h, wind_v=ctx.wind_v, g_mps2=g, step_s=0.05, record_every=20)
+        wind_h=ctx.wind_h, wind_v=ctx.wind_v, g_mps2=env.earth.gravity_mps2,
+        earth_par=ctx.par, site=ctx.site, step_s=0.05, record_every=20)
 
 
 def _min_after_opening(dist: np.ndarray) -> float | None:
@@ -477,9 +477,3 @@ def _min_after_opening(dist: np.ndarray) -> float | None:
         return None
     i0 = rising[0]
     return float(np.min(dist[i0:]))
-
-
-def _wind_at(wind: WindProfile | None, h: float) -> np.ndarray:
-    if wind is None:
-        return np.zeros(3)
-    return np.asarray(wind.wind_enu(h), dtype=float)

@@ -140,13 +140,16 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from numba import njit
 
-from sounding_ros.sim.kernels.core import atmosphere, wind_at
+from sounding_ros.env.earth import site_frame
+from sounding_ros.sim.kernels import core
+from sounding_ros.sim.kernels.core import (_gravity, _position_frame, atmosphere,
+                                           local_to_site, local_wind)
 from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.sim.tables import atmosphere_table
 
 __all__ = ["TwoBodyParams", "TwoBodyResult", "simulate_two_body", "initial_state",
            "steady_descent_rate_mps", "standard_atmosphere_arrays", "wind_arrays",
@@ -160,7 +163,7 @@ STATE_QP = 10      # 10..13 parachute quaternion body -> ENU
 STATE_WB = 14      # 14..16 sonde rate, sonde axes, rad/s
 STATE_WP = 17      # 17..19 parachute rate, parachute axes, rad/s
 N_STATE = 20
-N_AUX = 3          # riser force on the sonde at O, ENU, N
+N_AUX = 4          # riser force on the sonde at O (ENU, N), altitude of O (m)
 
 # -- parameter vector -----------------------------------------------------------------
 P_MB = 0           # sonde mass, kg
@@ -382,36 +385,19 @@ def steady_descent_rate_mps(params: TwoBodyParams, rho_kgpm3: float,
 # atmosphere and wind arrays (the project's compiled representation)
 # =======================================================================================
 
-@lru_cache(maxsize=4)
-def _standard_arrays() -> tuple[np.ndarray, float, float]:
-    tab = Atmosphere.standard().table()
-    arr = np.ascontiguousarray(np.vstack([tab.temperature_k, tab.log_pressure,
-                                          tab.log_density, tab.speed_of_sound_mps,
-                                          tab.dynamic_viscosity_pas]))
-    arr.setflags(write=False)
-    return arr, float(tab.h0_m), float(tab.step_m)
-
-
 def standard_atmosphere_arrays(atmosphere_model: Atmosphere | None = None
                                ) -> tuple[np.ndarray, float, float]:
-    """(atm (5, n) rows [T, ln p, ln rho, a, mu], h0_m, step_m) as ``_core`` reads it."""
-    if atmosphere_model is None:
-        return _standard_arrays()
-    tab = atmosphere_model.table()
-    arr = np.ascontiguousarray(np.vstack([tab.temperature_k, tab.log_pressure,
-                                          tab.log_density, tab.speed_of_sound_mps,
-                                          tab.dynamic_viscosity_pas]))
-    return arr, float(tab.h0_m), float(tab.step_m)
+    """(atm (5, n) rows [T, ln p, ln rho, a, mu], h0_m, step_m) as the kernels read it
+    (``sounding_ros.sim.tables.atmosphere_table``)."""
+    return atmosphere_table(atmosphere_model)
 
 
 def wind_arrays(profile=None) -> tuple[np.ndarray, np.ndarray]:
-    """(wind_h (n,), wind_v (3, n) east/north/up) from a ``WindProfile``; None: calm."""
+    """(wind_h (n,), wind_v (3, n)) of an environment (its wind table, the above-top
+    policy included); None: calm."""
     if profile is None:
         return np.array([0.0]), np.zeros((3, 1))
-    up = np.nan_to_num(np.asarray(profile.up_mps, dtype=float), nan=0.0)
-    return (np.ascontiguousarray(profile.altitude_m, dtype=float),
-            np.ascontiguousarray(np.vstack([profile.east_mps, profile.north_mps, up]),
-                                 dtype=float))
+    return profile.wind_table()
 
 
 # =======================================================================================
@@ -534,11 +520,16 @@ def _put(m, r0, c0, blk, sign):
 
 
 @njit(cache=True)
-def _rhs(y, par, atm, h0, dh, wind_h, wind_v, dy, aux, mm, bb):
-    """dy = f(y) of the 20 states; aux[0:3] = riser force on the sonde at O (ENU, N)."""
-    g = par[P_G]
-    # altitude of the point (e, n, up): the flat frame's up plus the curvature drop
-    alt0 = par[P_ALT0] + par[P_CURV] * (y[0] * y[0] + y[1] * y[1])
+def _rhs(y, par, epar, site, atm, h0, dh, wind_h, wind_v, dy, aux, mm, bb):
+    """dy = f(y) of the 20 states; aux[0:3] = riser force on the sonde at O (ENU, N),
+    aux[3] = altitude of O.
+
+    The Earth is the mission's (``epar``, ``site``: the compiled core's parameters and
+    site frame): altitude, local vertical, gravity (with the centrifugal and Coriolis
+    terms of a rotating Earth, taken at O for both bodies) and the wind resolved in the
+    local axes come from the same kernel helpers as every other phase."""
+    alt_o, lat, lon, ue, un, uu = _position_frame(epar, site, y[0], y[1], y[2])
+    alt_o += par[P_CURV] * (y[0] * y[0] + y[1] * y[1])   # flat frame + curvature option
     mb = par[P_MB]
     mp = par[P_MP]
     rb = (par[P_RB], par[P_RB + 1], par[P_RB + 2])
@@ -552,23 +543,23 @@ def _rhs(y, par, atm, h0, dh, wind_h, wind_v, dy, aux, mm, bb):
     cp = _dcm(y[10], y[11], y[12], y[13])
     wb = (y[14], y[15], y[16])
     wp = (y[17], y[18], y[19])
-    gn = (0.0, 0.0, -g)
+    gn = _gravity(epar, site, y[0], y[1], y[2], y[3], y[4], y[5])
 
     # -- sonde: drag at its CM --------------------------------------------------------
     rb_n = _mv(cb, rb)
     v_cb = _add(vo, _mv(cb, _cross(wb, rb)))
-    h_b = alt0 + y[2] + rb_n[2]
+    h_b = alt_o + ue * rb_n[0] + un * rb_n[1] + uu * rb_n[2]
     rho_b = atmosphere(atm, h0, dh, h_b)[2]
-    we, wn, wu = wind_at(wind_h, wind_v, h_b)
+    we, wn, wu = local_wind(epar, site, h_b, lat, lon, wind_h, wind_v)
     u_b = (v_cb[0] - we, v_cb[1] - wn, v_cb[2] - wu)
     f_b = _scale(u_b, -0.5 * rho_b * par[P_CFSF] * _norm(u_b))      # ENU
 
     # -- canopy aerodynamics at its aerodynamic centre -----------------------------------
     rc_n = _mv(cp, rc)
     v_c = _add(vo, _mv(cp, _cross(wp, rc)))
-    h_c = alt0 + y[2] + rc_n[2]
+    h_c = alt_o + ue * rc_n[0] + un * rc_n[1] + uu * rc_n[2]
     rho_c = atmosphere(atm, h0, dh, h_c)[2]
-    we, wn, wu = wind_at(wind_h, wind_v, h_c)
+    we, wn, wu = local_wind(epar, site, h_c, lat, lon, wind_h, wind_v)
     u_c = _mtv(cp, (v_c[0] - we, v_c[1] - wn, v_c[2] - wu))          # p axes
     sp_c = _norm(u_c)
     s0 = par[P_S0]
@@ -583,16 +574,18 @@ def _rhs(y, par, atm, h0, dh, wind_h, wind_v, dy, aux, mm, bb):
     # -- apparent masses at C_a ---------------------------------------------------------
     ra_n = _mv(cp, ra)
     v_a = _add(vo, _mv(cp, _cross(wp, ra)))
-    h_a = alt0 + y[2] + ra_n[2]
+    h_a = alt_o + ue * ra_n[0] + un * ra_n[1] + uu * ra_n[2]
     rho_a = atmosphere(atm, h0, dh, h_a)[2]
-    we, wn, wu = wind_at(wind_h, wind_v, h_a)
+    we, wn, wu = local_wind(epar, site, h_a, lat, lon, wind_h, wind_v)
     u_a = _mtv(cp, (v_a[0] - we, v_a[1] - wn, v_a[2] - wu))          # p axes
     a1 = rho_a * par[P_A11]
     a3 = rho_a * par[P_A33]
     b1 = rho_a * par[P_A44]
     b3 = rho_a * par[P_A66]
-    sw = _wind_slope(wind_h, wind_v, h_a)
-    wdot = _mtv(cp, _scale(sw, v_a[2]))                                # p axes
+    sl = _wind_slope(wind_h, wind_v, h_a)                              # local axes
+    sw = local_to_site(epar, site, lat, lon, sl[0], sl[1], sl[2])
+    climb = ue * v_a[0] + un * v_a[1] + uu * v_a[2]                    # dh/dt of C_a
+    wdot = _mtv(cp, _scale(sw, climb))                                 # p axes
     au = (a1 * u_a[0], a3 * u_a[1], a3 * u_a[2])
     wxu = _cross(wp, u_a)
     wxwxra = _cross(wp, _cross(wp, ra))
@@ -693,6 +686,7 @@ def _rhs(y, par, atm, h0, dh, wind_h, wind_v, dy, aux, mm, bb):
     a_cb = _add((bb[0], bb[1], bb[2]), _add(_mv(cb, _cross(ab, rb)), cen_b))
     for i in range(3):
         aux[i] = mb * a_cb[i] - f_b[i] - mb * gn[i]
+    aux[3] = alt_o
 
 
 @njit(cache=True)
@@ -716,14 +710,20 @@ def _hermite(y0, f0, y1, f1, h, s, out):
 
 
 @njit(cache=True)
-def _integrate(y, t, h, t_end, up_ground, k0, n_max, rec_every, par, atm, h0, dh,
-               wind_h, wind_v, out_t, out_y, out_aux):
+def _altitude(y, par, epar, site):
+    return (_position_frame(epar, site, y[0], y[1], y[2])[0]
+            + par[P_CURV] * (y[0] * y[0] + y[1] * y[1]))
+
+
+@njit(cache=True, nogil=True)
+def _integrate(y, t, h, t_end, ground_m, k0, n_max, rec_every, par, epar, site, atm, h0,
+               dh, wind_h, wind_v, out_t, out_y, out_aux):
     """Fixed-step RK4 from (t, y) for at most n_max steps; y is updated in place.
 
-    Records (t, y, riser force) at the start of every step whose global index
-    (k0 + step) is a multiple of rec_every. Stops at the ground (up of O reaches
-    up_ground; time and state located on the step's cubic Hermite interpolant) or at
-    t_end. Returns (status, steps taken, records written, t).
+    Records (t, y, aux) at the start of every step whose global index (k0 + step) is a
+    multiple of rec_every. Stops at the ground (the altitude of O reaches ground_m; time
+    and state located on the step's cubic Hermite interpolant) or at t_end. Returns
+    (status, steps taken, records written, t).
     """
     n = y.shape[0]
     k1 = np.empty(n)
@@ -739,7 +739,7 @@ def _integrate(y, t, h, t_end, up_ground, k0, n_max, rec_every, par, atm, h0, dh
     steps = 0
     status = _STATUS_CHUNK
     while steps < n_max:
-        _rhs(y, par, atm, h0, dh, wind_h, wind_v, k1, aux, mm, bb)
+        _rhs(y, par, epar, site, atm, h0, dh, wind_h, wind_v, k1, aux, mm, bb)
         if (k0 + steps) % rec_every == 0:
             out_t[n_rec] = t
             out_y[n_rec, :] = y
@@ -753,27 +753,26 @@ def _integrate(y, t, h, t_end, up_ground, k0, n_max, rec_every, par, atm, h0, dh
         for i in range(n):
             y0[i] = y[i]
             ytmp[i] = y[i] + 0.5 * hs * k1[i]
-        _rhs(ytmp, par, atm, h0, dh, wind_h, wind_v, k2, aux, mm, bb)
+        _rhs(ytmp, par, epar, site, atm, h0, dh, wind_h, wind_v, k2, aux, mm, bb)
         for i in range(n):
             ytmp[i] = y[i] + 0.5 * hs * k2[i]
-        _rhs(ytmp, par, atm, h0, dh, wind_h, wind_v, k3, aux, mm, bb)
+        _rhs(ytmp, par, epar, site, atm, h0, dh, wind_h, wind_v, k3, aux, mm, bb)
         for i in range(n):
             ytmp[i] = y[i] + hs * k3[i]
-        _rhs(ytmp, par, atm, h0, dh, wind_h, wind_v, k4, aux, mm, bb)
+        _rhs(ytmp, par, epar, site, atm, h0, dh, wind_h, wind_v, k4, aux, mm, bb)
         for i in range(n):
             y[i] = y[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         _normalise_quaternions(y)
         steps += 1
-        if y[2] + par[P_CURV] * (y[0] * y[0] + y[1] * y[1]) <= up_ground:
+        if _altitude(y, par, epar, site) <= ground_m:
             # locate the crossing on the Hermite cubic of this step
-            _rhs(y, par, atm, h0, dh, wind_h, wind_v, k4, aux, mm, bb)
+            _rhs(y, par, epar, site, atm, h0, dh, wind_h, wind_v, k4, aux, mm, bb)
             lo = 0.0
             hi = 1.0
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
                 _hermite(y0, k1, y, k4, hs, mid, ytmp)
-                if ytmp[2] + par[P_CURV] * (ytmp[0] * ytmp[0] + ytmp[1] * ytmp[1]) \
-                        > up_ground:
+                if _altitude(ytmp, par, epar, site) > ground_m:
                     lo = mid
                 else:
                     hi = mid
@@ -781,7 +780,6 @@ def _integrate(y, t, h, t_end, up_ground, k0, n_max, rec_every, par, atm, h0, dh
             _hermite(y0, k1, y, k4, hs, s, ytmp)
             for i in range(n):
                 y[i] = ytmp[i]
-            y[2] = up_ground - par[P_CURV] * (y[0] * y[0] + y[1] * y[1])
             _normalise_quaternions(y)
             t = t + s * hs
             status = _STATUS_GROUND
@@ -795,11 +793,12 @@ def _integrate(y, t, h, t_end, up_ground, k0, n_max, rec_every, par, atm, h0, dh
 
 
 @njit(cache=True)
-def _evaluate(y, par, atm, h0, dh, wind_h, wind_v):
+def _evaluate(y, par, epar, site, atm, h0, dh, wind_h, wind_v):
     """(dy, aux) at one state: for the final record and for diagnostics."""
     dy = np.empty(y.shape[0])
     aux = np.empty(N_AUX)
-    _rhs(y, par, atm, h0, dh, wind_h, wind_v, dy, aux, np.empty((9, 9)), np.empty(9))
+    _rhs(y, par, epar, site, atm, h0, dh, wind_h, wind_v, dy, aux, np.empty((9, 9)),
+         np.empty(9))
     return dy, aux
 
 
@@ -886,6 +885,7 @@ class TwoBodyResult:
     step_s: float
     wall_time_s: float
     curvature_per_m: float = 0.0      # 1/(2R) of the run (0: flat ground)
+    altitude_o_m: np.ndarray | None = None   # altitude of O per record (the Earth's)
 
     @property
     def position_enu_m(self) -> np.ndarray:
@@ -899,6 +899,9 @@ class TwoBodyResult:
 
     @property
     def altitude_m(self) -> np.ndarray:
+        """Altitude of O, m: on the Earth model of the run (recorded by the kernel)."""
+        if self.altitude_o_m is not None:
+            return self.altitude_o_m
         p = self.state
         return self.site_altitude_m + p[:, 2] + self.curvature_per_m * (p[:, 0]**2 + p[:, 1]**2)
 
@@ -986,11 +989,16 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
                       canopy_rate_radps=(0.0, 0.0, 0.0),
                       state0: np.ndarray | None = None,
                       max_steps: int = 50_000_000,
-                      earth_radius_m: float | None = None) -> TwoBodyResult:
+                      earth_radius_m: float | None = None,
+                      earth_par: np.ndarray | None = None,
+                      site: np.ndarray | None = None) -> TwoBodyResult:
     """Integrate the two-body descent with fixed-step RK4 until O reaches the ground.
 
-    ``position_enu_m``/``velocity_enu_mps``: O in the site's ENU frame (flat Earth,
-    altitude = site_altitude_m + up). Both bodies start hanging vertically, at rest
+    ``position_enu_m``/``velocity_enu_mps``: O in the site's ENU frame. The Earth is
+    ``earth_par``/``site`` (the compiled core's parameter vector and site frame of a
+    mission, ``sounding_ros.sim.ascent._context``: WGS-84 or flat, the mission's one
+    Earth); without them a flat Earth with constant ``g_mps2`` and altitude =
+    site_altitude_m + up. Both bodies start hanging vertically, at rest
     relative to that velocity, unless swung (``*_swing_deg`` towards ``swing_azimuth_deg``)
     or spun (``*_rate_radps``, body axes); ``state0`` (20 values) overrides all of it.
     ``atm``, ``atm_h0``, ``atm_dh``: the (5, n) table of ``_core.atmosphere`` (default: the
@@ -1018,7 +1026,6 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
     if wind_v.shape[1] != wind_h.size:
         raise ValueError("wind_v must be (3, len(wind_h))")
     ground = site_altitude_m if ground_altitude_m is None else float(ground_altitude_m)
-    up_ground = ground - float(site_altitude_m)
     t_end = math.inf if t_max_s is None else float(t_max_s)
     if not t_end > time_s:
         raise ValueError(f"t_max_s = {t_max_s!r} must be later than time_s = {time_s!r}")
@@ -1033,14 +1040,28 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
                           swing_azimuth_deg=swing_azimuth_deg,
                           sonde_rate_radps=sonde_rate_radps,
                           canopy_rate_radps=canopy_rate_radps)
-    if not y[2] > up_ground:
-        raise ValueError(f"O starts at altitude {site_altitude_m + y[2]:g} m, not above "
-                         f"the ground ({ground:g} m)")
     par = params.par_vector(float(g_mps2), float(site_altitude_m))
+    if earth_par is None:
+        earth_par = np.zeros(core.N_PAR)
+        earth_par[core.PAR_EARTH] = core.EARTH_FLAT
+        earth_par[core.PAR_G0] = float(g_mps2)
+        earth_par[core.PAR_HSITE] = float(site_altitude_m)
+        site = site_frame(0.0, 0.0, float(site_altitude_m))
+    elif site is None:
+        raise ValueError("earth_par given without its site frame")
+    elif earth_radius_m:
+        raise ValueError("earth_radius_m is the flat frame's curvature option; a mission's "
+                         "Earth (earth_par) has its own")
+    earth_par = np.ascontiguousarray(earth_par, dtype=float)
+    site = np.ascontiguousarray(site, dtype=float)
     if earth_radius_m:
         # the ground falls away from the flat frame (by ~1.8 km over 150 km)
         par[P_CURV] = 1.0 / (2.0 * float(earth_radius_m))
     h0, dh = float(atm_h0), float(atm_dh)
+    y_alt = float(_altitude(y, par, earth_par, site))
+    if not y_alt > ground:
+        raise ValueError(f"O starts at altitude {y_alt:g} m, not above the ground "
+                         f"({ground:g} m)")
 
     wall0 = time.perf_counter()
     ts, ys, auxs = [], [], []
@@ -1053,16 +1074,17 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
         out_t = np.empty(n_buf)
         out_y = np.empty((n_buf, N_STATE))
         out_aux = np.empty((n_buf, N_AUX))
-        status, n, n_rec, t = _integrate(y, t, float(step_s), t_end, up_ground, steps,
-                                         n_chunk, record_every, par, atm, h0, dh,
-                                         wind_h, wind_v, out_t, out_y, out_aux)
+        status, n, n_rec, t = _integrate(y, t, float(step_s), t_end, ground, steps,
+                                         n_chunk, record_every, par, earth_par, site,
+                                         atm, h0, dh, wind_h, wind_v, out_t, out_y,
+                                         out_aux)
         steps += n
         ts.append(out_t[:n_rec])
         ys.append(out_y[:n_rec])
         auxs.append(out_aux[:n_rec])
         if status != _STATUS_CHUNK:
             break
-    _, aux_end = _evaluate(y, par, atm, h0, dh, wind_h, wind_v)
+    _, aux_end = _evaluate(y, par, earth_par, site, atm, h0, dh, wind_h, wind_v)
     ts.append(np.array([t]))
     ys.append(y[None, :].copy())
     auxs.append(aux_end[None, :])
@@ -1071,11 +1093,12 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
     landed = status == _STATUS_GROUND
     names = {_STATUS_GROUND: "ground", _STATUS_TIME: "time_limit",
              _STATUS_CHUNK: "max_steps"}
+    aux = np.concatenate(auxs)
     return TwoBodyResult(
         time_s=np.concatenate(ts), state=np.concatenate(ys),
-        riser_force_enu_n=np.concatenate(auxs), params=params,
+        riser_force_enu_n=aux[:, 0:3], params=params,
         site_altitude_m=float(site_altitude_m), landed=landed,
         landing_time_s=t if landed else math.nan,
         landing_point_enu_m=y[0:3].copy() if landed else np.full(3, math.nan),
         status=names[status], n_steps=steps, step_s=float(step_s), wall_time_s=wall,
-        curvature_per_m=float(par[P_CURV]))
+        curvature_per_m=float(par[P_CURV]), altitude_o_m=aux[:, 3])

@@ -233,6 +233,24 @@ def _position_frame(par, site, e, n, u):
 
 
 @njit(cache=True)
+def local_to_site(par, site, lat, lon, ve, vn, vu):
+    """A vector given in the local ENU axes of the point (lat, lon), resolved in the
+    site's ENU frame (unchanged on the flat Earth)."""
+    if par[PAR_EARTH] != EARTH_WGS84:
+        return ve, vn, vu
+    sl, cl = math.sin(lat), math.cos(lat)
+    so, co = math.sin(lon), math.cos(lon)
+    # local east, north, up in ECEF
+    vx = -so * ve - sl * co * vn + cl * co * vu
+    vy = co * ve - sl * so * vn + cl * so * vu
+    vz = cl * vn + sl * vu
+    r0 = SITE_R_ENU_TO_ECEF
+    return (site[r0 + 0] * vx + site[r0 + 3] * vy + site[r0 + 6] * vz,
+            site[r0 + 1] * vx + site[r0 + 4] * vy + site[r0 + 7] * vz,
+            site[r0 + 2] * vx + site[r0 + 5] * vy + site[r0 + 8] * vz)
+
+
+@njit(cache=True)
 def local_wind(par, site, h, lat, lon, wind_h, wind_v):
     """The profile's wind at altitude h, given in the local ENU axes of the point
     (lat, lon), resolved in the site's ENU frame.
@@ -241,18 +259,7 @@ def local_wind(par, site, h, lat, lon, wind_h, wind_v):
     200 km): a horizontal wind taken in site axes would gain a false vertical component
     of the order of a sonde's sink rate."""
     we, wn, wu = wind_at(wind_h, wind_v, h)
-    if par[PAR_EARTH] != EARTH_WGS84:
-        return we, wn, wu
-    sl, cl = math.sin(lat), math.cos(lat)
-    so, co = math.sin(lon), math.cos(lon)
-    # local east, north, up in ECEF
-    vx = -so * we - sl * co * wn + cl * co * wu
-    vy = co * we - sl * so * wn + cl * so * wu
-    vz = cl * wn + sl * wu
-    r0 = SITE_R_ENU_TO_ECEF
-    return (site[r0 + 0] * vx + site[r0 + 3] * vy + site[r0 + 6] * vz,
-            site[r0 + 1] * vx + site[r0 + 4] * vy + site[r0 + 7] * vz,
-            site[r0 + 2] * vx + site[r0 + 5] * vy + site[r0 + 8] * vz)
+    return local_to_site(par, site, lat, lon, we, wn, wu)
 
 
 @njit(cache=True)

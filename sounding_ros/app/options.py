@@ -1,0 +1,39 @@
+"""Command-line options shared by the ``sounding`` sub-commands: the environment."""
+
+from __future__ import annotations
+
+from sounding_ros.env.environment import AboveTop, Environment
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.io.winds import load_environment
+
+__all__ = ["add_environment_options", "environment", "launch_site"]
+
+
+def add_environment_options(sp, *, wind_default: str = "calm") -> None:
+    """--wind, --site, --earth, --sounding-heights, --above-top."""
+    sp.add_argument("--wind", default=wind_default,
+                    help="wind file (.yaml, .csv, a radiosonde file, a bag) or built-in "
+                    f"name (default: {wind_default})")
+    sp.add_argument("--site", default=None,
+                    help="launch-site YAML (default: config/site.yaml)")
+    sp.add_argument("--earth", choices=("wgs84", "flat"), default="wgs84")
+    sp.add_argument("--sounding-heights", choices=("msl", "agl"), default="msl",
+                    help="a sounding measured elsewhere keeps its heights above sea level "
+                    "(msl) or above the ground (agl); reported either way")
+    sp.add_argument("--above-top", choices=("blend", "hold"), default="blend",
+                    help="above the wind profile's top: blend into calm over 5 km "
+                    "(default) or hold the top layer's wind; reported either way")
+
+
+def launch_site(args) -> LaunchSite:
+    return LaunchSite.load(args.site) if args.site else LaunchSite.default()
+
+
+def environment(args, *, quiet: bool = False) -> Environment:
+    """The Environment of the options; what it assumed is printed, a NOTE line each."""
+    env = load_environment(args.wind, launch_site(args), heights=args.sounding_heights,
+                           earth=args.earth, above_top=AboveTop(wind=args.above_top))
+    if not quiet:
+        for note in env.notes_all():
+            print(f"NOTE {note.message}")
+    return env

@@ -1,0 +1,77 @@
+"""The tables the compiled kernels read, built from values by pure functions and
+cached under the content hash of what they depend on (``sounding_ros.fingerprint``).
+
+One copy of each builder serves every phase and body: the rocket's burn table (mass,
+centre of mass, thrust, inertia against time) and the atmosphere table. The wind table
+is the environment's (``Environment.wind_table``: it carries the above-top policy).
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.fingerprint import fingerprint
+from sounding_ros.sim.kernels import core
+from sounding_ros.vehicle.rocket import MassProperties, Motor, mass_state
+
+__all__ = ["burn_table", "atmosphere_table"]
+
+_LOCK = threading.Lock()
+_BURN: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+_ATM: dict[str, tuple[np.ndarray, float, float]] = {}
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def _remember(cache: dict, key: str, value, limit: int):
+    with _LOCK:
+        if len(cache) >= limit:
+            cache.pop(next(iter(cache)))
+        cache[key] = value
+    return value
+
+
+def burn_table(motor: Motor | None, mass: MassProperties) -> tuple[np.ndarray, np.ndarray]:
+    """(time (n,), table (n, N_BURN)): mass, CM, test-stand thrust, inertia and its
+    inverse through the burn, on the motor's points plus 801 even steps (the mass flow
+    follows the thrust curve exactly: ``Motor.impulse_fraction``)."""
+    key = fingerprint((motor, mass))
+    hit = _BURN.get(key)
+    if hit is not None:
+        return hit
+    if motor is None:
+        t = np.array([0.0])
+        thrust = np.zeros(1)
+    else:
+        fine = np.linspace(0.0, motor.burn_time_s, 801)
+        t = np.unique(np.concatenate([motor.time_s, fine]))
+        thrust = np.interp(t, motor.time_s, motor.thrust_n)
+    m, cm, inertia = mass_state(motor, mass, t)
+    tab = np.empty((t.size, core.N_BURN))
+    tab[:, core.BURN_MASS] = m
+    tab[:, core.BURN_XCM] = cm
+    tab[:, core.BURN_THRUST] = thrust
+    tab[:, core.BURN_I:core.BURN_I + 9] = inertia.reshape(-1, 9)
+    tab[:, core.BURN_IINV:core.BURN_IINV + 9] = np.linalg.inv(inertia).reshape(-1, 9)
+    return _remember(_BURN, key, (_read_only(t), _read_only(tab)), 64)
+
+
+def atmosphere_table(atm: Atmosphere | None = None) -> tuple[np.ndarray, float, float]:
+    """(table (5, n) rows T, ln p, ln rho, a, mu (``core.ATM_*``), h0_m, step_m) of
+    ``atm`` (US 1976 when None) on its uniform grid."""
+    atm = atm or Atmosphere.standard()
+    key = fingerprint(atm)
+    hit = _ATM.get(key)
+    if hit is not None:
+        return hit
+    tab = atm.table()
+    arr = _read_only(np.vstack([tab.temperature_k, tab.log_pressure, tab.log_density,
+                                tab.speed_of_sound_mps, tab.dynamic_viscosity_pas]))
+    return _remember(_ATM, key, (arr, float(tab.h0_m), float(tab.step_m)), 32)
