@@ -127,3 +127,50 @@ def test_physics_layers_do_not_import_ros(layer):
             if target.split(".")[0] in ROS_MODULES:
                 bad.append(f"{path.relative_to(PKG.parent)}:{line} imports {target}")
     assert not bad, "\n".join(bad)
+
+
+#: the phase chain: the mission driver, the phases, the ascent and the event types
+PHASE_CHAIN = ("sim/mission.py", "sim/phases.py", "sim/ascent.py", "sim/events.py")
+
+
+@pytest.mark.parametrize("module", PHASE_CHAIN)
+def test_phase_chain_functions_stay_short(module):
+    """Each function of the phase chain does one thing: at most 80 lines."""
+    tree = ast.parse((PKG / module).read_text())
+    long = [f"{n.name} ({n.end_lineno - n.lineno + 1} lines)" for n in ast.walk(tree)
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and n.end_lineno - n.lineno + 1 > 80]
+    assert not long, f"{module}: {', '.join(long)}"
+
+
+def test_every_mission_phase_has_the_phase_interface():
+    """Each phase class of sim/phases.py has a name and run(state, env) -> Segment."""
+    import inspect
+
+    from sounding_ros.sim import phases
+    classes = [phases.TumblingFall, phases.LinesFirstDeployment, phases.Inflation,
+               phases.OpeningTransient, phases.QuasiSteadyDescent, phases.TwoBodyDescent]
+    for cls in classes:
+        assert isinstance(getattr(cls, "name", None), str), cls
+        params = list(inspect.signature(cls.run).parameters)
+        assert params == ["self", "state", "env"], (cls, params)
+
+
+#: what flies or solves: the report takes results and must not call any of these
+_SIMULATING = {"simulate", "simulate_mission", "simulate_from_state", "simulate_two_body",
+               "compensate", "weighting_curve", "run_dispersion", "fly_run"}
+
+
+def test_the_report_never_simulates():
+    bad = []
+    for m, path in _modules().items():
+        if _layer(m) != "report":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                    "sounding_ros"):
+                bad += [f"{path.name}:{node.lineno} imports {a.name}" for a in node.names
+                        if a.name in _SIMULATING]
+            if isinstance(node, ast.Attribute) and node.attr in _SIMULATING:
+                bad.append(f"{path.name}:{node.lineno} uses .{node.attr}")
+    assert not bad, "\n".join(bad)

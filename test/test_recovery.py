@@ -11,7 +11,7 @@ import pytest
 from sounding_ros.sim.kernels import core
 from sounding_ros.env.atmosphere import Atmosphere
 from sounding_ros.sim.ascent import FlightOptions, _context
-from sounding_ros.sim.mission import MissionOptions, simulate_mission
+from sounding_ros.sim.mission import FailureKind, MissionOptions, simulate_mission
 from sounding_ros.vehicle.recovery_system import Separation, q_min_pa, v_min_mps
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.env.environment import Earth, Environment
@@ -75,6 +75,8 @@ def test_separation_condition(paper, table1):
     bad = table1[("dynamic_pressure", 5.0)].summary()
     assert not bad["separation"]["condition_ok"]
     assert "q_min" in bad["failure_reason"] and bad["status"] == "failed"
+    assert table1[("dynamic_pressure", 5.0)].failure.kind is FailureKind.INFLATION_CONDITION
+    assert table1[("dynamic_pressure", 10.0)].failure is None
 
 
 def test_unreachable_trigger_is_an_explicit_failure(paper):
@@ -82,6 +84,9 @@ def test_unreachable_trigger_is_an_explicit_failure(paper):
         separation=Separation("altitude", 200_000.0)))
     s = m.summary()
     assert "never reached" in s["failure_reason"] and s["sonde_landing"]["time_s"] is None
+    assert m.failure.kind is FailureKind.SEPARATION_NOT_REACHED
+    assert m.landing("sonde") is None and m.landing("motor") is None
+    assert s["failure_kind"] == "separation_not_reached" and m.phases("sonde") == []
 
 
 def test_steady_descent_rate_is_terminal_velocity(paper):
@@ -180,9 +185,9 @@ def test_reefing_stages_lengthen_inflation(paper):
     sep = Separation("dynamic_pressure", 10.0)
     plain = simulate_mission(paper, ENV, options=MissionOptions(separation=sep))
     reefed = simulate_mission(r, ENV, options=MissionOptions(separation=sep))
-    assert reefed.inflation["stages"] == 2
-    assert reefed.inflation["duration_s"] > 1.0 > plain.inflation["duration_s"]
-    assert reefed.inflation["opening_load_n"] < plain.inflation["opening_load_n"]
+    assert reefed.inflation.stages == 2
+    assert reefed.inflation.duration_s > 1.0 > plain.inflation.duration_s
+    assert reefed.inflation.opening_load_n < plain.inflation.opening_load_n
 
 
 @pytest.mark.parametrize("earth", ["wgs84", "flat"])
@@ -199,6 +204,10 @@ def test_two_body_descent_agrees_with_the_point_mass(paper, wind, earth):
                           options=MissionOptions(descent_model="two_body")).summary()
     assert pm["descent_model"] == "point_mass" and tb["descent_model"] == "two_body"
     assert pm["earth_model"] == tb["earth_model"] == earth
+    assert pm["phases"]["sonde"] == ["lines_first_deployment", "inflation",
+                                     "opening_transient", "quasi_steady_descent"]
+    assert tb["phases"]["sonde"][-1] == "two_body_descent"
+    assert pm["phases"]["motor"] == tb["phases"]["motor"] == ["tumbling_fall"]
     drift = math.hypot(pm["sonde_landing"]["east_m"], pm["sonde_landing"]["north_m"])
     miss = math.hypot(pm["sonde_landing"]["east_m"] - tb["sonde_landing"]["east_m"],
                       pm["sonde_landing"]["north_m"] - tb["sonde_landing"]["north_m"])

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 
 from sounding_ros.app import report_cmd
+from sounding_ros.planning.flights import fly_run
 from sounding_ros.report import html as report
 from sounding_ros.planning.compensation import (
     CompensationSettings,
@@ -102,11 +103,12 @@ def run(tmp_path_factory):
         disp = _fake_dispersion(direct)
         d = tmp_path_factory.mktemp("run") / "profile_a"
         t0 = time.perf_counter()
-        out = report.write_run(d, rocket=rocket, env=env,
-                               elevation_deg=comp.elevation_deg,
-                               azimuth_deg=comp.azimuth_deg,
-                               nominal_elevation_deg=comp.nominal_elevation_deg,
-                               nominal_azimuth_deg=comp.nominal_azimuth_deg,
+        flights = fly_run(rocket, env, elevation_deg=comp.elevation_deg,
+                          azimuth_deg=comp.azimuth_deg,
+                          nominal_elevation_deg=comp.nominal_elevation_deg,
+                          nominal_azimuth_deg=comp.nominal_azimuth_deg,
+                          target_q_pa=comp.target_q_pa)
+        out = report.write_run(d, rocket=rocket, env=env, flights=flights,
                                compensation=comp, weighting=curve, dispersion=disp,
                                extra={"operator": "test"})
         t1 = time.perf_counter()

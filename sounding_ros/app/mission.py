@@ -210,14 +210,17 @@ def _write_report(out: Path, args, sol, disp, env):
         dispersion["samples_en"][body] = [[e, n] for e, n in zip(b["sample_east_m"],
                                                                   b["sample_north_m"])]
     from sounding_ros.planning.compensation import CompensationSettings, weighting_curve
+    from sounding_ros.planning.flights import fly_run
     rocket = load_rocket(args.rocket)
     # the weighting curve of Figure 4 (from this machine's cache when it has it)
     curve = weighting_curve(rocket, env, CompensationSettings(
         target_q_pa=args.target_q_pa, target_altitude_m=args.target_altitude_m,
         nominal_azimuth_deg=args.azimuth_deg))
-    run_dir = write_run(out, rocket=rocket, env=env, weighting=curve,
-                        elevation_deg=sol.elevation_deg, azimuth_deg=sol.azimuth_deg,
-                        nominal_elevation_deg=sol.nominal_elevation_deg,
-                        nominal_azimuth_deg=sol.nominal_azimuth_deg,
+    flights = fly_run(rocket, env, elevation_deg=sol.elevation_deg,
+                      azimuth_deg=sol.azimuth_deg,
+                      nominal_elevation_deg=sol.nominal_elevation_deg,
+                      nominal_azimuth_deg=sol.nominal_azimuth_deg,
+                      target_q_pa=args.target_q_pa)
+    run_dir = write_run(out, rocket=rocket, env=env, flights=flights, weighting=curve,
                         dispersion=dispersion, launch_solution=_msg_dict(sol))
     return render_report(run_dir)

@@ -127,13 +127,21 @@ class NodeProcess:
                 pass
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL the process group; the exit code."""
+        """SIGINT to the node (as ``ros2 launch`` does: its own workers are its to stop,
+        a SIGINT to the whole group would interrupt them mid-import), then SIGTERM and
+        SIGKILL to the process group; the exit code."""
         self.ended_on_purpose = True
         for sig, grace in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0),
                            (signal.SIGKILL, 5.0)):
             if not self.running():
                 break
-            self.signal(sig)
+            if sig == signal.SIGINT:
+                try:
+                    os.kill(self.popen.pid, sig)
+                except ProcessLookupError:
+                    pass
+            else:
+                self.signal(sig)
             try:
                 self.popen.wait(grace)
             except subprocess.TimeoutExpired:

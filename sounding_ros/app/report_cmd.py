@@ -41,6 +41,7 @@ def main_demo(run_dir: str | Path, *, dispersion=None, title: str | None = None,
         compensate,
         weighting_curve,
     )
+    from sounding_ros.planning.flights import fly_run
     from sounding_ros.vehicle.rocket import load_rocket
     from sounding_ros.env.site import LaunchSite
     from sounding_ros.io.winds import load_environment
@@ -50,10 +51,12 @@ def main_demo(run_dir: str | Path, *, dispersion=None, title: str | None = None,
     settings = CompensationSettings()
     comp = compensate(rocket, env, settings, use_cache=use_cache)
     curve = weighting_curve(rocket, env, settings, use_cache=use_cache)
-    write_run(run_dir, rocket=rocket, env=env,
-              elevation_deg=comp.elevation_deg, azimuth_deg=comp.azimuth_deg,
-              nominal_elevation_deg=comp.nominal_elevation_deg,
-              nominal_azimuth_deg=comp.nominal_azimuth_deg, compensation=comp,
+    flights = fly_run(rocket, env, elevation_deg=comp.elevation_deg,
+                      azimuth_deg=comp.azimuth_deg,
+                      nominal_elevation_deg=comp.nominal_elevation_deg,
+                      nominal_azimuth_deg=comp.nominal_azimuth_deg,
+                      target_q_pa=comp.target_q_pa)
+    write_run(run_dir, rocket=rocket, env=env, flights=flights, compensation=comp,
               weighting=curve, dispersion=dispersion)
     return render_report(run_dir, title=title)
 

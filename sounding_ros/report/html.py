@@ -2,11 +2,11 @@
 
 Two steps, joined only by plain files in a *run folder*:
 
-1. :func:`write_run` flies what the figures need with the library and writes it as CSV
-   and JSON: the compensated mission (``recovery.simulate_mission``), the nominal
-   (uncompensated) setting in the same wind and in calm air (``flight.simulate``, to
-   apogee), the wind, and whatever compensation, weighting curve and dispersion results
-   the caller hands over.
+1. :func:`write_run` writes what the figures need as CSV and JSON, from results the
+   caller flew (``sounding_ros.planning.flights.fly_run``: the compensated mission, the
+   nominal (uncompensated) setting in the same wind and in calm air, to apogee), the
+   environment's wind and air, and whatever compensation, weighting curve and
+   dispersion results the caller hands over. The report never simulates.
 2. :func:`render_report` reads only those files, draws PNG figures into
    ``RUN/figures/`` (matplotlib, Agg canvas; no pyplot, no global state) and writes
    ``RUN/report.html``: one self-contained page (figures embedded as base64 data URIs,
@@ -227,59 +227,36 @@ def _derived_launch_solution(setting: dict, comp: dict | None) -> dict:
     return ls
 
 
-def write_run(run_dir: str | Path, *, rocket, env, elevation_deg: float,
-              azimuth_deg: float, nominal_elevation_deg: float,
-              nominal_azimuth_deg: float, compensation=None, weighting=None,
-              dispersion=None, launch_solution: Mapping | None = None,
-              extra: Mapping | None = None, options=None) -> Path:
-    """Fly the missions of a run and write the data the figures need into ``run_dir``.
+def write_run(run_dir: str | Path, *, rocket, env, flights, compensation=None,
+              weighting=None, dispersion=None, launch_solution: Mapping | None = None,
+              extra: Mapping | None = None) -> Path:
+    """Write the data the figures need into ``run_dir``, from results flown elsewhere.
 
-    ``rocket``: a ``Rocket`` or a built-in name / YAML path; ``env``: the
-    ``Environment`` every flight of the run flies in. ``elevation_deg``/``azimuth_deg``: the (compensated) setting
-    flown as the full mission; ``nominal_*``: the no-wind setting, flown in this wind
-    (the uncompensated trajectory) and in calm air. ``compensation``: a
+    ``rocket``: the ``Rocket`` flown; ``env``: the ``Environment`` the run flew in;
+    ``flights``: the run's ``planning.flights.RunFlights`` (the mission at the setting,
+    the uncompensated and the calm no-wind ascents). ``compensation``: a
     ``CompensationResult`` or its ``to_json()`` dict; ``weighting``: a ``WeightingCurve``
     or its dict; ``dispersion``: the dispersion summary dict (or an object with
-    ``summary()``/``to_json()``, or a JSON file path), written as given. ``options``: the
-    mission's ``recovery.MissionOptions`` (its flight options also fly the two
-    trajectories to apogee). Returns the folder.
+    ``summary()``/``to_json()``, or a JSON file path), written as given. Returns the
+    folder. Nothing here simulates.
     """
-    from sounding_ros.sim.ascent import simulate
-    from sounding_ros.sim.mission import MissionOptions, simulate_mission
-    from sounding_ros.vehicle.rocket import Rocket, load_rocket
-
     t0 = time.perf_counter()
     run = Path(run_dir)
     run.mkdir(parents=True, exist_ok=True)
-    if not isinstance(rocket, Rocket):
-        rocket = load_rocket(rocket)
     site, wind = env.site, env.wind
     comp = _as_dict(compensation)
     curve = _as_dict(weighting)
     disp = _as_dict(dispersion)
-    opts = options or MissionOptions()
-    sep = opts.separation or (rocket.recovery.separation if rocket.recovery else None)
-    if comp and comp.get("target_q_pa") is not None:
-        target_q = float(comp["target_q_pa"])
-    elif sep is not None and sep.trigger == "dynamic_pressure":
-        target_q = float(sep.value)
-    else:
-        target_q = 10.0
+    mission, unc, calm = flights.mission, flights.uncompensated, flights.calm
+    target_q = flights.target_q_pa
+    elevation_deg, azimuth_deg = flights.elevation_deg, flights.azimuth_deg
+    nominal_elevation_deg = flights.nominal_elevation_deg
+    nominal_azimuth_deg = flights.nominal_azimuth_deg
     target_alt = None
     for src in (comp or {}, launch_solution or {}):
         if src.get("target_altitude_m") is not None:
             target_alt = float(src["target_altitude_m"])
             break
-
-    mission = simulate_mission(rocket, env, elevation_deg=elevation_deg,
-                               azimuth_deg=azimuth_deg, options=opts)
-    qs = tuple(sorted(set(opts.flight.q_crossings_pa) | {target_q}, reverse=True))
-    fopts = dataclasses.replace(opts.flight, stop="apogee", separation_trigger=None,
-                                separation_value=math.nan, q_crossings_pa=qs)
-    unc = simulate(rocket, env, elevation_deg=nominal_elevation_deg,
-                   azimuth_deg=nominal_azimuth_deg, options=fopts)
-    calm = simulate(rocket, env.with_wind(None), elevation_deg=nominal_elevation_deg,
-                    azimuth_deg=nominal_azimuth_deg, options=fopts)
 
     files = []
 
@@ -354,13 +331,13 @@ def _mission_q_point(mission, target_q: float) -> dict | None:
     if pt is not None:
         return pt
     sep = mission.ascent.event("separation")
-    if sep is not None and mission.separation.get("trigger") == "dynamic_pressure" and \
-            abs(float(mission.separation.get("trigger_value", -1.0)) - target_q) < 1e-9:
+    if sep is not None and mission.separation.trigger == "dynamic_pressure" and \
+            abs(float(mission.separation.trigger_value) - target_q) < 1e-9:
         return _flight_point(mission.ascent, "separation")
-    for name, t, alt, _ in mission.motor_events:
-        if name == f"q_{target_q:g}" and mission.motor is not None:
-            tr = mission.motor
-            return {"time_s": t, "altitude_m": alt,
+    for ev in mission.motor_events:
+        if ev.name == f"q_{target_q:g}" and mission.motor is not None:
+            tr, t = mission.motor, ev.time_s
+            return {"time_s": t, "altitude_m": ev.altitude_m,
                     "east_m": float(np.interp(t, tr.time_s, tr.position_enu_m[:, 0])),
                     "north_m": float(np.interp(t, tr.time_s, tr.position_enu_m[:, 1]))}
     return None

@@ -26,6 +26,8 @@ import numpy as np
 
 from sounding_ros.sim.kernels import core
 from sounding_ros.env.environment import EarthModel, Environment
+from sounding_ros.sim.events import Event, EventSpec, IntegrationStatus, integrate
+from sounding_ros.sim.frames import attitude_dcm, dcm_from_quaternions, quaternion_from_dcm
 from sounding_ros.env.earth import (
     OMEGA_EARTH_RADPS,
     enu_to_geodetic,
@@ -106,15 +108,6 @@ class InitialState:
 
 
 @dataclass(frozen=True)
-class Event:
-    name: str
-    time_s: float
-    altitude_m: float
-    state: np.ndarray = field(repr=False)
-    value: float = math.nan     # the crossed value (dynamic pressure, altitude...)
-
-
-@dataclass(frozen=True)
 class RailResult:
     """Motion on the launch rail (paper eqs 1-2, Figure 7)."""
 
@@ -128,62 +121,6 @@ class RailResult:
     exit_velocity_mps: float          # speed of the CM when the aft button leaves
     exit_sinking_angle_deg: float
     exit_sinking_rate_deg_s: float
-
-
-def attitude_dcm(elevation_deg: float, azimuth_deg: float, sink_rad: float = 0.0,
-                 roll_deg: float = 0.0) -> np.ndarray:
-    """Body -> ENU rotation for an axis at (elevation - sink) towards azimuth.
-
-    Body x along the axis, y up in the vertical plane, z to the right: the psi (azimuth),
-    then phi (elevation), then gamma (roll) sequence of the paper's eq 3, built from the
-    rotation matrix (eq 3 as printed is written for the paper's Y-up launch frame).
-    """
-    th = math.radians(elevation_deg) - sink_rad
-    ps = math.radians(azimuth_deg)
-    xb = np.array([math.cos(th) * math.sin(ps), math.cos(th) * math.cos(ps), math.sin(th)])
-    yb = np.array([-math.sin(th) * math.sin(ps), -math.sin(th) * math.cos(ps), math.cos(th)])
-    zb = np.cross(xb, yb)
-    g = math.radians(roll_deg)
-    yr = math.cos(g) * yb + math.sin(g) * zb
-    zr = -math.sin(g) * yb + math.cos(g) * zb
-    return np.column_stack([xb, yr, zr])
-
-
-def quaternion_from_dcm(c: np.ndarray) -> np.ndarray:
-    """Unit quaternion (scalar first) of a rotation matrix (Shepperd's method)."""
-    tr = np.trace(c)
-    k = int(np.argmax([tr, c[0, 0], c[1, 1], c[2, 2]]))
-    if k == 0:
-        q0 = 0.5 * math.sqrt(1.0 + tr)
-        q = [q0, (c[2, 1] - c[1, 2]) / (4 * q0), (c[0, 2] - c[2, 0]) / (4 * q0),
-             (c[1, 0] - c[0, 1]) / (4 * q0)]
-    elif k == 1:
-        q1 = 0.5 * math.sqrt(1.0 + 2 * c[0, 0] - tr)
-        q = [(c[2, 1] - c[1, 2]) / (4 * q1), q1, (c[0, 1] + c[1, 0]) / (4 * q1),
-             (c[0, 2] + c[2, 0]) / (4 * q1)]
-    elif k == 2:
-        q2 = 0.5 * math.sqrt(1.0 + 2 * c[1, 1] - tr)
-        q = [(c[0, 2] - c[2, 0]) / (4 * q2), (c[0, 1] + c[1, 0]) / (4 * q2), q2,
-             (c[1, 2] + c[2, 1]) / (4 * q2)]
-    else:
-        q3 = 0.5 * math.sqrt(1.0 + 2 * c[2, 2] - tr)
-        q = [(c[1, 0] - c[0, 1]) / (4 * q3), (c[0, 2] + c[2, 0]) / (4 * q3),
-             (c[1, 2] + c[2, 1]) / (4 * q3), q3]
-    q = np.array(q)
-    if q[0] < 0:
-        q = -q
-    return q / np.linalg.norm(q)
-
-
-def dcm_from_quaternions(q: np.ndarray) -> np.ndarray:
-    """Body -> ENU matrices (N, 3, 3) of quaternions (N, 4), normalised first."""
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([q0**2 + q1**2 - q2**2 - q3**2, 2 * (q1*q2 - q0*q3), 2 * (q1*q3 + q0*q2)], -1),
-        np.stack([2 * (q1*q2 + q0*q3), q0**2 - q1**2 + q2**2 - q3**2, 2 * (q2*q3 - q0*q1)], -1),
-        np.stack([2 * (q1*q3 - q0*q2), 2 * (q2*q3 + q0*q1), q0**2 - q1**2 - q2**2 + q3**2], -1),
-    ], -2)
 
 
 # -- compiled-core context ------------------------------------------------------------
@@ -276,7 +213,7 @@ class FlightResult:
     phase: np.ndarray
     events: list[Event]
     rail: RailResult | None
-    status: str
+    status: IntegrationStatus
     n_rhs: int
     wall_time_s: float
     context: object = field(default=None, repr=False)
@@ -398,7 +335,7 @@ class FlightResult:
             "azimuth_deg": self.azimuth_deg,
             "earth_model": self.environment.earth.name,
             "environment": self.environment.describe(),
-            "status": self.status,
+            "status": self.status.value,
             "site": {"name": self.site.name, "lat_deg": self.site.latitude_deg,
                      "lon_deg": self.site.longitude_deg,
                      "altitude_m": self.site.altitude_m},
@@ -488,32 +425,18 @@ def _initial_from_rail(rocket: Rocket, t_exit: float, s_exit: np.ndarray,
     return np.concatenate([pivot + rel, c.T @ v, quaternion_from_dcm(c), w_body])
 
 
-def _events(options: FlightOptions, ground_m: float) -> list[tuple]:
+def _events(options: FlightOptions, ground_m: float) -> list[EventSpec]:
     trig, val = options.separation_trigger, options.separation_value
-    ev = [("apogee", core.OBS_VUP, 0.0, -1, core.COND_NONE,
-           options.stop == "apogee" or trig == "apogee"),
-          ("impact", core.OBS_ALT, ground_m, -1, core.COND_DESCENDING, True)]
+    ev = [EventSpec.apogee(options.stop == "apogee" or trig == "apogee"),
+          EventSpec.ground(ground_m, "impact")]
     if trig == "dynamic_pressure":
-        ev.append(("separation", core.OBS_Q, float(val), -1, core.COND_ASCENDING, True))
+        ev.append(EventSpec("separation", core.OBS_Q, float(val), -1, core.COND_ASCENDING))
     elif trig == "altitude":
-        ev.append(("separation", core.OBS_ALT, float(val), 1, core.COND_ASCENDING, True))
+        ev.append(EventSpec("separation", core.OBS_ALT, float(val), 1, core.COND_ASCENDING))
     elif trig == "time":
-        ev.append(("separation", core.OBS_TIME, float(val), 1, core.COND_NONE, True))
-    for q in options.q_crossings_pa:
-        ev.append((f"q_{q:g}", core.OBS_Q, float(q), -1, core.COND_ASCENDING, False))
+        ev.append(EventSpec("separation", core.OBS_TIME, float(val), 1, core.COND_NONE))
+    ev += [EventSpec.q_crossing(q) for q in options.q_crossings_pa]
     return ev
-
-
-def _event_arrays(events: list[tuple]):
-    return (np.array([e[1] for e in events], np.int64),
-            np.array([e[2] for e in events], float),
-            np.array([e[3] for e in events], np.int64),
-            np.array([e[4] for e in events], np.int64),
-            np.array([e[5] for e in events], np.bool_))
-
-
-_STATUS = {core.STATUS_END: "time_limit", core.STATUS_EVENT: "event",
-           core.STATUS_MAX_STEPS: "max_steps", core.STATUS_STEP_UNDERFLOW: "step_underflow"}
 
 
 def _fly(rocket: Rocket, ctx: _Context, y0: np.ndarray, t0: float,
@@ -523,34 +446,33 @@ def _fly(rocket: Rocket, ctx: _Context, y0: np.ndarray, t0: float,
         raise ValueError(f"t_max_s = {options.t_max_s!r} must be later than the start "
                          f"time {t0!r} s")
     evdefs = _events(options, ground_m)
-    arrays = _event_arrays(evdefs)
     atol = options.atol(core.MODEL_6DOF)
     t_burn = rocket.burn_time_s
     bounds = ([t_burn] if t0 < t_burn < options.t_max_s else []) + [options.t_max_s]
     ts_all, ys_all, events = [], [], []
-    t, y, n_rhs, status = t0, y0, 0, core.STATUS_END
+    t, y, n_rhs, status = t0, y0, 0, IntegrationStatus.TIME_LIMIT
     h_init = 1e-3
     done_q = set()
     for t_end in bounds:
         if t_end <= t:
             continue
         # a q crossing is reported once: drop those already found
-        keep = [i for i, e in enumerate(evdefs) if e[0] not in done_q]
-        sub = tuple(a[keep] for a in arrays)
-        ts, ys, ev_i, ev_t, ev_y, status, nr = core.integrate(
-            core.MODEL_6DOF, t, y, t_end, options.rtol, atol, options.max_step_s, h_init,
-            *sub, options.max_steps, *ctx.args())
-        n_rhs += nr
+        keep = [e for e in evdefs if e.name not in done_q]
+        run = integrate(core.MODEL_6DOF, ctx, t, y, t_end, keep, options.rtol, atol,
+                        options.max_step_s, h_init, options.max_steps)
+        ts, ys, status = run.time_s, run.state, run.status
+        n_rhs += run.n_rhs
         ts_all.append(ts if not ts_all else ts[1:])
         ys_all.append(ys if not ys_all else ys[1:])
-        for k, j in enumerate(ev_i):
-            name, kind, value = evdefs[keep[j]][:3]
-            events.append((name, float(ev_t[k]), ev_y[k].copy(), value))
-            if name.startswith("q_"):
-                done_q.add(name)
+        for k, j in enumerate(run.event_index):
+            spec = keep[j]
+            events.append((spec.name, float(run.event_time_s[k]),
+                           run.event_state[k].copy(), spec.value))
+            if spec.name.startswith("q_"):
+                done_q.add(spec.name)
         t, y = float(ts[-1]), ys[-1].copy()
         y[6:10] /= np.linalg.norm(y[6:10])   # renormalise at the phase boundary
-        if status != core.STATUS_END:
+        if status is not IntegrationStatus.TIME_LIMIT:
             break
         if t_end == t_burn:
             events.append(("burnout", t, y.copy(), math.nan))
@@ -577,7 +499,7 @@ def _finish(rocket: Rocket, ctx: _Context, env: Environment, elevation_deg: floa
     return FlightResult(rocket=rocket.name, environment=env, elevation_deg=elevation_deg,
                         azimuth_deg=azimuth_deg, options=options, time_s=ts, state=ys,
                         obs=obs, phase=phase.astype(str), events=events, rail=rail,
-                        status=_STATUS[status], n_rhs=n_rhs,
+                        status=status, n_rhs=n_rhs,
                         wall_time_s=time.perf_counter() - t_start, context=ctx)
 
 

@@ -1,7 +1,8 @@
 """Everything after the payload leaves the rocket: the full phase model of a mission.
 
-``simulate_mission(rocket, ...)`` flies rail -> free flight (``sounding_ros.sim.ascent``)
--> separation, then two bodies to the ground:
+``simulate_mission(rocket, env, ...)`` flies rail -> free flight
+(``sounding_ros.sim.ascent``) -> separation, then each body along its own chain of phases
+(``sounding_ros.sim.phases``) to the ground:
 
 * the **spent rocket**: a point mass with its tumbling drag area from separation to
   impact (its q crossings and apogee are still reported);
@@ -24,34 +25,31 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
-from sounding_ros.sim.kernels import core
-from sounding_ros.env.environment import Environment
 from sounding_ros.env.earth import enu_to_geodetic, site_frame
-from sounding_ros.sim.ascent import (
-    FlightOptions,
-    FlightResult,
-    _context,
-    _event_arrays,
-    dcm_from_quaternions,
-    simulate,
-)
-from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
+from sounding_ros.sim.ascent import (FlightOptions, FlightResult, _context,
+                                     dcm_from_quaternions, simulate)
+from sounding_ros.sim.events import Event
+from sounding_ros.sim.kernels import core
+from sounding_ros.sim.phases import (BodyState, DeploymentRecord, Inflation,
+                                     InflationRecord, LinesFirstDeployment,
+                                     OpeningTransient, QuasiSteadyDescent, Segment, Track,
+                                     TumblingFall, TwoBodyDescent, TwoBodyRecord, fly_chain)
 from sounding_ros.vehicle.recovery_system import (RecoverySystem, Separation, q_min_pa,
-    v_min_mps)
+                                                  v_min_mps)
+from sounding_ros.vehicle.rocket import Rocket
 
-__all__ = ["Separation", "Parachute", "RecoverySystem", "recovery_from_section",
-           "q_min_pa", "v_min_mps", "MissionOptions", "MissionResult", "simulate_mission",
-           "DESCENT_MODELS"]
+__all__ = ["MissionOptions", "MissionResult", "MissionStatus", "FailureKind", "Failure",
+           "Landing", "SeparationRecord", "Track", "simulate_mission", "DESCENT_MODELS"]
 
 DESCENT_MODELS = ("point_mass", "two_body")
 
-
-# -- mission --------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class MissionOptions:
@@ -61,7 +59,7 @@ class MissionOptions:
     separation: Separation | None = None      # None: the rocket's recovery.separation
     descent_model: str = "point_mass"
     close_approach_step_s: float = 0.01       # step bound while the bodies are close
-    close_approach_window_s: float = 40.0     # ... for this long after line stretch
+    close_approach_window_s: float = 40.0     # ... for this long after separation
     transient_s: float = 120.0                # full point mass after the opening
     descent_rtol: float = 1e-6
 
@@ -71,400 +69,272 @@ class MissionOptions:
                              f"{DESCENT_MODELS}")
 
 
-@dataclass
-class Track:
-    """A body's trajectory after separation (ENU, since ignition)."""
+class MissionStatus(str, Enum):
+    OK = "ok"
+    FAILED = "failed"     # the reason is MissionResult.failure
 
-    time_s: np.ndarray
-    position_enu_m: np.ndarray
-    velocity_enu_mps: np.ndarray
-    phase: np.ndarray
-    altitude_m: np.ndarray
+    def __str__(self) -> str:
+        return self.value
 
 
-@dataclass
+class FailureKind(str, Enum):
+    """Why a mission failed (the phases are still flown where they can be)."""
+
+    SEPARATION_NOT_REACHED = "separation_not_reached"   # came down unseparated
+    INFLATION_CONDITION = "inflation_condition"         # eq 25: q below q_min
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass(frozen=True)
+class Failure:
+    kind: FailureKind
+    message: str
+
+
+@dataclass(frozen=True)
+class Landing:
+    """Where and when a body reached the ground (ENU about the launcher, WGS-84)."""
+
+    time_s: float
+    east_m: float
+    north_m: float
+    latitude_deg: float
+    longitude_deg: float
+
+    def to_json(self) -> dict:
+        return {"time_s": self.time_s, "east_m": self.east_m, "north_m": self.north_m,
+                "lat_deg": self.latitude_deg, "lon_deg": self.longitude_deg}
+
+
+_NO_LANDING = {"time_s": None, "east_m": None, "north_m": None, "lat_deg": None,
+               "lon_deg": None}
+
+
+@dataclass(frozen=True)
+class SeparationRecord:
+    """The separation (eqs 23-25): when and where, q against q_min, the bodies' masses.
+    ``time_s`` is None when the trigger was never reached."""
+
+    trigger: str
+    trigger_value: float
+    q_min_pa: float
+    condition_ok: bool = False
+    time_s: float | None = None
+    altitude_m: float | None = None
+    dynamic_pressure_pa: float | None = None
+    v_min_mps: float | None = None
+    velocity_mps: float | None = None
+    flight_path_deg: float | None = None
+    heading_deg: float | None = None
+    motor_mass_kg: float | None = None
+    system_mass_kg: float | None = None
+
+    def to_json(self) -> dict:
+        return {k: getattr(self, k) for k in (
+            "time_s", "altitude_m", "dynamic_pressure_pa", "q_min_pa", "v_min_mps",
+            "velocity_mps", "condition_ok", "flight_path_deg", "heading_deg", "trigger",
+            "trigger_value", "motor_mass_kg", "system_mass_kg")}
+
+
+@dataclass(frozen=True)
 class MissionResult:
+    """The ascent, the separation, each body's track and phases, and what they measured.
+    ``summary()`` is its JSON form (the one place the dict is made)."""
+
     ascent: FlightResult
     environment: Environment
     recovery: RecoverySystem
-    separation: dict
+    separation: SeparationRecord
     motor: Track | None
     sonde: Track | None
-    deployment: dict
-    inflation: dict
+    deployment: DeploymentRecord
+    inflation: InflationRecord
     distance_time_s: np.ndarray       # since separation
     distance_m: np.ndarray            # rocket to sonde
-    motor_events: list
+    motor_events: tuple[Event, ...]
     descent_model: str
-    failure_reason: str
+    failure: Failure | None
     wall_time_s: float
-    two_body: dict | None = None      # swing angles etc. of the 9-DoF descent
+    two_body: TwoBodyRecord | None = None
+    segments: dict[str, tuple[Segment, ...]] = field(default_factory=dict, repr=False)
 
     @property
     def site(self) -> LaunchSite:
         return self.environment.site
 
-    def _landing(self, track: Track | None, landed: bool) -> dict:
-        if track is None or not landed:
-            return {"time_s": None, "east_m": None, "north_m": None, "lat_deg": None,
-                    "lon_deg": None}
+    @property
+    def status(self) -> MissionStatus:
+        return MissionStatus.FAILED if self.failure is not None else MissionStatus.OK
+
+    @property
+    def failure_reason(self) -> str:
+        """The failure's message ("" when the mission succeeded)."""
+        return "" if self.failure is None else self.failure.message
+
+    def phases(self, body: str) -> list[str]:
+        """The phases a body flew ("motor", "sonde"), in order."""
+        return [s.phase for s in self.segments.get(body, ())]
+
+    def landing(self, body: str) -> Landing | None:
+        """Where ``body`` ("motor", "sonde") landed; None when it did not."""
+        track = {"motor": self.motor, "sonde": self.sonde}[body]
+        if track is None or not track.landed:
+            return None
         sf = site_frame(self.site.latitude_deg, self.site.longitude_deg,
                         self.site.altitude_m)
         p = track.position_enu_m[-1]
         lat, lon, _ = enu_to_geodetic(sf, p[0], p[1], p[2])
-        return {"time_s": float(track.time_s[-1]), "east_m": float(p[0]),
-                "north_m": float(p[1]), "lat_deg": float(lat), "lon_deg": float(lon)}
+        return Landing(float(track.time_s[-1]), float(p[0]), float(p[1]), float(lat),
+                       float(lon))
 
     def summary(self) -> dict:
         s = self.ascent.summary()
         q = list(s["q_crossings"])
-        for name, t, alt, val in self.motor_events:
-            if name.startswith("q_"):
-                q.append({"q_pa": val, "time_s": t, "altitude_m": alt})
-            elif name == "apogee" and s["apogee_time_s"] is None:
-                s["apogee_time_s"], s["apogee_altitude_m"] = t, alt
+        for ev in self.motor_events:
+            if ev.name.startswith("q_"):
+                q.append({"q_pa": ev.value, "time_s": ev.time_s, "altitude_m": ev.altitude_m})
+            elif ev.name == "apogee" and s["apogee_time_s"] is None:
+                s["apogee_time_s"], s["apogee_altitude_m"] = ev.time_s, ev.altitude_m
         s["q_crossings"] = sorted(q, key=lambda c: c["time_s"])
-        s["separation"] = self.separation
-        s["deployment"] = self.deployment
-        s["inflation"] = self.inflation
+        s["separation"] = self.separation.to_json()
+        s["deployment"] = self.deployment.to_json()
+        s["inflation"] = self.inflation.to_json()
         s["descent_model"] = self.descent_model
+        s["phases"] = {body: self.phases(body) for body in ("motor", "sonde")}
         if self.two_body is not None:
-            s["two_body_descent"] = self.two_body
-        s["sonde_landing"] = self._landing(self.sonde, self.sonde is not None
-                                           and self.sonde.phase[-1] == "landed")
-        s["motor_landing"] = self._landing(self.motor, self.motor is not None
-                                           and self.motor.phase[-1] == "landed")
+            s["two_body_descent"] = self.two_body.to_json()
+        for body in ("sonde", "motor"):
+            land = self.landing(body)
+            s[f"{body}_landing"] = dict(_NO_LANDING) if land is None else land.to_json()
         s["impact"] = s["motor_landing"]
         s["failure_reason"] = self.failure_reason
-        s["status"] = "ok" if not self.failure_reason else "failed"
+        s["failure_kind"] = None if self.failure is None else self.failure.kind.value
+        s["status"] = self.status.value
         s["wall_time_s"] = self.wall_time_s
         return s
-
-
-def _point_context(rocket, env, mass, cda):
-    ctx = _context(rocket, env)
-    ctx.par[core.PAR_MASS] = mass
-    ctx.par[core.PAR_CDA] = cda
-    return ctx
-
-
-def _run(model, ctx, t0, y0, t_end, events, rtol, atol, h_max, h0=1e-3,
-         max_steps=5_000_000):
-    arrays = _event_arrays(events) if events else (
-        np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64),
-        np.zeros(0, np.bool_))
-    return core.integrate(model, t0, y0, t_end, rtol, atol, h_max, h0, *arrays,
-                          max_steps, *ctx.args())
-
-
-def _ground_event(ground: float):
-    return ("ground", core.OBS_ALT, ground, -1, core.COND_DESCENDING, True)
 
 
 def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
                      azimuth_deg: float = 0.0,
                      options: MissionOptions | None = None) -> MissionResult:
-    """The whole mission in ``env``: rail, free flight, separation, every body to the
-    ground, all on the environment's one Earth, atmosphere and wind."""
+    """The whole mission in ``env``: rail, free flight, separation, every body along its
+    chain of phases to the ground, all on the environment's one Earth, atmosphere and
+    wind."""
     t_start = time.perf_counter()
     options = options or MissionOptions()
     if rocket.recovery is None:
         raise ValueError(f"rocket {rocket.name!r} has no recovery section")
     rec = rocket.recovery
-    sep = options.separation or rec.separation
-    site = env.site
+    plan = options.separation or rec.separation
     fo = options.flight
-    fopts = FlightOptions(**{**fo.__dict__, "separation_trigger": sep.trigger,
-                             "separation_value": sep.value, "stop": "impact"})
     ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
-                      options=fopts)
-    ground = site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
-    ev = ascent.event("separation") or (ascent.event("apogee") if sep.trigger == "apogee"
+                      options=replace(fo, separation_trigger=plan.trigger,
+                                      separation_value=plan.value, stop="impact"))
+    ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
+    ev = ascent.event("separation") or (ascent.event("apogee") if plan.trigger == "apogee"
                                         else None)
-    empty = {"duration_s": None, "min_distance_m": None}
     if ev is None:
-        reason = (f"the separation trigger ({sep.trigger} {sep.value:g}) was never "
-                  "reached: the rocket came down unseparated")
-        return MissionResult(ascent, env, rec, {"time_s": None, "altitude_m": None,
-                                                 "dynamic_pressure_pa": None,
-                                                 "q_min_pa": q_min_pa(rec),
-                                                 "condition_ok": False},
-                             None, None, empty, {"duration_s": None,
-                                                 "opening_load_n": None},
-                             np.zeros(0), np.zeros(0), [], options.descent_model, reason,
-                             time.perf_counter() - t_start)
+        reason = Failure(FailureKind.SEPARATION_NOT_REACHED, (
+            f"the separation trigger ({plan.trigger} {plan.value:g}) was never reached: the "
+            "rocket came down unseparated"))
+        return MissionResult(
+            ascent, env, rec, SeparationRecord(plan.trigger, plan.value, q_min_pa(rec)),
+            None, None, DeploymentRecord(None, None, math.nan),
+            InflationRecord(None, None), np.zeros(0), np.zeros(0), (),
+            options.descent_model, reason, time.perf_counter() - t_start)
+    sep, motor0, sonde0 = _separate(rocket, env, ev, plan)
+    failure = None if sep.condition_ok else Failure(FailureKind.INFLATION_CONDITION, (
+        f"separation at q = {sep.dynamic_pressure_pa:.2f} Pa is below q_min = "
+        f"{sep.q_min_pa:.2f} Pa (eq 25, k_s = {rec.parachute.k_s:.4f}): the canopy cannot "
+        "fill"))
+    motor, motor_segs = fly_chain(_motor_phases(rocket, options, sep, ground), motor0, env)
+    sonde, sonde_segs = fly_chain(_sonde_phases(rocket, options, sep, ground), sonde0, env)
+    records = {type(s.record): s.record for s in sonde_segs if s.record is not None}
+    win_end = sep.time_s + options.close_approach_window_s
+    grid, dist = _distance(sonde, motor, min(sonde.time_s[-1], motor.time_s[-1], win_end))
+    deployment = replace(records[DeploymentRecord], min_distance_m=_min_after_opening(dist))
+    return MissionResult(
+        ascent=ascent, environment=env, recovery=rec, separation=sep, motor=motor,
+        sonde=sonde, deployment=deployment,
+        inflation=records.get(InflationRecord, InflationRecord(None, None)),
+        distance_time_s=grid - sep.time_s, distance_m=dist,
+        motor_events=tuple(e for s in motor_segs for e in s.events),
+        descent_model=options.descent_model, failure=failure,
+        wall_time_s=time.perf_counter() - t_start, two_body=records.get(TwoBodyRecord),
+        segments={"motor": tuple(motor_segs), "sonde": tuple(sonde_segs)})
 
-    # --- separation (eqs 23-25) ---------------------------------------------------------
+
+def _separate(rocket: Rocket, env: Environment, ev: Event,
+              plan: Separation) -> tuple[SeparationRecord, BodyState, BodyState]:
+    """Eqs 23-25 at the separation event, and the two bodies pushed apart along the axis
+    by the ejection velocity, momentum conserved."""
+    rec = rocket.recovery
     ctx6 = _context(rocket, env)
     o = core.observe(core.MODEL_6DOF, np.array([ev.time_s]), ev.state[None, :],
                      *ctx6.args())[0]
-    t_sep = ev.time_s
     q_sep = float(o[core.OBS_Q])
     rho_sep = float(env.atmosphere.at(ev.altitude_m).density_kgpm3)
     g = 9.80665
     qmin = q_min_pa(rec, g)
-    cond_ok = q_sep >= qmin
     c = dcm_from_quaternions(ev.state[None, 6:10])[0]
-    axis = c[:, 0]
-    v = c @ ev.state[3:6]
-    pos = ev.state[0:3].copy()
+    axis, v, pos = c[:, 0], c @ ev.state[3:6], ev.state[0:3].copy()
     m_total = float(o[core.OBS_MASS])
     m_sys = rec.system_mass_kg
     m_motor = m_total - m_sys
     if m_motor <= 0.0:
         raise ValueError(f"sonde and parachute ({m_sys:g} kg) outweigh the rocket at "
                          f"separation ({m_total:g} kg)")
-    dv = sep.relative_velocity_mps
-    v_sonde = v + (m_motor / m_total) * dv * axis
-    v_motor = v - (m_sys / m_total) * dv * axis
-    separation = {"time_s": t_sep, "altitude_m": ev.altitude_m, "dynamic_pressure_pa": q_sep,
-                  "q_min_pa": qmin, "v_min_mps": v_min_mps(rec, rho_sep, g),
-                  "velocity_mps": float(np.linalg.norm(v)), "condition_ok": bool(cond_ok),
-                  "flight_path_deg": math.degrees(math.atan2(v[2], math.hypot(v[0], v[1]))),
-                  "heading_deg": math.degrees(math.atan2(v[0], v[1])) % 360.0,
-                  "trigger": sep.trigger, "trigger_value": sep.value,
-                  "motor_mass_kg": m_motor, "system_mass_kg": m_sys}
-    failure = "" if cond_ok else (
-        f"separation at q = {q_sep:.2f} Pa is below q_min = {qmin:.2f} Pa (eq 25, k_s = "
-        f"{rec.parachute.k_s:.4f}): the canopy cannot fill")
+    dv = plan.relative_velocity_mps
+    record = SeparationRecord(
+        trigger=plan.trigger, trigger_value=plan.value, q_min_pa=qmin,
+        condition_ok=bool(q_sep >= qmin), time_s=ev.time_s, altitude_m=ev.altitude_m,
+        dynamic_pressure_pa=q_sep, v_min_mps=v_min_mps(rec, rho_sep, g),
+        velocity_mps=float(np.linalg.norm(v)),
+        flight_path_deg=math.degrees(math.atan2(v[2], math.hypot(v[0], v[1]))),
+        heading_deg=math.degrees(math.atan2(v[0], v[1])) % 360.0,
+        motor_mass_kg=m_motor, system_mass_kg=m_sys)
+    motor = BodyState(ev.time_s, pos, v - (m_sys / m_total) * dv * axis, ev.altitude_m)
+    sonde = BodyState(ev.time_s, pos, v + (m_motor / m_total) * dv * axis, ev.altitude_m)
+    return record, motor, sonde
 
-    atol6 = np.array([1e-4] * 3 + [1e-6] * 3)
-    win_end = t_sep + options.close_approach_window_s
 
-    # --- spent motor: point mass, tumbling ----------------------------------------------
-    ctx_m = _point_context(rocket, env, m_motor,
-                           rec.motor_tumbling_drag_area_m2)
-    qev = [(f"q_{q:g}", core.OBS_Q, float(q), -1, core.COND_ASCENDING, False)
-           for q in fo.q_crossings_pa if q < q_sep]
-    mev = [("apogee", core.OBS_VUP, 0.0, -1, core.COND_NONE, False)] + qev
-    y = np.concatenate([pos, v_motor])
-    m_ts, m_ys, m_ei, m_et, m_ey, m_st, _ = _run(core.MODEL_POINT, ctx_m, t_sep, y,
-                                                 win_end, mev + [_ground_event(ground)],
-                                                 1e-9, atol6, options.close_approach_step_s)
-    motor_events = []
-    names = [e[0] for e in mev + [_ground_event(ground)]]
-    for j, t, yy in zip(m_ei, m_et, m_ey):
-        oo = core.observe(core.MODEL_POINT, np.array([t]), yy[None, :], *ctx_m.args())[0]
-        motor_events.append((names[j], float(t), float(oo[core.OBS_ALT]),
-                             float(mev[j][2]) if j < len(mev) else math.nan))
-    done = {e[0] for e in motor_events}
-    if m_st != core.STATUS_EVENT:
-        rest = [e for e in mev if e[0] not in done] + [_ground_event(ground)]
-        t2, y2, ei2, et2, ey2, st2, _ = _run(core.MODEL_POINT, ctx_m, float(m_ts[-1]),
-                                             m_ys[-1].copy(), fo.t_max_s + t_sep, rest,
-                                             options.descent_rtol, atol6 * 10, 30.0, 1e-2)
-        for j, t, yy in zip(ei2, et2, ey2):
-            oo = core.observe(core.MODEL_POINT, np.array([t]), yy[None, :],
-                              *ctx_m.args())[0]
-            motor_events.append((rest[j][0], float(t), float(oo[core.OBS_ALT]),
-                                 float(rest[j][2])))
-        m_ts, m_ys, m_st = np.concatenate([m_ts, t2[1:]]), np.vstack([m_ys, y2[1:]]), st2
-    motor_landed = any(e[0] == "ground" for e in motor_events)
-    motor_events = [e for e in motor_events if e[0] != "ground"]
-    m_obs = core.observe(core.MODEL_POINT, m_ts, m_ys, *ctx_m.args())
-    m_phase = np.array(["falling"] * len(m_ts), dtype=object)
-    if motor_landed:
-        m_phase[-1] = "landed"
-    motor = Track(m_ts, m_ys[:, :3], m_ys[:, 3:6], m_phase.astype(str),
-                  m_obs[:, core.OBS_ALT])
+def _motor_phases(rocket: Rocket, o: MissionOptions, sep: SeparationRecord,
+                  ground: float) -> list:
+    rec = rocket.recovery
+    return [TumblingFall(rocket, sep.motor_mass_kg, rec.motor_tumbling_drag_area_m2, ground,
+                         close_until_s=sep.time_s + o.close_approach_window_s,
+                         close_step_s=o.close_approach_step_s,
+                         t_max_s=o.flight.t_max_s + sep.time_s, rtol=o.descent_rtol,
+                         q_crossings_pa=tuple(q for q in o.flight.q_crossings_pa
+                                              if q < sep.dynamic_pressure_pa))]
 
-    # --- deployment (eqs 9-11) ----------------------------------------------------------
-    para = rec.parachute
-    ctx_d = _context(rocket, env)
-    par = ctx_d.par
-    par[core.PAR_DEP_MF] = rec.sonde_mass_kg
-    par[core.PAR_DEP_MB] = para.pack_mass_kg
-    par[core.PAR_DEP_RHOL] = para.line_density_kgpm
-    par[core.PAR_DEP_L] = para.line_length_m
-    par[core.PAR_DEP_CFSF] = rec.sonde_drag_area_m2
-    par[core.PAR_DEP_CBSB] = para.pilot_drag_area_m2
-    y = np.concatenate([pos, v_sonde, pos, v_sonde, [0.0]])
-    dev = [("line_stretch", core.OBS_AUX, para.line_length_m, 1, core.COND_NONE, True),
-           _ground_event(ground)]
-    atol_d = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-6] * 3 + [1e-5])
-    d_ts, d_ys, d_ei, d_et, _, d_st, _ = _run(core.MODEL_DEPLOY, ctx_d, t_sep, y,
-                                              t_sep + 3600.0, dev, 1e-9, atol_d,
-                                              options.close_approach_step_s)
-    stretched = d_st == core.STATUS_EVENT and len(d_ei) and d_ei[-1] == 0
-    d_obs = core.observe(core.MODEL_DEPLOY, d_ts, d_ys, *ctx_d.args())
-    tracks_t = [d_ts]
-    tracks_p = [d_ys[:, 0:3]]
-    tracks_v = [d_ys[:, 3:6]]
-    tracks_phase = [np.array(["deployment"] * len(d_ts), dtype=object)]
-    tracks_alt = [d_obs[:, core.OBS_ALT]]
-    deployment = {"duration_s": float(d_ts[-1] - t_sep) if stretched else None,
-                  "min_distance_m": None,
-                  "line_stretch_velocity_mps": None, "max_cord_tension_n": float(
-                      np.max(d_obs[:, core.OBS_THRUST]))}
-    inflation = {"duration_s": None, "opening_load_n": None}
-    two_body_summary = None
-    sonde_landed = not stretched and d_st == core.STATUS_EVENT
-    if stretched:
-        yl = d_ys[-1]
-        mf = rec.sonde_mass_kg + para.line_density_kgpm * para.line_length_m
-        mb = para.pack_mass_kg - para.line_density_kgpm * para.line_length_m
-        # snatch at line stretch: the two bodies share their momentum
-        v_snatch = (mf * yl[3:6] + mb * yl[9:12]) / (mf + mb)
-        t1 = float(d_ts[-1])
-        v_air = v_snatch - np.asarray(env.wind_enu(float(d_obs[-1, core.OBS_ALT])))
-        v_l = float(np.linalg.norm(v_air))
-        deployment["line_stretch_velocity_mps"] = v_l
-        # --- inflation (eqs 12-15), with reefing stages --------------------------------
-        stages = []
-        area_full = para.drag_area_m2
-        psi_prev = para.pilot_drag_area_m2
-        t_prev = t1
-        for ratio, t_dis in para.reefing:
-            tm = para.fill_constant * para.nominal_diameter_m * math.sqrt(ratio) / v_l
-            stages.append((t_prev, t_prev + tm, psi_prev, ratio * area_full))
-            psi_prev = ratio * area_full
-            t_prev = max(t1 + t_dis, t_prev + tm)
-        t_m = para.fill_constant * para.nominal_diameter_m / v_l     # eq 14
-        stages.append((t_prev, t_prev + t_m, psi_prev, area_full))
-        m_sys_all = rec.system_mass_kg
-        ctx_i = _point_context(rocket, env, m_sys_all,
-                               area_full + rec.sonde_drag_area_m2)
-        y = np.concatenate([yl[0:3], v_snatch])
-        t_cur = t1
-        peak = 0.0
-        for k, (ta, tb, p1, p2) in enumerate(stages):
-            ctx_i.par[core.PAR_INF_T1] = ta
-            ctx_i.par[core.PAR_INF_T2] = tb
-            ctx_i.par[core.PAR_INF_PSI1] = p1 + rec.sonde_drag_area_m2
-            ctx_i.par[core.PAR_INF_PSI2] = p2 + rec.sonde_drag_area_m2
-            ctx_i.par[core.PAR_INF_N] = para.inflation_index
-            t_stage_end = tb if k == len(stages) - 1 else max(
-                tb, stages[k + 1][0])
-            i_ts, i_ys, i_ei, _, _, i_st, _ = _run(core.MODEL_POINT, ctx_i, t_cur, y,
-                                                   t_stage_end, [_ground_event(ground)],
-                                                   1e-9, atol6,
-                                                   min(options.close_approach_step_s,
-                                                       (tb - ta) / 200.0))
-            i_obs = core.observe(core.MODEL_POINT, i_ts, i_ys, *ctx_i.args())
-            # riser force on the sonde: its share of the system's deceleration, less its
-            # own drag: (m_s/M)(D_c + D_s) - D_s, with D = q * drag area
-            qd = i_obs[:, core.OBS_Q]
-            psi = np.array([core.drag_area(ctx_i.par, t) for t in i_ts])
-            d_canopy = qd * (psi - rec.sonde_drag_area_m2)
-            d_sonde = qd * rec.sonde_drag_area_m2
-            riser = (rec.sonde_mass_kg / m_sys_all) * (d_canopy + d_sonde) - d_sonde
-            peak = max(peak, float(np.max(riser)))
-            tracks_t.append(i_ts[1:])
-            tracks_p.append(i_ys[1:, 0:3])
-            tracks_v.append(i_ys[1:, 3:6])
-            tracks_phase.append(np.array(["inflation"] * (len(i_ts) - 1), dtype=object))
-            tracks_alt.append(i_obs[1:, core.OBS_ALT])
-            t_cur, y = float(i_ts[-1]), i_ys[-1].copy()
-            if i_st == core.STATUS_EVENT:
-                sonde_landed = True
-                break
-        inflation = {"duration_s": t_cur - t1, "opening_load_n": peak,
-                     "filling_time_s": t_m, "deployment_velocity_mps": v_l,
-                     "stages": len(stages)}
-        # --- steady descent --------------------------------------------------------------
-        # the full point mass through the opening transient (small steps while the
-        # rocket is close: the distance of Figure 9), then the chosen model: the
-        # quasi-steady point mass (wind + terminal rate) or the 9-DoF system
-        if not sonde_landed:
-            ctx_s = _point_context(rocket, env, m_sys_all,
-                                   area_full + rec.sonde_drag_area_m2)
-            t_close = max(win_end, t_cur + options.transient_s)
-            parts = []
-            if win_end > t_cur:
-                parts.append(_run(core.MODEL_POINT, ctx_s, t_cur, y, win_end,
-                                  [_ground_event(ground)], 1e-9, atol6,
-                                  options.close_approach_step_s))
-            if not parts or (parts[-1][5] != core.STATUS_EVENT and t_close > win_end):
-                y0 = y if not parts else parts[-1][1][-1].copy()
-                t0 = t_cur if not parts else float(parts[-1][0][-1])
-                parts.append(_run(core.MODEL_POINT, ctx_s, t0, y0, t_close,
-                                  [_ground_event(ground)], options.descent_rtol, atol6,
-                                  30.0))
-            for ts_, ys_, ei_, _, _, st_, _ in parts:
-                ob = core.observe(core.MODEL_POINT, ts_, ys_, *ctx_s.args())
-                tracks_t.append(ts_[1:])
-                tracks_p.append(ys_[1:, 0:3])
-                tracks_v.append(ys_[1:, 3:6])
-                tracks_phase.append(np.array(["descent"] * (len(ts_) - 1), dtype=object))
-                tracks_alt.append(ob[1:, core.OBS_ALT])
-                if st_ == core.STATUS_EVENT:
-                    sonde_landed = True
-            t_last, y_last = float(parts[-1][0][-1]), parts[-1][1][-1].copy()
-            if not sonde_landed and options.descent_model == "two_body":
-                tb = _two_body_descent(rec, ctx_s, y_last, t_last, ground, env)
-                tracks_t.append(tb.time_s[1:])
-                tracks_p.append(tb.position_enu_m[1:])
-                tracks_v.append(tb.velocity_enu_mps[1:])
-                tracks_phase.append(np.array(["descent"] * (len(tb.time_s) - 1),
-                                             dtype=object))
-                tracks_alt.append(tb.altitude_m[1:])
-                sonde_landed = bool(tb.landed)
-                two_body_summary = {
-                    "start_time_s": t_last,
-                    "max_sonde_swing_deg": float(np.max(tb.sonde_swing_deg)),
-                    "max_canopy_swing_deg": float(np.max(tb.canopy_swing_deg)),
-                    "final_descent_rate_mps": float(tb.descent_rate_mps[-1]),
-                    "steps": int(tb.n_steps), "step_s": float(tb.step_s)}
-            elif not sonde_landed:
-                q = _run(core.MODEL_DESCENT, ctx_s, t_last, y_last[0:3],
-                         t_last + 4 * 86400.0, [_ground_event(ground)],
-                         options.descent_rtol, atol6[:3], 120.0, 1.0)
-                ob = core.observe(core.MODEL_DESCENT, q[0], q[1], *ctx_s.args())
-                vel = np.empty((len(q[0]), 6))
-                for k in range(len(q[0])):   # the quasi-steady velocity of each sample
-                    core.rhs(core.MODEL_DESCENT, q[0][k], q[1][k], vel[k, :3],
-                             *ctx_s.args(), np.empty(core.N_OBS))
-                tracks_t.append(q[0][1:])
-                tracks_p.append(q[1][1:, 0:3])
-                tracks_v.append(vel[1:, 0:3])
-                tracks_phase.append(np.array(["descent"] * (len(q[0]) - 1), dtype=object))
-                tracks_alt.append(ob[1:, core.OBS_ALT])
-                sonde_landed = q[5] == core.STATUS_EVENT
-    phase = np.concatenate(tracks_phase)
-    if sonde_landed:
-        phase[-1] = "landed"
-    sonde = Track(np.concatenate(tracks_t), np.vstack(tracks_p), np.vstack(tracks_v),
-                  phase.astype(str), np.concatenate(tracks_alt))
 
-    # --- rocket-sonde distance (Figure 9) -----------------------------------------------
-    t_end = min(sonde.time_s[-1], motor.time_s[-1], win_end)
+def _sonde_phases(rocket: Rocket, o: MissionOptions, sep: SeparationRecord,
+                  ground: float) -> list:
+    """Deployment, inflation, the opening transient (the full point mass until the rocket
+    is away and ``transient_s`` after the opening), then the steady descent."""
+    rec = rocket.recovery
+    win_end = sep.time_s + o.close_approach_window_s
+    steady = (TwoBodyDescent(rocket, rec, ground) if o.descent_model == "two_body"
+              else QuasiSteadyDescent(rocket, rec, ground, o.descent_rtol))
+    return [LinesFirstDeployment(rocket, rec, ground, o.close_approach_step_s),
+            Inflation(rocket, rec, ground, o.close_approach_step_s),
+            OpeningTransient(rocket, rec, ground, win_end, o.close_approach_step_s,
+                             o.transient_s, o.descent_rtol),
+            steady]
+
+
+def _distance(sonde: Track, motor: Track, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rocket-sonde distance (Figure 9) on the union of both tracks' times."""
     grid = np.unique(np.concatenate([sonde.time_s[sonde.time_s <= t_end],
                                      motor.time_s[motor.time_s <= t_end]]))
     ps = np.column_stack([np.interp(grid, sonde.time_s, sonde.position_enu_m[:, k])
                           for k in range(3)])
     pm = np.column_stack([np.interp(grid, motor.time_s, motor.position_enu_m[:, k])
                           for k in range(3)])
-    dist = np.linalg.norm(ps - pm, axis=1)
-    # the minimum after separation: once the bodies have first moved apart
-    deployment["min_distance_m"] = _min_after_opening(dist)
-    return MissionResult(ascent=ascent, environment=env, recovery=rec, separation=separation,
-                         motor=motor, sonde=sonde, deployment=deployment,
-                         inflation=inflation, distance_time_s=grid - t_sep,
-                         distance_m=dist, motor_events=motor_events,
-                         descent_model=options.descent_model, failure_reason=failure,
-                         wall_time_s=time.perf_counter() - t_start,
-                         two_body=two_body_summary)
-
-
-def _two_body_descent(rec: RecoverySystem, ctx, y: np.ndarray, t0: float, ground: float,
-                      env: Environment):
-    """The steady descent as the 9-DoF parachute-sonde system (paper eqs 16-22), on the
-    mission's Earth: the kernel takes the same Earth parameters and site frame as every
-    other phase (``ctx.par``, ``ctx.site``), so altitude, local vertical, gravity and the
-    local wind axes are those of the point-mass descent and the ascent."""
-    from sounding_ros.sim.two_body import TwoBodyParams, simulate_two_body
-    para = rec.parachute
-    params = TwoBodyParams.meteorological(
-        sonde_mass_kg=rec.sonde_mass_kg, canopy_diameter_m=para.nominal_diameter_m,
-        canopy_drag_coefficient=para.drag_coefficient, canopy_mass_kg=para.pack_mass_kg,
-        sonde_drag_area_m2=max(rec.sonde_drag_area_m2, 1e-6))
-    site = env.site
-    return simulate_two_body(
-        params, position_enu_m=tuple(y[0:3]), velocity_enu_mps=tuple(y[3:6]), time_s=t0,
-        site_altitude_m=site.altitude_m, ground_altitude_m=ground, atm=ctx.atm,
-        atm_h0=ctx.par[core.PAR_ATM_H0], atm_dh=ctx.par[core.PAR_ATM_DH],
-        wind_h=ctx.wind_h, wind_v=ctx.wind_v, g_mps2=env.earth.gravity_mps2,
-        earth_par=ctx.par, site=ctx.site, step_s=0.05, record_every=20)
+    return grid, np.linalg.norm(ps - pm, axis=1)
 
 
 def _min_after_opening(dist: np.ndarray) -> float | None:

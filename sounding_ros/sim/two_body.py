@@ -146,9 +146,11 @@ from numba import njit
 
 from sounding_ros.env.earth import site_frame
 from sounding_ros.sim.kernels import core
-from sounding_ros.sim.kernels.core import (_gravity, _position_frame, atmosphere,
+from sounding_ros.sim.kernels.core import _dcm as _dcm_flat
+from sounding_ros.sim.kernels.core import (_gravity, _hermite, _position_frame, atmosphere,
                                            local_to_site, local_wind)
 from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.sim.frames import dcm_from_quaternions
 from sounding_ros.sim.tables import atmosphere_table
 
 __all__ = ["TwoBodyParams", "TwoBodyResult", "simulate_two_body", "initial_state",
@@ -448,18 +450,11 @@ def _mtv(m, v):
 
 @njit(cache=True)
 def _dcm(q0, q1, q2, q3):
-    """Body -> ENU matrix (nested tuple) of a quaternion, normalised here."""
+    """Body -> ENU matrix (nested tuple) of a quaternion, normalised here (the core's
+    matrix of eq 4's coefficients, by rows)."""
     n = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-    q0 *= n
-    q1 *= n
-    q2 *= n
-    q3 *= n
-    return ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2.0 * (q1 * q2 - q0 * q3),
-             2.0 * (q1 * q3 + q0 * q2)),
-            (2.0 * (q1 * q2 + q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3,
-             2.0 * (q2 * q3 - q0 * q1)),
-            (2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1),
-             q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3))
+    c = _dcm_flat(q0 * n, q1 * n, q2 * n, q3 * n)
+    return ((c[0], c[1], c[2]), (c[3], c[4], c[5]), (c[6], c[7], c[8]))
 
 
 @njit(cache=True)
@@ -698,18 +693,6 @@ def _normalise_quaternions(y):
 
 
 @njit(cache=True)
-def _hermite(y0, f0, y1, f1, h, s, out):
-    s2 = s * s
-    s3 = s2 * s
-    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
-    h10 = s3 - 2.0 * s2 + s
-    h01 = -2.0 * s3 + 3.0 * s2
-    h11 = s3 - s2
-    for i in range(y0.shape[0]):
-        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
-
-
-@njit(cache=True)
 def _altitude(y, par, epar, site):
     return (_position_frame(epar, site, y[0], y[1], y[2])[0]
             + par[P_CURV] * (y[0] * y[0] + y[1] * y[1]))
@@ -832,28 +815,8 @@ def swing_quaternion(swing_deg: float, azimuth_deg: float = 90.0) -> np.ndarray:
 
 
 def _x_axis_enu(q: np.ndarray) -> np.ndarray:
-    q0, q1, q2, q3 = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    n2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
-    return np.stack([(q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) / n2,
-                     2.0 * (q1 * q2 + q0 * q3) / n2,
-                     2.0 * (q1 * q3 - q0 * q2) / n2], axis=-1)
-
-
-def _dcm_np(q: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) body -> ENU matrices of (n, 4) quaternions."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    q0, q1, q2, q3 = q.T
-    c = np.empty((q.shape[0], 3, 3))
-    c[:, 0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    c[:, 0, 1] = 2 * (q1 * q2 - q0 * q3)
-    c[:, 0, 2] = 2 * (q1 * q3 + q0 * q2)
-    c[:, 1, 0] = 2 * (q1 * q2 + q0 * q3)
-    c[:, 1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    c[:, 1, 2] = 2 * (q2 * q3 - q0 * q1)
-    c[:, 2, 0] = 2 * (q1 * q3 - q0 * q2)
-    c[:, 2, 1] = 2 * (q2 * q3 + q0 * q1)
-    c[:, 2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    return c
+    """The body x axis in ENU of (n, 4) quaternions."""
+    return dcm_from_quaternions(q)[:, :, 0]
 
 
 # =======================================================================================
@@ -945,7 +908,7 @@ class TwoBodyResult:
     @property
     def sonde_position_enu_m(self) -> np.ndarray:
         """Position of the sonde's CM, ENU, (n, 3)."""
-        c = _dcm_np(self.sonde_quaternion)
+        c = dcm_from_quaternions(self.sonde_quaternion)
         return self.position_enu_m + c @ np.asarray(self.params.o_to_sonde_cm_m)
 
     def summary(self) -> dict:

@@ -694,13 +694,16 @@ def _dopri_step(model, t, y, k1, h, ynew, k7, err, work, par, site, mach_tab, ae
 
 @njit(cache=True)
 def _hermite(y0, f0, y1, f1, h, theta, out):
+    """The cubic Hermite interpolant of a step (values y, slopes f at both ends) at the
+    fraction theta, into out (no allocation; shared by every integrator)."""
     t2 = theta * theta
     t3 = t2 * theta
     h00 = 2.0 * t3 - 3.0 * t2 + 1.0
     h10 = t3 - 2.0 * t2 + theta
     h01 = -2.0 * t3 + 3.0 * t2
     h11 = t3 - t2
-    out[:] = h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1
+    for i in range(y0.shape[0]):
+        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 
 
 @njit(cache=True)

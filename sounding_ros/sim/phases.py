@@ -1,0 +1,510 @@
+"""The phases of a body's flight after separation, each a small class with one interface.
+
+A phase takes a :class:`BodyState` and the :class:`Environment` and returns a
+:class:`Segment`: the trajectory it flew, the state it ended in, the events it found and
+a typed record of what it measured. :func:`fly_chain` runs a list of phases one after
+another until a body is on the ground (or a phase could not finish) and joins their
+segments into a :class:`Track`. A new phase is a new class here, not an edit of the
+mission driver (``sounding_ros.sim.mission``).
+
+The phases of the paper's mission:
+
+* :class:`TumblingFall` -- the spent motor, a point mass with its tumbling drag area;
+* :class:`LinesFirstDeployment` -- eqs 9-11, two variable-mass points to line stretch;
+* :class:`Inflation` -- eqs 12-15 with reefing stages, the opening load;
+* :class:`OpeningTransient` -- the full point mass under the open canopy;
+* :class:`QuasiSteadyDescent` -- the reduced point mass (wind + local terminal rate);
+* :class:`TwoBodyDescent` -- the 9-DoF parachute-sonde system, eqs 16-22.
+
+Every phase flies the environment's one Earth, atmosphere and wind (the kernels' tables
+come from the environment, ``sounding_ros.sim.ascent._context``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from sounding_ros.env.environment import Environment
+from sounding_ros.sim.ascent import _context
+from sounding_ros.sim.events import Event, EventSpec, Integration, IntegrationStatus, integrate
+from sounding_ros.sim.kernels import core
+from sounding_ros.vehicle.recovery_system import RecoverySystem
+from sounding_ros.vehicle.rocket import Rocket
+
+__all__ = ["BodyState", "Segment", "Track", "Phase", "fly_chain", "TumblingFall",
+           "LinesFirstDeployment", "Inflation", "OpeningTransient", "QuasiSteadyDescent",
+           "TwoBodyDescent", "DeploymentRecord", "InflationRecord", "TwoBodyRecord"]
+
+#: absolute tolerances of the point-mass states (position m, velocity m/s)
+ATOL_POINT = np.array([1e-4] * 3 + [1e-6] * 3)
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """A body between phases: time since ignition, ENU position and velocity (relative
+    to the Earth), its altitude."""
+
+    time_s: float
+    position_enu_m: np.ndarray
+    velocity_enu_mps: np.ndarray
+    altitude_m: float
+
+    @property
+    def y6(self) -> np.ndarray:
+        return np.concatenate([self.position_enu_m, self.velocity_enu_mps])
+
+
+@dataclass(frozen=True)
+class Segment:
+    """What one phase flew. Arrays start at the phase's first point; ``completed`` is
+    false when the phase could not reach its own end (then the chain stops)."""
+
+    phase: str
+    time_s: np.ndarray
+    position_enu_m: np.ndarray
+    velocity_enu_mps: np.ndarray
+    altitude_m: np.ndarray
+    end: BodyState
+    landed: bool
+    completed: bool
+    status: IntegrationStatus
+    events: tuple[Event, ...] = ()
+    record: object = None
+
+
+@dataclass(frozen=True)
+class Track:
+    """A body's trajectory after separation (ENU, since ignition), joined from its
+    segments; ``phase`` names the phase of each point, the last one "landed" when the
+    body reached the ground."""
+
+    time_s: np.ndarray
+    position_enu_m: np.ndarray
+    velocity_enu_mps: np.ndarray
+    phase: np.ndarray
+    altitude_m: np.ndarray
+
+    @property
+    def landed(self) -> bool:
+        return bool(self.phase.size) and self.phase[-1] == "landed"
+
+    @classmethod
+    def join(cls, segments: Sequence[Segment], label=None) -> Track:
+        """One track of the segments (each after the first drops its first point, the
+        previous one's last); ``label(segment)`` names their points (default: phase)."""
+        label = label or (lambda s: s.phase)
+        parts = [(s, slice(None) if i == 0 else slice(1, None))
+                 for i, s in enumerate(segments)]
+        phase = np.concatenate([np.full(len(s.time_s[k]), label(s), dtype=object)
+                                for s, k in parts])
+        if segments and segments[-1].landed:
+            phase[-1] = "landed"
+        return cls(np.concatenate([s.time_s[k] for s, k in parts]),
+                   np.vstack([s.position_enu_m[k] for s, k in parts]),
+                   np.vstack([s.velocity_enu_mps[k] for s, k in parts]),
+                   phase.astype(str), np.concatenate([s.altitude_m[k] for s, k in parts]))
+
+
+class Phase(Protocol):
+    """One phase of a body's flight."""
+
+    name: str
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        ...
+
+
+def fly_chain(phases: Sequence[Phase], state: BodyState,
+              env: Environment) -> tuple[Track, list[Segment]]:
+    """Run ``phases`` in order from ``state``: each starts where the last ended; the
+    chain stops when a body lands or a phase could not finish."""
+    segments: list[Segment] = []
+    for ph in phases:
+        seg = ph.run(state, env)
+        segments.append(seg)
+        state = seg.end
+        if seg.landed or not seg.completed:
+            break
+    return Track.join(segments, label=lambda s: _TRACK_LABEL.get(s.phase, s.phase)), segments
+
+
+#: how the points of each phase are labelled in the joined track (the report's names)
+_TRACK_LABEL = {"tumbling_fall": "falling", "lines_first_deployment": "deployment",
+                "inflation": "inflation", "opening_transient": "descent",
+                "quasi_steady_descent": "descent", "two_body_descent": "descent"}
+
+
+# -- helpers ---------------------------------------------------------------------------------
+
+def point_context(rocket: Rocket, env: Environment, mass_kg: float, drag_area_m2: float):
+    """The kernels' context for a point mass of ``mass_kg`` and drag area."""
+    ctx = _context(rocket, env)
+    ctx.par[core.PAR_MASS] = mass_kg
+    ctx.par[core.PAR_CDA] = drag_area_m2
+    return ctx
+
+
+def _segment(phase: str, model: int, ctx, runs: Sequence[Integration], *, landed: bool,
+             completed: bool, events=(), record=None, velocity=None) -> Segment:
+    """A segment of one or more consecutive integrations of a point model."""
+    ts = np.concatenate([r.time_s if i == 0 else r.time_s[1:] for i, r in enumerate(runs)])
+    ys = np.vstack([r.state if i == 0 else r.state[1:] for i, r in enumerate(runs)])
+    obs = core.observe(model, ts, ys, *ctx.args())
+    vel = ys[:, 3:6] if velocity is None else velocity
+    end = BodyState(float(ts[-1]), ys[-1, 0:3].copy(), np.array(vel[-1], float),
+                    float(obs[-1, core.OBS_ALT]))
+    return Segment(phase, ts, ys[:, 0:3], vel, obs[:, core.OBS_ALT], end, landed,
+                   completed, runs[-1].status, tuple(events), record)
+
+
+def _events_found(run: Integration, specs, model: int, ctx) -> list[Event]:
+    out = []
+    for j, t, y in zip(run.event_index, run.event_time_s, run.event_state):
+        spec = specs[j]
+        if spec.name == "ground":
+            continue
+        o = core.observe(model, np.array([t]), y[None, :], *ctx.args())[0]
+        out.append(Event(spec.name, float(t), float(o[core.OBS_ALT]), y.copy(), spec.value))
+    return out
+
+
+# -- the spent motor -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TumblingFall:
+    """A tumbling body as a point mass with a constant drag area, to the ground: small
+    steps while the sonde is close (the distance of Figure 9), then coarse ones; its
+    apogee and the listed q crossings are reported."""
+
+    rocket: Rocket
+    mass_kg: float
+    drag_area_m2: float
+    ground_m: float
+    close_until_s: float
+    close_step_s: float
+    t_max_s: float
+    rtol: float
+    q_crossings_pa: tuple[float, ...] = ()
+    name: str = "tumbling_fall"
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        ctx = point_context(self.rocket, env, self.mass_kg, self.drag_area_m2)
+        watch = [EventSpec.apogee(False)] + [EventSpec.q_crossing(q)
+                                             for q in self.q_crossings_pa]
+        ground = EventSpec.ground(self.ground_m)
+        first = integrate(core.MODEL_POINT, ctx, state.time_s, state.y6, self.close_until_s,
+                          watch + [ground], 1e-9, ATOL_POINT, self.close_step_s)
+        events = _events_found(first, watch + [ground], core.MODEL_POINT, ctx)
+        runs = [first]
+        landed = first.found(watch + [ground], "ground")
+        if not first.ended_by_event:
+            done = {e.name for e in events}
+            rest = [e for e in watch if e.name not in done] + [ground]
+            second = integrate(core.MODEL_POINT, ctx, float(first.time_s[-1]),
+                               first.state[-1].copy(), self.t_max_s, rest, self.rtol,
+                               ATOL_POINT * 10, 30.0, 1e-2)
+            events += _events_found(second, rest, core.MODEL_POINT, ctx)
+            landed = second.found(rest, "ground")
+            runs.append(second)
+        return _segment(self.name, core.MODEL_POINT, ctx, runs, landed=landed,
+                        completed=landed, events=events)
+
+
+# -- the sonde ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DeploymentRecord:
+    """Lines-first deployment (eqs 9-11): time to line stretch, the cord's peak tension,
+    the speed at line stretch; ``min_distance_m`` (Figure 9) is the mission's."""
+
+    duration_s: float | None
+    line_stretch_velocity_mps: float | None
+    max_cord_tension_n: float
+    min_distance_m: float | None = None
+
+    def to_json(self) -> dict:
+        return {"duration_s": self.duration_s, "min_distance_m": self.min_distance_m,
+                "line_stretch_velocity_mps": self.line_stretch_velocity_mps,
+                "max_cord_tension_n": self.max_cord_tension_n}
+
+
+@dataclass(frozen=True)
+class LinesFirstDeployment:
+    """Paper eqs 9-11: the sonde with the drawn-out cord (f) and the pilot chute with the
+    pack (b) as two variable-mass points until the cord is drawn out (line stretch); then
+    the snatch: the two bodies share their momentum (the end state)."""
+
+    rocket: Rocket
+    recovery: RecoverySystem
+    ground_m: float
+    step_s: float
+    name: str = "lines_first_deployment"
+
+    def _context(self, env: Environment):
+        rec, para = self.recovery, self.recovery.parachute
+        ctx = _context(self.rocket, env)
+        par = ctx.par
+        par[core.PAR_DEP_MF] = rec.sonde_mass_kg
+        par[core.PAR_DEP_MB] = para.pack_mass_kg
+        par[core.PAR_DEP_RHOL] = para.line_density_kgpm
+        par[core.PAR_DEP_L] = para.line_length_m
+        par[core.PAR_DEP_CFSF] = rec.sonde_drag_area_m2
+        par[core.PAR_DEP_CBSB] = para.pilot_drag_area_m2
+        return ctx
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        rec, para = self.recovery, self.recovery.parachute
+        ctx = self._context(env)
+        p, v = state.position_enu_m, state.velocity_enu_mps
+        y = np.concatenate([p, v, p, v, [0.0]])
+        specs = [EventSpec("line_stretch", core.OBS_AUX, para.line_length_m, 1,
+                           core.COND_NONE, True), EventSpec.ground(self.ground_m)]
+        atol = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-6] * 3 + [1e-5])
+        run = integrate(core.MODEL_DEPLOY, ctx, state.time_s, y, state.time_s + 3600.0,
+                        specs, 1e-9, atol, self.step_s)
+        stretched = run.ended_by_event and len(run.event_index) and \
+            run.event_index[-1] == 0
+        landed = not stretched and run.ended_by_event
+        obs = core.observe(core.MODEL_DEPLOY, run.time_s, run.state, *ctx.args())
+        ys = run.state
+        end_v = ys[-1, 3:6]
+        v_l = None
+        if stretched:
+            mf = rec.sonde_mass_kg + para.line_density_kgpm * para.line_length_m
+            mb = para.pack_mass_kg - para.line_density_kgpm * para.line_length_m
+            end_v = (mf * ys[-1, 3:6] + mb * ys[-1, 9:12]) / (mf + mb)   # the snatch
+            v_air = end_v - env.wind_enu(float(obs[-1, core.OBS_ALT]))
+            v_l = float(np.linalg.norm(v_air))
+        record = DeploymentRecord(
+            duration_s=float(run.time_s[-1] - state.time_s) if stretched else None,
+            line_stretch_velocity_mps=v_l,
+            max_cord_tension_n=float(np.max(obs[:, core.OBS_THRUST])))
+        end = BodyState(float(run.time_s[-1]), ys[-1, 0:3].copy(), np.array(end_v, float),
+                        float(obs[-1, core.OBS_ALT]))
+        return Segment(self.name, run.time_s, ys[:, 0:3], ys[:, 3:6],
+                       obs[:, core.OBS_ALT], end, landed, bool(stretched), run.status,
+                       (), record)
+
+
+@dataclass(frozen=True)
+class InflationRecord:
+    """Inflation (eqs 12-15): its duration, the peak riser force on the sonde, eq 14's
+    filling time at the deployment velocity, the number of stages (reefing + final)."""
+
+    duration_s: float | None
+    opening_load_n: float | None
+    filling_time_s: float | None = None
+    deployment_velocity_mps: float | None = None
+    stages: int = 0
+
+    def to_json(self) -> dict:
+        out = {"duration_s": self.duration_s, "opening_load_n": self.opening_load_n}
+        if self.filling_time_s is not None:
+            out.update(filling_time_s=self.filling_time_s,
+                       deployment_velocity_mps=self.deployment_velocity_mps,
+                       stages=self.stages)
+        return out
+
+
+@dataclass(frozen=True)
+class Inflation:
+    """Eqs 12-15: each stage (the reefed ones, then the full canopy) fills in eq 14's
+    t_m = alpha D0 sqrt(area ratio) / v_L, the drag area growing by eq 15 (its sign
+    corrected: psi = psi1 + (psi2 - psi1) ((t - t1)/(t2 - t1))^n); the opening load is the
+    peak riser force on the sonde, its share of the system's deceleration less its own
+    drag: (m_s/M)(D_c + D_s) - D_s."""
+
+    rocket: Rocket
+    recovery: RecoverySystem
+    ground_m: float
+    step_s: float
+    name: str = "inflation"
+
+    def _stages(self, t1: float, v_l: float) -> list[tuple[float, float, float, float]]:
+        para = self.recovery.parachute
+        stages = []
+        area_full = para.drag_area_m2
+        psi_prev, t_prev = para.pilot_drag_area_m2, t1
+        for ratio, t_dis in para.reefing:
+            tm = para.fill_constant * para.nominal_diameter_m * math.sqrt(ratio) / v_l
+            stages.append((t_prev, t_prev + tm, psi_prev, ratio * area_full))
+            psi_prev = ratio * area_full
+            t_prev = max(t1 + t_dis, t_prev + tm)
+        t_m = para.fill_constant * para.nominal_diameter_m / v_l     # eq 14
+        stages.append((t_prev, t_prev + t_m, psi_prev, area_full))
+        return stages
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        rec, para = self.recovery, self.recovery.parachute
+        v_l = float(np.linalg.norm(state.velocity_enu_mps
+                                   - env.wind_enu(state.altitude_m)))
+        stages = self._stages(state.time_s, v_l)
+        s_sonde = rec.sonde_drag_area_m2
+        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+                            para.drag_area_m2 + s_sonde)
+        y, t_cur, peak, runs, landed = state.y6, state.time_s, 0.0, [], False
+        for k, (ta, tb, p1, p2) in enumerate(stages):
+            ctx.par[core.PAR_INF_T1], ctx.par[core.PAR_INF_T2] = ta, tb
+            ctx.par[core.PAR_INF_PSI1] = p1 + s_sonde
+            ctx.par[core.PAR_INF_PSI2] = p2 + s_sonde
+            ctx.par[core.PAR_INF_N] = para.inflation_index
+            t_end = tb if k == len(stages) - 1 else max(tb, stages[k + 1][0])
+            run = integrate(core.MODEL_POINT, ctx, t_cur, y, t_end,
+                            [EventSpec.ground(self.ground_m)], 1e-9, ATOL_POINT,
+                            min(self.step_s, (tb - ta) / 200.0))
+            obs = core.observe(core.MODEL_POINT, run.time_s, run.state, *ctx.args())
+            qd = obs[:, core.OBS_Q]
+            psi = np.array([core.drag_area(ctx.par, t) for t in run.time_s])
+            d_canopy, d_sonde = qd * (psi - s_sonde), qd * s_sonde
+            riser = (rec.sonde_mass_kg / rec.system_mass_kg) * (d_canopy + d_sonde) - d_sonde
+            peak = max(peak, float(np.max(riser)))
+            runs.append(run)
+            t_cur, y = float(run.time_s[-1]), run.state[-1].copy()
+            if run.ended_by_event:
+                landed = True
+                break
+        record = InflationRecord(duration_s=t_cur - state.time_s, opening_load_n=peak,
+                                 filling_time_s=(para.fill_constant
+                                                 * para.nominal_diameter_m / v_l),
+                                 deployment_velocity_mps=v_l, stages=len(stages))
+        return _segment(self.name, core.MODEL_POINT, ctx, runs, landed=landed,
+                        completed=True, record=record)
+
+
+@dataclass(frozen=True)
+class OpeningTransient:
+    """The full point mass under the open canopy: small steps until ``close_until_s``
+    (the rocket is near), then the descent tolerance until ``transient_s`` after the
+    opening (and at least to ``close_until_s``)."""
+
+    rocket: Rocket
+    recovery: RecoverySystem
+    ground_m: float
+    close_until_s: float
+    close_step_s: float
+    transient_s: float
+    rtol: float
+    name: str = "opening_transient"
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        rec = self.recovery
+        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+                            rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
+        ground = [EventSpec.ground(self.ground_m)]
+        until = max(self.close_until_s, state.time_s + self.transient_s)
+        runs = []
+        y, t = state.y6, state.time_s
+        if self.close_until_s > t:
+            runs.append(integrate(core.MODEL_POINT, ctx, t, y, self.close_until_s, ground,
+                                  1e-9, ATOL_POINT, self.close_step_s))
+        if not runs or (not runs[-1].ended_by_event and until > self.close_until_s):
+            if runs:
+                y, t = runs[-1].state[-1].copy(), float(runs[-1].time_s[-1])
+            runs.append(integrate(core.MODEL_POINT, ctx, t, y, until, ground, self.rtol,
+                                  ATOL_POINT, 30.0))
+        landed = any(r.ended_by_event for r in runs)
+        return _segment(self.name, core.MODEL_POINT, ctx, runs, landed=landed,
+                        completed=True)
+
+
+@dataclass(frozen=True)
+class QuasiSteadyDescent:
+    """The reduced point mass under the open canopy: velocity = the wind plus the local
+    terminal rate sqrt(2 m g / (rho C_D S)) along the local vertical (exact to the drag
+    lag v_t/g after the opening transient; hundreds of steps instead of ~50 000)."""
+
+    rocket: Rocket
+    recovery: RecoverySystem
+    ground_m: float
+    rtol: float
+    name: str = "quasi_steady_descent"
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        rec = self.recovery
+        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+                            rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
+        run = integrate(core.MODEL_DESCENT, ctx, state.time_s, state.position_enu_m.copy(),
+                        state.time_s + 4 * 86400.0, [EventSpec.ground(self.ground_m)],
+                        self.rtol, ATOL_POINT[:3], 120.0, 1.0)
+        vel = np.empty((len(run.time_s), 3))
+        dy, scratch = np.empty(3), np.empty(core.N_OBS)
+        for k in range(len(run.time_s)):   # the quasi-steady velocity of each sample
+            core.rhs(core.MODEL_DESCENT, run.time_s[k], run.state[k], dy, *ctx.args(),
+                     scratch)
+            vel[k] = dy
+        obs = core.observe(core.MODEL_DESCENT, run.time_s, run.state, *ctx.args())
+        end = BodyState(float(run.time_s[-1]), run.state[-1].copy(), vel[-1].copy(),
+                        float(obs[-1, core.OBS_ALT]))
+        return Segment(self.name, run.time_s, run.state[:, 0:3], vel,
+                       obs[:, core.OBS_ALT], end, run.ended_by_event, True, run.status)
+
+
+@dataclass(frozen=True)
+class TwoBodyRecord:
+    """The 9-DoF descent: when it started, the largest swings, the final descent rate,
+    its fixed RK4 steps."""
+
+    start_time_s: float
+    max_sonde_swing_deg: float
+    max_canopy_swing_deg: float
+    final_descent_rate_mps: float
+    steps: int
+    step_s: float
+
+    def to_json(self) -> dict:
+        return {"start_time_s": self.start_time_s,
+                "max_sonde_swing_deg": self.max_sonde_swing_deg,
+                "max_canopy_swing_deg": self.max_canopy_swing_deg,
+                "final_descent_rate_mps": self.final_descent_rate_mps,
+                "steps": self.steps, "step_s": self.step_s}
+
+
+@dataclass(frozen=True)
+class TwoBodyDescent:
+    """The steady descent as the 9-DoF parachute-sonde system (paper eqs 16-22,
+    ``sounding_ros.sim.two_body``) on the environment's Earth: the kernel takes the same
+    Earth parameters and site frame as every other phase, so altitude, local vertical,
+    gravity and the local wind axes are those of the point-mass descent."""
+
+    rocket: Rocket
+    recovery: RecoverySystem
+    ground_m: float
+    step_s: float = 0.05
+    record_every: int = 20
+    name: str = "two_body_descent"
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        from sounding_ros.sim.two_body import TwoBodyParams, simulate_two_body
+        rec, para = self.recovery, self.recovery.parachute
+        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+                            para.drag_area_m2 + rec.sonde_drag_area_m2)
+        params = TwoBodyParams.meteorological(
+            sonde_mass_kg=rec.sonde_mass_kg, canopy_diameter_m=para.nominal_diameter_m,
+            canopy_drag_coefficient=para.drag_coefficient, canopy_mass_kg=para.pack_mass_kg,
+            sonde_drag_area_m2=max(rec.sonde_drag_area_m2, 1e-6))
+        tb = simulate_two_body(
+            params, position_enu_m=tuple(state.position_enu_m),
+            velocity_enu_mps=tuple(state.velocity_enu_mps), time_s=state.time_s,
+            site_altitude_m=env.site.altitude_m, ground_altitude_m=self.ground_m,
+            atm=ctx.atm, atm_h0=ctx.par[core.PAR_ATM_H0], atm_dh=ctx.par[core.PAR_ATM_DH],
+            wind_h=ctx.wind_h, wind_v=ctx.wind_v, g_mps2=env.earth.gravity_mps2,
+            earth_par=ctx.par, site=ctx.site, step_s=self.step_s,
+            record_every=self.record_every)
+        record = TwoBodyRecord(
+            start_time_s=state.time_s,
+            max_sonde_swing_deg=float(np.max(tb.sonde_swing_deg)),
+            max_canopy_swing_deg=float(np.max(tb.canopy_swing_deg)),
+            final_descent_rate_mps=float(tb.descent_rate_mps[-1]),
+            steps=int(tb.n_steps), step_s=float(tb.step_s))
+        end = BodyState(float(tb.time_s[-1]), tb.position_enu_m[-1].copy(),
+                        tb.velocity_enu_mps[-1].copy(), float(tb.altitude_m[-1]))
+        status = (IntegrationStatus.EVENT if tb.landed else
+                  IntegrationStatus.TIME_LIMIT if tb.status == "time_limit"
+                  else IntegrationStatus.MAX_STEPS)
+        return Segment(self.name, tb.time_s, tb.position_enu_m, tb.velocity_enu_mps,
+                       tb.altitude_m, end, bool(tb.landed), True, status, (), record)
+
