@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from sounding_ros.app.dispersion_cmd import format_dispersion  # noqa: E402
 from sounding_ros.planning import dispersion as D  # noqa: E402
+from sounding_ros.planning.dispersion.statistics import _clean  # noqa: E402
 from sounding_ros.sim.ascent import FlightOptions, simulate  # noqa: E402
 from sounding_ros.sim.mission import MissionOptions, simulate_mission  # noqa: E402
 from sounding_ros.vehicle.rocket import load_rocket  # noqa: E402
@@ -190,7 +191,7 @@ def main() -> int:
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(D._clean({"machine": mach, "wind": args.wind,
+    out.write_text(json.dumps(_clean({"machine": mach, "wind": args.wind,
                                         "samples": res.samples, "wall_time_s": res.wall_time_s,
                                         "samples_per_s": rate, "workers": res.workers,
                                         "breakdown": bd, "convergence": conv,

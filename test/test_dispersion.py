@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from sounding_ros.planning import dispersion as D
+from sounding_ros.planning.dispersion.sampling import _launcher
 from sounding_ros.report import exports
 from sounding_ros.app import dispersion_cmd
 from sounding_ros.config import ConfigError
@@ -221,9 +222,9 @@ def test_point_in_polygon_and_outside_probability():
 
 
 def test_launcher_error_folds_over_the_vertical():
-    assert D._launcher(89.95, 10.0, 0.1, 0.0) == pytest.approx((89.95, 190.0))
-    assert D._launcher(85.0, 0.0, 0.0, 0.0) == (85.0, 0.0)
-    assert D._launcher(85.0, 0.0, 0.0, -0.5) == pytest.approx((85.0, 359.5))
+    assert _launcher(89.95, 10.0, 0.1, 0.0) == pytest.approx((89.95, 190.0))
+    assert _launcher(85.0, 0.0, 0.0, 0.0) == (85.0, 0.0)
+    assert _launcher(85.0, 0.0, 0.0, -0.5) == pytest.approx((85.0, 359.5))
 
 
 # -- runs --------------------------------------------------------------------------------

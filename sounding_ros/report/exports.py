@@ -29,14 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sounding_ros.planning.dispersion import (
-    BODIES,
-    OUTPUTS,
-    SIGMAS,
-    DispersionResult,
-    _ground_geodetic,
-    ellipse_points,
-)
+from sounding_ros.planning.dispersion import (BODIES, OUTPUTS, SIGMAS, DispersionResult,
+                                              ellipse_points)
+from sounding_ros.planning.geometry import _ground_geodetic
 
 __all__ = ["to_geojson", "write_geojson", "to_kml", "write_kml", "write_csv",
            "write_exports", "KML_NS"]

@@ -1,0 +1,201 @@
+"""The result of a dispersion run: every sample's inputs, outputs and failures, and its statistics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+import numpy as np
+from sounding_ros.env.earth import site_frame
+from sounding_ros.sim.mission import MissionOptions
+from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.environment import Environment
+from sounding_ros.env.site import LaunchSite
+from sounding_ros.env.wind import WindProfile
+from sounding_ros.planning.geometry import _ground_geodetic
+from sounding_ros.planning.dispersion.sampling import _perturbed_wind, perturb_rocket
+from sounding_ros.planning.dispersion.statistics import BODIES, _clean, landing_statistics
+from sounding_ros.planning.dispersion.uncertainty import UncertaintyModel
+
+
+@dataclass
+class DispersionResult:
+    """Every sample's inputs and outputs, failures, and the landing statistics.
+
+    Arrays are indexed by sample (length ``samples``): ``inputs[name]`` (the drawn
+    values, names of :data:`PARAMETERS`), ``outputs[name]`` (:data:`OUTPUTS`; NaN where
+    not reached), ``status`` ("ok", "failed", "not_run" after a cancel),
+    ``failure_kind``, ``failure_reason``; the wind perturbations (samples, G) on
+    ``wind_grid_m``.
+    """
+
+    samples: int
+    seed: int
+    model: UncertaintyModel
+    rocket: Rocket
+    environment: Environment
+    elevation_deg: float
+    azimuth_deg: float
+    wind_provenance: str
+    inputs: dict[str, np.ndarray]
+    outputs: dict[str, np.ndarray]
+    status: np.ndarray
+    failure_kind: np.ndarray
+    failure_reason: np.ndarray
+    wind_grid_m: np.ndarray
+    wind_perturbation_east_mps: np.ndarray
+    wind_perturbation_north_mps: np.ndarray
+    nominal: dict
+    options: MissionOptions
+    descent_model: str
+    wall_time_s: float
+    workers: int
+    scheduler: str | None
+    chunk_size: int
+    cancelled: bool = False
+    _stats: dict | None = field(default=None, repr=False)
+
+    @property
+    def site(self) -> LaunchSite:
+        return self.environment.site
+
+    @property
+    def wind(self) -> WindProfile | None:
+        return self.environment.wind
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == "ok"
+
+    @property
+    def completed(self) -> int:
+        return int(np.count_nonzero(self.status != "not_run"))
+
+    @property
+    def failed(self) -> int:
+        return int(np.count_nonzero(self.status == "failed"))
+
+    @property
+    def ground_altitude_m(self) -> float:
+        g = self.options.flight.ground_altitude_m
+        return self.site.altitude_m if g is None else float(g)
+
+    def site_frame(self) -> np.ndarray:
+        return site_frame(self.site.latitude_deg, self.site.longitude_deg,
+                          self.site.altitude_m)
+
+    def landing(self, body: str, only_ok: bool = True) -> dict[str, np.ndarray]:
+        """east, north, up, lat, lon of a body's landing points (successful samples)."""
+        sel = self.ok if only_ok else np.ones(self.samples, bool)
+        return {k: self.outputs[f"{body}_{k}"][sel]
+                for k in ("east_m", "north_m", "up_m", "lat_deg", "lon_deg", "time_s")}
+
+    def statistics(self) -> dict:
+        if self._stats is None:
+            self._stats = self._compute_stats()
+        return self._stats
+
+    def _compute_stats(self) -> dict:
+        sf = self.site_frame()
+        stats: dict[str, Any] = {}
+        for body in BODIES:
+            p = self.landing(body)
+            st = landing_statistics(p["east_m"], p["north_m"], self.model.safety_area,
+                                    lat_deg=p["lat_deg"], lon_deg=p["lon_deg"])
+            if st["count"]:
+                lat, lon = _ground_geodetic(sf, st["mean_east_m"], st["mean_north_m"],
+                                            self.ground_altitude_m,
+                                            up=float(np.mean(p["up_m"])))
+                st["mean_lat_deg"], st["mean_lon_deg"] = float(lat), float(lon)
+            else:
+                st["mean_lat_deg"] = st["mean_lon_deg"] = math.nan
+            st["mean_time_s"] = float(np.mean(p["time_s"])) if st["count"] else math.nan
+            nom = self.nominal.get(f"{body}_landing") or {}
+            if nom.get("east_m") is not None and st["count"]:
+                st["mean_minus_nominal_east_m"] = st["mean_east_m"] - nom["east_m"]
+                st["mean_minus_nominal_north_m"] = st["mean_north_m"] - nom["north_m"]
+            stats[body] = st
+        ok = self.ok
+        for key, name in (("separation_altitude", "separation_altitude_m"),
+                          ("apogee_altitude", "apogee_altitude_m")):
+            v = self.outputs[name][ok]
+            v = v[np.isfinite(v)]
+            stats[key] = {"count": int(v.size),
+                          "mean_m": float(np.mean(v)) if v.size else math.nan,
+                          "std_m": float(np.std(v, ddof=1)) if v.size > 1 else math.nan,
+                          "min_m": float(np.min(v)) if v.size else math.nan,
+                          "max_m": float(np.max(v)) if v.size else math.nan}
+        return stats
+
+    def failures(self) -> list[dict]:
+        idx = np.flatnonzero(self.status == "failed")
+        return [{"index": int(i), "kind": str(self.failure_kind[i]),
+                 "reason": str(self.failure_reason[i])} for i in idx]
+
+    def summary(self, include_samples: bool = False) -> dict:
+        """The JSON summary (documented in ``docs/dispersion.md``); with
+        ``include_samples`` each body also lists its successful samples' ``sample_index``,
+        ``sample_east_m``, ``sample_north_m``, ``sample_lat_deg``, ``sample_lon_deg``."""
+        st = self.statistics()
+        if include_samples:
+            st = {k: dict(v) for k, v in st.items()}
+            idx = np.flatnonzero(self.ok)
+            for body in BODIES:
+                p = self.landing(body)
+                st[body].update(sample_index=idx, sample_east_m=p["east_m"],
+                                sample_north_m=p["north_m"], sample_lat_deg=p["lat_deg"],
+                                sample_lon_deg=p["lon_deg"])
+        kinds: dict[str, int] = {}
+        for f in self.failures():
+            kinds[f["kind"]] = kinds.get(f["kind"], 0) + 1
+        ok = int(np.count_nonzero(self.ok))
+        s = {
+            "samples": self.samples,
+            "completed_samples": self.completed,
+            "successful_samples": ok,
+            "failed_samples": self.failed,
+            "cancelled": self.cancelled,
+            "seed": self.seed,
+            "wall_time_s": self.wall_time_s,
+            "samples_per_s": self.completed / self.wall_time_s if self.wall_time_s else None,
+            "workers": self.workers,
+            "scheduler": self.scheduler,
+            "chunk_size": self.chunk_size,
+            "descent_model": self.descent_model,
+            "flight_rtol": self.options.flight.rtol,
+            "descent_rtol": self.options.descent_rtol,
+            "close_approach_window_s": self.options.close_approach_window_s,
+            "earth_model": self.environment.earth.name,
+            "environment": self.environment.describe(),
+            "site": {"name": self.site.name, "lat_deg": self.site.latitude_deg,
+                     "lon_deg": self.site.longitude_deg,
+                     "altitude_m": self.site.altitude_m},
+            "elevation_deg": self.elevation_deg,
+            "azimuth_deg": self.azimuth_deg,
+            "wind": self.wind_provenance,
+            "nominal": self.nominal,
+            "sonde": st["sonde"],
+            "motor": st["motor"],
+            "separation_altitude": st["separation_altitude"],
+            "apogee_altitude": st["apogee_altitude"],
+            "failures_by_kind": kinds,
+            "failures": self.failures(),
+            "uncertainty": self.model.to_json(),
+        }
+        return _clean(s)
+
+    def sample_values(self, index: int) -> dict[str, float]:
+        """Sample ``index``'s drawn scalar inputs."""
+        return {k: float(v[index]) for k, v in self.inputs.items()}
+
+    def sample_wind(self, index: int) -> WindProfile | None:
+        """The wind profile sample ``index`` flew (in ``environment``'s air)."""
+        return _perturbed_wind(self.environment, self.wind_grid_m,
+                               float(self.inputs["wind.forecast_error_scale"][index]),
+                               self.wind_perturbation_east_mps[index],
+                               self.wind_perturbation_north_mps[index], index)
+
+    def sample_rocket(self, index: int) -> Rocket:
+        """The rocket sample ``index`` flew (motor, mass, aerodynamics, recovery)."""
+        return perturb_rocket(self.rocket, self.sample_values(index),
+                              self.model.burn_time_keeps_impulse)

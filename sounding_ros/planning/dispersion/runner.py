@@ -1,0 +1,338 @@
+"""Running a dispersion: the nominal, the draws, the samples in this process, in a
+process pool or on a Dask cluster, with progress and cancel (the package docstring
+describes the method)."""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+import threading
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Callable
+
+import numpy as np
+
+from sounding_ros.sim.ascent import FlightOptions, simulate
+from sounding_ros.sim.mission import MissionOptions, simulate_mission
+from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.environment import Environment
+from sounding_ros.planning.dispersion.result import DispersionResult
+from sounding_ros.planning.dispersion.sample import OUTPUTS, _Base, _freeze, _run_items
+from sounding_ros.planning.dispersion.sampling import sample_inputs
+from sounding_ros.planning.dispersion.statistics import _clean
+from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, UncertaintyModel
+
+__all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT"]
+
+
+# -- distributions -------------------------------------------------------------------
+
+
+# -- the model ------------------------------------------------------------------------
+
+
+
+# -- sampling ------------------------------------------------------------------------
+
+
+# -- one sample ------------------------------------------------------------------------
+
+
+_WORKER_BASE: _Base | None = None
+
+
+def _init_worker(base: _Base) -> None:
+    global _WORKER_BASE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
+    _freeze(base)
+    _WORKER_BASE = base
+
+
+def _pool_chunk(items: list) -> list[dict]:
+    assert _WORKER_BASE is not None, "worker not initialised"
+    return _run_items(_WORKER_BASE, items)
+
+
+def _dask_chunk(base: _Base, items: list) -> list[dict]:
+    _freeze(base)
+    return _run_items(base, items)
+
+
+# -- statistics ----------------------------------------------------------------------
+
+
+# -- result --------------------------------------------------------------------------
+
+
+# -- running --------------------------------------------------------------------------
+
+#: The ascent tolerances of the samples: a quarter fewer steps than the defaults; the
+#: landing points move by tens of metres (docs/dispersion.md), 0.3 % of their 1 sigma.
+SAMPLE_FLIGHT = FlightOptions(rtol=1e-5, atol_position_m=1e-2, atol_velocity_mps=1e-4,
+                              atol_quaternion=1e-6, atol_rate_radps=1e-5, observables=False)
+
+
+def default_options() -> MissionOptions:
+    """The options of the dispersion samples: the looser ascent tolerances of
+    :data:`SAMPLE_FLIGHT`, no rocket-sonde close-approach window (its distance is not
+    needed), point-mass descent."""
+    return MissionOptions(flight=SAMPLE_FLIGHT, close_approach_window_s=0.0,
+                          descent_model="point_mass")
+
+
+def _default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:          # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _nominal_summary(m) -> dict:
+    s = m.summary()
+    return _clean({"sonde_landing": s["sonde_landing"], "motor_landing": s["motor_landing"],
+                   "apogee_altitude_m": s["apogee_altitude_m"],
+                   "separation_altitude_m": s["separation"]["altitude_m"],
+                   "separation_time_s": s["separation"]["time_s"],
+                   "separation_q_pa": s["separation"]["dynamic_pressure_pa"],
+                   "q_min_pa": s["separation"]["q_min_pa"],
+                   "failure_reason": s["failure_reason"], "status": s["status"]})
+
+
+def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
+                   azimuth_deg: float = 0.0, model: UncertaintyModel | None = None,
+                   samples: int = 1000, seed: int = 1, workers: int | None = None,
+                   scheduler=None, progress: Callable[[int, int], None] | None = None,
+                   cancel: threading.Event | None = None,
+                   options: MissionOptions | None = None,
+                   chunk_size: int | None = None) -> DispersionResult:
+    """Fly ``samples`` perturbed missions in ``env`` and gather their landing points.
+
+    Every sample flies the environment's site, Earth and atmosphere; its wind is the
+    environment's (the above-top policy included) scaled and perturbed.
+
+    ``workers``: local processes (default: all cores; 1 runs in this process);
+    ``scheduler``: a Dask scheduler address or ``distributed.Client`` (then ``workers``
+    is ignored); ``progress(done, total)`` after each chunk; ``cancel``: a
+    ``threading.Event`` checked between chunks (a cancelled run returns the partial
+    result, ``cancelled`` true). ``options`` default to :func:`default_options`.
+    """
+    t_start = time.perf_counter()
+    if rocket.recovery is None:
+        raise ValueError(f"rocket {rocket.name!r} has no recovery section: nothing to "
+                         "disperse")
+    if not (isinstance(samples, int) and samples >= 1):
+        raise ValueError(f"samples = {samples!r}: must be a positive integer")
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise ValueError(f"seed = {seed!r}: must be a non-negative integer")
+    model = model or UncertaintyModel.default()
+    options = options or default_options()
+    if not isinstance(env, Environment):
+        raise TypeError(f"env must be an Environment, got {type(env).__name__}")
+
+    # the nominal mission (also validates the setting: its exception is the caller's)
+    nominal_m = simulate_mission(rocket, env, elevation_deg=elevation_deg,
+                                 azimuth_deg=azimuth_deg, options=options)
+    nominal = _nominal_summary(nominal_m)
+    t_trig = None
+    if model.separation_timing == "timer":
+        t_trig = nominal["separation_time_s"]
+        if t_trig is None:
+            raise ValueError("separation timing 'timer' needs the nominal flight to reach "
+                             "its separation trigger; it did not: "
+                             + nominal["failure_reason"])
+
+    rate = None
+    sep_plan = options.separation or rocket.recovery.separation
+    delay_d = model.distribution("separation.delay_s")
+    if (model.separation_delay_method == "linear" and model.separation_timing == "trigger"
+            and sep_plan.trigger in ("dynamic_pressure", "altitude")
+            and not (delay_d.is_constant and delay_d.nominal == 0.0)):
+        rate = _trigger_rate(rocket, env, elevation_deg, azimuth_deg, options, sep_plan)
+    grid = model.wind.grid(env)
+    values, de, dn = sample_inputs(model, int(seed), samples, grid)
+    base = _Base(rocket=rocket, env=env,
+                 elevation_deg=float(elevation_deg), azimuth_deg=float(azimuth_deg),
+                 options=options, keeps_impulse=model.burn_time_keeps_impulse,
+                 timing=model.separation_timing, nominal_trigger_time_s=t_trig,
+                 delay_method=model.separation_delay_method, trigger_rate=rate,
+                 grid_m=grid)
+    items = [(i, {k: float(values[k][i]) for k in _PARAM_NAMES}, de[i], dn[i])
+             for i in range(samples)]
+
+    records: dict[int, dict] = {}
+    sched_name = None
+    if scheduler is not None:
+        n_workers, sched_name, size, cancelled = _run_dask(
+            base, items, scheduler, chunk_size, progress, cancel, records)
+    else:
+        n_workers = int(workers) if workers is not None else _default_workers()
+        if n_workers < 1:
+            raise ValueError(f"workers = {workers!r}: must be >= 1")
+        size = chunk_size or _chunk_size(samples, n_workers)
+        chunks = [items[k:k + size] for k in range(0, samples, size)]
+        n_workers = min(n_workers, len(chunks))
+        if n_workers == 1:
+            cancelled = _run_serial(base, chunks, progress, cancel, records, samples)
+        else:
+            cancelled = _run_pool(base, chunks, n_workers, progress, cancel, records,
+                                  samples)
+
+    status = np.full(samples, "not_run", dtype=object)
+    kind = np.full(samples, "", dtype=object)
+    reason = np.full(samples, "", dtype=object)
+    outputs = {k: np.full(samples, math.nan) for k in OUTPUTS}
+    descent = nominal_m.descent_model
+    for i, r in records.items():
+        status[i], kind[i], reason[i] = r["status"], r["failure_kind"], r["failure_reason"]
+        for k, v in r["out"].items():
+            outputs[k][i] = v
+        descent = r.get("descent_model", descent)
+    return DispersionResult(
+        samples=samples, seed=int(seed), model=model, rocket=rocket, environment=env,
+        elevation_deg=float(elevation_deg), azimuth_deg=float(azimuth_deg),
+        wind_provenance="calm" if env.wind is None else env.wind.provenance, inputs={k: np.asarray(v) for k, v in values.items()},
+        outputs=outputs, status=status.astype(str), failure_kind=kind.astype(str),
+        failure_reason=reason.astype(str), wind_grid_m=grid,
+        wind_perturbation_east_mps=de, wind_perturbation_north_mps=dn, nominal=nominal,
+        options=options, descent_model=descent, wall_time_s=time.perf_counter() - t_start,
+        workers=n_workers, scheduler=sched_name, chunk_size=size, cancelled=cancelled)
+
+
+def _trigger_rate(rocket, env, el, az, options, sep) -> float | None:
+    """d(value)/dt of a q or altitude trigger at the nominal separation: a central
+    difference of the times at which two nominal ascents reach value (1 -+ 1 %)."""
+    if sep.trigger not in ("dynamic_pressure", "altitude") or not sep.value > 0.0:
+        return None
+    times = []
+    for f in (0.99, 1.01):
+        fo = FlightOptions(**{**options.flight.__dict__, "separation_trigger": sep.trigger,
+                              "separation_value": sep.value * f, "stop": "impact"})
+        ev = simulate(rocket, env, elevation_deg=el, azimuth_deg=az,
+                      options=fo).event("separation")
+        if ev is None:
+            return None
+        times.append(ev.time_s)
+    if times[1] == times[0]:
+        return None
+    return (0.02 * sep.value) / (times[1] - times[0])
+
+
+def _chunk_size(samples: int, workers: int) -> int:
+    """About 6 chunks per worker (load balance, progress, cancel latency), 1 .. 16."""
+    return int(max(1, min(16, math.ceil(samples / (6 * workers)))))
+
+
+def _report(progress, done: int, total: int) -> None:
+    if progress is not None:
+        progress(done, total)
+
+
+def _run_serial(base, chunks, progress, cancel, records, total) -> bool:
+    done = 0
+    for chunk in chunks:
+        if cancel is not None and cancel.is_set():
+            return True
+        for r in _run_items(base, chunk):
+            records[r["index"]] = r
+        done += len(chunk)
+        _report(progress, done, total)
+    return False
+
+
+def _chunk_failed(chunk, exc) -> list[dict]:
+    """Records for a chunk whose worker died or whose task failed as a whole."""
+    reason = f"worker failed: {type(exc).__name__}: {exc}"
+    return [{"index": i, "status": "failed", "failure_kind": "error",
+             "failure_reason": reason, "out": {}} for i, *_ in chunk]
+
+
+def _run_pool(base, chunks, n_workers, progress, cancel, records, total) -> bool:
+    ctx = multiprocessing.get_context("spawn")
+    done = 0
+    cancelled = False
+    pending = list(reversed(chunks))
+    window = 2 * n_workers
+    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx,
+                             initializer=_init_worker, initargs=(base,)) as pool:
+        running: dict = {}
+        while pending or running:
+            if cancel is not None and cancel.is_set() and not cancelled:
+                cancelled = True
+                pending.clear()
+                for f in list(running):
+                    if f.cancel():          # not started yet: its samples stay not_run
+                        del running[f]
+            while pending and len(running) < window:
+                chunk = pending.pop()
+                running[pool.submit(_pool_chunk, chunk)] = chunk
+            if not running:
+                break
+            finished, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in finished:
+                chunk = running.pop(f)
+                if f.cancelled():
+                    continue
+                try:
+                    res = f.result()
+                except Exception as exc:    # noqa: BLE001 - a dead worker, recorded
+                    res = _chunk_failed(chunk, exc)
+                for r in res:
+                    records[r["index"]] = r
+                done += len(res)
+                _report(progress, done, total)
+    return cancelled
+
+
+def _run_dask(base, items, scheduler, chunk_size, progress, cancel, records):
+    try:
+        from distributed import Client
+    except ImportError as exc:    # pragma: no cover - optional dependency
+        raise RuntimeError("a Dask scheduler was given but dask.distributed is not "
+                           "installed (pip install 'dask[distributed]')") from exc
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        name = str(scheduler) if own else str(client.scheduler.address)
+        nthreads = max(1, sum(client.nthreads().values()))
+        size = chunk_size or _chunk_size(len(items), nthreads)
+        chunks = [items[k:k + size] for k in range(0, len(items), size)]
+        base_f = client.scatter(base, broadcast=True)
+        pending = list(reversed(chunks))
+        window = 2 * nthreads
+        total, done, cancelled = len(items), 0, False
+        running: dict = {}
+        while pending or running:
+            if cancel is not None and cancel.is_set() and not cancelled:
+                cancelled = True
+                pending.clear()
+                if running:             # Dask cannot wait for "started" only: drop all
+                    client.cancel(list(running))
+                    running.clear()
+                break
+            while pending and len(running) < window:
+                chunk = pending.pop()
+                running[client.submit(_dask_chunk, base_f, chunk, pure=False)] = chunk
+            finished = [f for f in running if f.done()]
+            if not finished:         # (distributed.wait needs a default client)
+                time.sleep(0.05)
+                continue
+            for f in finished:
+                chunk = running.pop(f)
+                try:
+                    res = f.result()
+                except Exception as exc:    # noqa: BLE001 - a lost task, recorded
+                    res = _chunk_failed(chunk, exc)
+                for r in res:
+                    records[r["index"]] = r
+                done += len(res)
+                _report(progress, done, total)
+        return nthreads, name, size, cancelled
+    finally:
+        if own:
+            client.close()
+
+
+# -- command line ----------------------------------------------------------------------

@@ -1,0 +1,169 @@
+"""Flying one sample (in this process or a worker): never raises, failures are recorded."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields, replace
+from typing import Any
+import numpy as np
+from sounding_ros.sim.ascent import FlightOptions, simulate
+from sounding_ros.sim.mission import MissionOptions, simulate_mission
+from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.environment import Environment
+from sounding_ros.planning.dispersion.sampling import _launcher, _perturbed_wind, perturb_rocket
+from sounding_ros.planning.dispersion.statistics import BODIES
+
+
+@dataclass(frozen=True)
+class _Base:
+    """What every sample shares (sent once per worker)."""
+
+    rocket: Rocket
+    env: Environment
+    elevation_deg: float
+    azimuth_deg: float
+    options: MissionOptions
+    keeps_impulse: bool
+    timing: str
+    nominal_trigger_time_s: float | None
+    grid_m: np.ndarray
+    delay_method: str = "linear"
+    trigger_rate: float | None = None      # d(trigger quantity)/dt at the nominal trigger
+
+
+OUTPUTS = ("elevation_deg", "azimuth_deg", "separation_trigger_time_s",
+           "separation_trigger_value",
+           "separation_time_s", "separation_altitude_m", "separation_q_pa",
+           "separation_q_min_pa", "apogee_altitude_m", "apogee_time_s",
+           "opening_load_n",
+           *(f"{b}_{k}" for b in BODIES
+             for k in ("east_m", "north_m", "up_m", "lat_deg", "lon_deg", "time_s")),
+           "sample_wall_time_s")
+
+
+def _separation_for(base: _Base, rocket: Rocket, env: Environment, el: float, az: float,
+                    values: dict[str, float], out: dict):
+    """The sample's Separation: the plan's (its ejection velocity perturbed), delayed."""
+    sep0 = rocket.recovery.separation          # perturb_rocket scaled its velocity
+    if base.options.separation is not None:    # an override keeps its own trigger
+        sv = values.get("separation.velocity_scale", 1.0)
+        sep0 = base.options.separation
+        if sv != 1.0:
+            sep0 = replace(sep0, relative_velocity_mps=sep0.relative_velocity_mps * sv)
+    delay = values.get("separation.delay_s", 0.0)
+    if base.timing == "timer" and base.nominal_trigger_time_s is not None:
+        out["separation_trigger_time_s"] = base.nominal_trigger_time_s
+        return replace(sep0, trigger="time",
+                       value=max(0.0, base.nominal_trigger_time_s + delay))
+    if delay == 0.0:
+        return sep0
+    if sep0.trigger == "time":
+        out["separation_trigger_time_s"] = sep0.value
+        return replace(sep0, value=max(0.0, sep0.value + delay))
+    if base.delay_method == "linear" and base.trigger_rate is not None:
+        # the trigger quantity (q or altitude, on the way up) moves on at the nominal
+        # flight's rate for the delay: the same separation to first order in the delay
+        value = sep0.value + base.trigger_rate * delay
+        if value > 0.0:
+            out["separation_trigger_value"] = value
+            return replace(sep0, value=value)
+    # the sample's own trigger time: fly its ascent to the trigger first
+    fo = base.options.flight
+    fopts = FlightOptions(**{**fo.__dict__, "separation_trigger": sep0.trigger,
+                             "separation_value": sep0.value, "stop": "impact"})
+    asc = simulate(rocket, env, elevation_deg=el, azimuth_deg=az, options=fopts)
+    ev = asc.event("separation") or (asc.event("apogee") if sep0.trigger == "apogee"
+                                     else None)
+    if ev is None:
+        return sep0          # never triggered: simulate_mission reports the failure
+    out["separation_trigger_time_s"] = ev.time_s
+    return replace(sep0, trigger="time", value=max(0.0, ev.time_s + delay))
+
+
+def _fly_sample(base: _Base, index: int, values: dict[str, float], de: np.ndarray,
+                dn: np.ndarray) -> dict:
+    """One sample: never raises; failures are recorded in the returned record."""
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {k: math.nan for k in OUTPUTS}
+    rec: dict[str, Any] = {"index": index, "status": "failed", "failure_kind": "",
+                           "failure_reason": "", "out": out}
+    try:
+        rocket = perturb_rocket(base.rocket, values, base.keeps_impulse)
+        env = base.env.with_wind(_perturbed_wind(
+            base.env, base.grid_m, values.get("wind.forecast_error_scale", 1.0), de, dn,
+            index))
+        el, az = _launcher(base.elevation_deg, base.azimuth_deg,
+                           values.get("launcher.elevation_error_deg", 0.0),
+                           values.get("launcher.azimuth_error_deg", 0.0))
+        out["elevation_deg"], out["azimuth_deg"] = el, az
+        sep = _separation_for(base, rocket, env, el, az, values, out)
+        opts = replace(base.options, separation=sep)
+        m = simulate_mission(rocket, env, elevation_deg=el, azimuth_deg=az, options=opts)
+        _fill_outputs(m, out)
+        rec["descent_model"] = m.descent_model
+        if m.failure_reason:
+            rec["failure_kind"], rec["failure_reason"] = "condition", m.failure_reason
+        elif any(not math.isfinite(out[f"{b}_east_m"]) for b in BODIES):
+            missing = [b for b in BODIES if not math.isfinite(out[f"{b}_east_m"])]
+            rec["failure_kind"] = "not_landed"
+            rec["failure_reason"] = f"{' and '.join(missing)} did not reach the ground"
+        else:
+            rec["status"] = "ok"
+    except Exception as exc:  # noqa: BLE001 - a sample's failure must not end the run
+        rec["failure_kind"] = "error"
+        rec["failure_reason"] = f"{type(exc).__name__}: {exc}"
+    out["sample_wall_time_s"] = time.perf_counter() - t0
+    return rec
+
+
+def _fill_outputs(m, out: dict) -> None:
+    s = m.summary()
+    sep = s["separation"]
+    for k, key in (("separation_time_s", "time_s"), ("separation_altitude_m", "altitude_m"),
+                   ("separation_q_pa", "dynamic_pressure_pa"),
+                   ("separation_q_min_pa", "q_min_pa")):
+        v = sep.get(key)
+        out[k] = math.nan if v is None else float(v)
+    for k in ("apogee_altitude_m", "apogee_time_s"):
+        out[k] = math.nan if s[k] is None else float(s[k])
+    ol = s["inflation"].get("opening_load_n")
+    out["opening_load_n"] = math.nan if ol is None else float(ol)
+    for body, track in (("sonde", m.sonde), ("motor", m.motor)):
+        land = s[f"{body}_landing"]
+        if land["time_s"] is None:
+            continue
+        out[f"{body}_east_m"] = land["east_m"]
+        out[f"{body}_north_m"] = land["north_m"]
+        out[f"{body}_up_m"] = float(track.position_enu_m[-1, 2])
+        out[f"{body}_lat_deg"] = land["lat_deg"]
+        out[f"{body}_lon_deg"] = land["lon_deg"]
+        out[f"{body}_time_s"] = land["time_s"]
+
+
+def _run_items(base: _Base, items: list) -> list[dict]:
+    return [_fly_sample(base, i, v, de, dn) for i, v, de, dn in items]
+
+
+def _freeze(obj, seen=None) -> None:
+    """Make every array inside the (unpickled) inputs read-only again.
+
+    Unpickling gives writeable arrays; the compiled core is typed on read-only ones (as
+    the loaders make them), and a writeable array would be a new signature that numba
+    compiles afresh (about 20 s per worker) instead of loading it from its cache.
+    """
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        if obj.flags.writeable and obj.flags.owndata:
+            obj.setflags(write=False)
+        return
+    if isinstance(obj, (list, tuple)):
+        for x in obj:
+            _freeze(x, seen)
+        return
+    if hasattr(obj, "__dataclass_fields__"):
+        for f in fields(obj):
+            _freeze(getattr(obj, f.name), seen)

@@ -1,0 +1,157 @@
+"""One sample's inputs: the seeded draws, the perturbed rocket, wind and launcher."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+import numpy as np
+from sounding_ros.vehicle.rocket import Rocket
+from sounding_ros.env.environment import Environment
+from sounding_ros.env.wind import WindProfile
+from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, _PARAM_SCALE, _TINY, UncertaintyModel
+
+
+def _ar1(z: np.ndarray, h: np.ndarray, length: float) -> np.ndarray:
+    """Unit-variance exponential-correlation process at levels h from normals z
+    (..., G): x0 = z0, x_k = rho_k x_{k-1} + sqrt(1 - rho_k^2) z_k, rho = e^{-dh/L}."""
+    out = np.empty_like(z)
+    out[..., 0] = z[..., 0]
+    rho = np.exp(-np.diff(h) / length)
+    c = np.sqrt(1.0 - rho * rho)
+    for k in range(1, h.size):
+        out[..., k] = rho[k - 1] * out[..., k - 1] + c[k - 1] * z[..., k]
+    return out
+
+
+def sample_inputs(model: UncertaintyModel, seed: int, n: int, grid_m: np.ndarray,
+                  start: int = 0) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """Draws of samples start .. start+n-1 of ``seed``: ({input: (n,)}, wind east (n, G),
+    wind north (n, G) perturbations in m/s). Sample i uses only SeedSequence(seed)'s
+    i-th child."""
+    children = np.random.SeedSequence(seed).spawn(start + n)[start:]
+    g = grid_m.size
+    u = np.empty((n, len(_PARAM_NAMES)))
+    z = np.empty((n, 2 * g))
+    for k, child in enumerate(children):
+        rng = np.random.Generator(np.random.PCG64(child))
+        u[k] = rng.random(len(_PARAM_NAMES)) + _TINY
+        z[k] = rng.standard_normal(2 * g)
+    values = {name: model.distribution(name).ppf(u[:, j])
+              for j, name in enumerate(_PARAM_NAMES)}
+    sig = model.wind.sigma_at(grid_m)
+    if model.wind.is_zero:
+        de = np.zeros((n, g))
+        dn = np.zeros((n, g))
+    else:
+        de = sig * _ar1(z[:, :g], grid_m, model.wind.correlation_length_m)
+        dn = sig * _ar1(z[:, g:], grid_m, model.wind.correlation_length_m)
+    return values, de, dn
+
+
+def _ro(a) -> np.ndarray:
+    arr = np.ascontiguousarray(np.asarray(a, dtype=float))
+    arr.setflags(write=False)
+    return arr
+
+
+def perturb_rocket(rocket: Rocket, values: dict[str, float],
+                   burn_time_keeps_impulse: bool = True) -> Rocket:
+    """The rocket with one sample's motor, mass, aerodynamic and recovery inputs applied
+    (identity values give an identical rocket); raises ValueError on impossible ones."""
+    for name in _PARAM_NAMES:
+        if _PARAM_SCALE[name] and not values.get(name, 1.0) > 0.0:
+            raise ValueError(f"{name} = {values[name]!r}: a scale factor must be > 0")
+    changes: dict[str, Any] = {}
+    mt = rocket.motor
+    if mt is not None:
+        sf = values.get("motor.thrust_scale", 1.0)
+        st = values.get("motor.burn_time_scale", 1.0)
+        dy = values.get("motor.misalignment_y_deg", 0.0)
+        dz = values.get("motor.misalignment_z_deg", 0.0)
+        mkw: dict[str, Any] = {}
+        if sf != 1.0 or st != 1.0:
+            thrust = mt.thrust_n * sf
+            if burn_time_keeps_impulse and st != 1.0:
+                thrust = thrust / st
+            mkw.update(time_s=_ro(mt.time_s * st), thrust_n=_ro(thrust))
+        if dy != 0.0 or dz != 0.0:
+            phi = math.radians(mt.misalignment_azimuth_deg)
+            ay = mt.misalignment_deg * math.cos(phi) + dy
+            az = mt.misalignment_deg * math.sin(phi) + dz
+            mkw.update(misalignment_deg=math.hypot(ay, az),
+                       misalignment_azimuth_deg=math.degrees(math.atan2(az, ay)))
+        if mkw:
+            changes["motor"] = replace(mt, **mkw)
+    sm = values.get("mass.liftoff_mass_scale", 1.0)
+    if sm != 1.0:
+        dm = (sm - 1.0) * rocket.mass.mass_liftoff_kg
+        mass = replace(rocket.mass, mass_liftoff_kg=rocket.mass.mass_liftoff_kg + dm,
+                       mass_burnout_kg=rocket.mass.mass_burnout_kg + dm)
+        floor = rocket.recovery.system_mass_kg if rocket.recovery is not None else 0.0
+        if not mass.mass_burnout_kg > floor:
+            raise ValueError(f"mass.liftoff_mass_scale = {sm!r} leaves a burnout mass of "
+                             f"{mass.mass_burnout_kg:g} kg (must exceed {floor:g} kg)")
+        changes["mass"] = mass
+    sa = values.get("aerodynamics.axial_force_scale", 1.0)
+    sn = values.get("aerodynamics.normal_force_scale", 1.0)
+    dcp = values.get("aerodynamics.cp_shift_calibers", 0.0)
+    akw: dict[str, Any] = {}
+    if sa != 1.0:
+        akw["axial_scale"] = rocket.aero.axial_scale * sa
+    if sn != 1.0:
+        akw["normal_slope_per_rad"] = _ro(rocket.aero.normal_slope_per_rad * sn)
+    if dcp != 0.0:
+        akw["cp_from_nose_m"] = _ro(rocket.aero.cp_from_nose_m + dcp * rocket.diameter_m)
+    if akw:
+        changes["aero"] = replace(rocket.aero, **akw)
+    rec = rocket.recovery
+    if rec is not None:
+        sd = values.get("parachute.drag_scale", 1.0)
+        si = values.get("parachute.inflation_scale", 1.0)
+        sv = values.get("separation.velocity_scale", 1.0)
+        pkw: dict[str, Any] = {}
+        if sd != 1.0:
+            pkw["drag_coefficient"] = rec.parachute.drag_coefficient * sd
+        if si != 1.0:
+            pkw["fill_constant"] = rec.parachute.fill_constant * si
+        rkw: dict[str, Any] = {}
+        if pkw:
+            rkw["parachute"] = replace(rec.parachute, **pkw)
+        if sv != 1.0:
+            rkw["separation"] = replace(rec.separation, relative_velocity_mps=(
+                rec.separation.relative_velocity_mps * sv))
+        if rkw:
+            changes["recovery"] = replace(rec, **rkw)
+    return replace(rocket, **changes) if changes else rocket
+
+
+def _perturbed_wind(env: Environment, grid: np.ndarray, scale: float, de: np.ndarray,
+                    dn: np.ndarray, index: int) -> WindProfile | None:
+    """The sample's wind: the wind the nominal flies (the environment's, its above-top
+    blend included) on the grid, scaled and perturbed. Everything else of the
+    environment (site, Earth, measured atmosphere) is the nominal's."""
+    if scale == 1.0 and not np.any(de) and not np.any(dn):
+        return env.wind
+    # the nominal's wind at the grid and at every point of its table within the grid
+    # (so that, unperturbed, it is the nominal's wind exactly), plus the perturbation
+    # drawn on the grid and interpolated between its levels
+    knots, _ = env.wind_table()
+    h = np.unique(np.concatenate([grid, knots[(knots > grid[0]) & (knots < grid[-1])]]))
+    w = env.wind_enu(h)
+    base = env.wind
+    up = None if base is None or not np.any(np.isfinite(base.up_mps)) else w[:, 2]
+    return WindProfile(altitude_m=h, east_mps=scale * w[:, 0] + np.interp(h, grid, de),
+                       north_mps=scale * w[:, 1] + np.interp(h, grid, dn), up_mps=up,
+                       stamp=math.nan if base is None else base.stamp,
+                       source="synthetic" if base is None else base.source,
+                       provenance=(f"{'calm' if base is None else base.provenance} "
+                                   f"(dispersion sample {index})"),
+                       station_id="" if base is None else base.station_id)
+
+
+def _launcher(el: float, az: float, d_el: float, d_az: float) -> tuple[float, float]:
+    e, a = el + d_el, az + d_az
+    if e > 90.0:                 # tilted past the vertical: towards the other side
+        e, a = 180.0 - e, a + 180.0
+    return e, a % 360.0 if (d_el != 0.0 or d_az != 0.0) else a

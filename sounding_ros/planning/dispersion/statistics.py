@@ -1,0 +1,133 @@
+"""Landing statistics: mean, covariance, sigma ellipses, CEP, the probability of leaving the safety area."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+import numpy as np
+from sounding_ros.planning.geometry import points_in_polygon
+from sounding_ros.planning.dispersion.uncertainty import SafetyArea
+
+
+#: The ellipses reported: k = 1, 2, 3 (Mahalanobis radius; P = 1 - exp(-k^2/2)).
+SIGMAS = (1.0, 2.0, 3.0)
+
+
+BODIES = ("sonde", "motor")
+
+
+def ellipse_from_covariance(cov, sigma: float) -> dict:
+    """The k-sigma ellipse of a 2x2 (east, north) covariance: semi-axes k sqrt(lambda),
+    the major axis's angle from east towards north in (-90, 90] deg, and the probability
+    a 2-D Gaussian puts inside it, 1 - exp(-k^2/2)."""
+    c = np.asarray(cov, dtype=float)
+    if c.shape != (2, 2) or not np.all(np.isfinite(c)):
+        return {"sigma": float(sigma), "probability": _prob(sigma), "semi_major_m": None,
+                "semi_minor_m": None, "angle_deg": None}
+    c = 0.5 * (c + c.T)
+    lam, vec = np.linalg.eigh(c)
+    lam = np.clip(lam, 0.0, None)
+    major = vec[:, 1]
+    ang = math.degrees(math.atan2(major[1], major[0]))
+    if ang <= -90.0:
+        ang += 180.0
+    elif ang > 90.0:
+        ang -= 180.0
+    return {"sigma": float(sigma), "probability": _prob(sigma),
+            "semi_major_m": float(sigma * math.sqrt(lam[1])),
+            "semi_minor_m": float(sigma * math.sqrt(lam[0])), "angle_deg": ang}
+
+
+def _prob(k: float) -> float:
+    return float(1.0 - math.exp(-0.5 * k * k))
+
+
+def ellipse_points(mean, cov, sigma: float, n: int = 72) -> np.ndarray:
+    """(n+1, 2) closed ring (east, north) of the k-sigma ellipse, counter-clockwise."""
+    e = ellipse_from_covariance(cov, sigma)
+    if e["semi_major_m"] is None:
+        return np.zeros((0, 2))
+    a, b = e["semi_major_m"], e["semi_minor_m"]
+    th = math.radians(e["angle_deg"])
+    u = np.array([math.cos(th), math.sin(th)])
+    v = np.array([-u[1], u[0]])                  # +90 deg: counter-clockwise ring
+    t = np.linspace(0.0, 2.0 * math.pi, n + 1)
+    pts = np.asarray(mean, float)[None, :] + (a * np.cos(t))[:, None] * u \
+        + (b * np.sin(t))[:, None] * v
+    pts[-1] = pts[0]
+    return pts
+
+
+def _wilson(k: int, n: int, z: float = 1.959963984540054) -> list[float] | None:
+    if n == 0:
+        return None
+    p = k / n
+    den = 1.0 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return [max(0.0, c - h), min(1.0, c + h)]
+
+
+def landing_statistics(east, north, polygon=None, *, lat_deg=None, lon_deg=None) -> dict:
+    """Statistics of landing points (east, north) in m.
+
+    ``polygon``: a :class:`SafetyArea`, or (M, 2) ENU (east, north) vertices; a geodetic
+    SafetyArea needs ``lat_deg``/``lon_deg`` of the points. Returns the mean, the sample
+    covariance (ddof 1), the 1/2/3-sigma ellipses, CEP50/CEP90 (radius about the mean that
+    holds 50/90 % of the points), and the fraction of points outside the polygon with its
+    95 % Wilson interval (None without a polygon).
+    """
+    e = np.asarray(east, dtype=float).ravel()
+    n = np.asarray(north, dtype=float).ravel()
+    if e.shape != n.shape:
+        raise ValueError("east and north need the same length")
+    cnt = int(e.size)
+    out: dict[str, Any] = {"count": cnt}
+    if cnt == 0:
+        mean = [math.nan, math.nan]
+        cov = np.full((2, 2), math.nan)
+    else:
+        mean = [float(np.mean(e)), float(np.mean(n))]
+        cov = np.cov(np.vstack([e, n]), ddof=1) if cnt > 1 else np.full((2, 2), math.nan)
+    out["mean_east_m"], out["mean_north_m"] = mean
+    out["covariance_m2"] = cov.tolist()
+    out["std_east_m"] = float(math.sqrt(cov[0, 0])) if np.isfinite(cov[0, 0]) else math.nan
+    out["std_north_m"] = float(math.sqrt(cov[1, 1])) if np.isfinite(cov[1, 1]) else math.nan
+    out["ellipses"] = [ellipse_from_covariance(cov, k) for k in SIGMAS]
+    if cnt:
+        r = np.hypot(e - mean[0], n - mean[1])
+        out["cep50_m"] = float(np.quantile(r, 0.5))
+        out["cep90_m"] = float(np.quantile(r, 0.9))
+    else:
+        out["cep50_m"] = out["cep90_m"] = math.nan
+    out["probability_outside_safety_area"] = None
+    out["outside_safety_area_count"] = None
+    out["probability_outside_safety_area_ci95"] = None
+    if polygon is not None:
+        if isinstance(polygon, SafetyArea):
+            inside = polygon.contains(east=e, north=n, lat_deg=lat_deg, lon_deg=lon_deg)
+        else:
+            inside = points_in_polygon(e, n, polygon)
+        k = int(np.count_nonzero(~inside))
+        out["outside_safety_area_count"] = k
+        out["probability_outside_safety_area"] = (k / cnt) if cnt else math.nan
+        out["probability_outside_safety_area_ci95"] = _wilson(k, cnt)
+    return out
+
+
+def _clean(v):
+    """JSON-safe: NaN/inf to None, numpy to Python."""
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _clean(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
