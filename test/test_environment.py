@@ -203,7 +203,9 @@ def test_the_atmosphere_of_the_environment_is_the_one_flown():
                                      density_kgpm3=Atmosphere.standard().at(
                                          [0.0, 150_000.0]).density_kgpm3 * 1.1)
     opts = FlightOptions(stop="apogee", q_crossings_pa=())
-    std = simulate(rocket, Environment(site=SITE), options=opts).event("apogee")
+    std_flight = simulate(rocket, Environment(site=SITE), options=opts)
+    assert std_flight.phases == ("rail", "powered", "coast")
+    std = std_flight.event("apogee")
     thick = simulate(rocket, Environment(site=SITE, atmosphere=denser), options=opts)
     assert thick.event("apogee").altitude_m < std.altitude_m - 100.0
     again = simulate(rocket, Environment(site=SITE, atmosphere=denser), options=opts)

@@ -147,11 +147,12 @@ def test_every_mission_phase_has_the_phase_interface():
     """Each phase class of sim/phases.py has a name and run(state, env) -> Segment."""
     import inspect
 
-    from sounding_ros.sim import phases
-    classes = [phases.TumblingFall, phases.LinesFirstDeployment, phases.Inflation,
-               phases.OpeningTransient, phases.QuasiSteadyDescent, phases.TwoBodyDescent]
+    from sounding_ros.sim import ascent, phases
+    classes = [ascent.RailPhase, ascent.RigidFlight, phases.TumblingFall,
+               phases.LinesFirstDeployment, phases.Inflation, phases.OpeningTransient,
+               phases.QuasiSteadyDescent, phases.TwoBodyDescent]
     for cls in classes:
-        assert isinstance(getattr(cls, "name", None), str), cls
+        assert "name" in cls.__dataclass_fields__, cls
         params = list(inspect.signature(cls.run).parameters)
         assert params == ["self", "state", "env"], (cls, params)
 

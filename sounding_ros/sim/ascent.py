@@ -217,6 +217,7 @@ class FlightResult:
     n_rhs: int
     wall_time_s: float
     context: object = field(default=None, repr=False)
+    phases: tuple[str, ...] = ()        # the phases flown: rail, powered, coast
 
     @property
     def site(self) -> LaunchSite:
@@ -439,50 +440,123 @@ def _events(options: FlightOptions, ground_m: float) -> list[EventSpec]:
     return ev
 
 
-def _fly(rocket: Rocket, ctx: _Context, y0: np.ndarray, t0: float,
-         options: FlightOptions, ground_m: float):
-    """Free flight from (t0, y0): segments split at burnout; events in time order."""
+@dataclass(frozen=True)
+class RigidState:
+    """The rigid rocket between phases: time, the 13 states of ``core.MODEL_6DOF``, the
+    q crossings already reported (each is reported once) and the next first step."""
+
+    time_s: float
+    y: np.ndarray
+    reported: frozenset = frozenset()
+    h_init: float = 1e-3
+
+
+@dataclass(frozen=True)
+class RigidSegment:
+    """What a rigid phase flew: its accepted steps, its events as (name, time, state,
+    value), the state it ended in, how its integration ended."""
+
+    phase: str
+    time_s: np.ndarray
+    state: np.ndarray
+    events: tuple
+    end: RigidState
+    status: IntegrationStatus
+    n_rhs: int
+
+
+@dataclass(frozen=True)
+class RigidFlight:
+    """Free flight of the rigid rocket (paper eqs 3-8) from the state until ``t_end``
+    (burnout for the powered phase, the time limit for the coast) or a terminal event.
+    ``ctx`` is the kernels' view of (rocket, environment), built once by the driver."""
+
+    name: str
+    ctx: _Context
+    t_end: float
+    events: tuple[EventSpec, ...]
+    options: FlightOptions
+
+    def run(self, state: RigidState, env: Environment) -> RigidSegment:
+        o = self.options
+        keep = [e for e in self.events if e.name not in state.reported]
+        run = integrate(core.MODEL_6DOF, self.ctx, state.time_s, state.y, self.t_end, keep,
+                        o.rtol, o.atol(core.MODEL_6DOF), o.max_step_s, state.h_init,
+                        o.max_steps)
+        found = tuple((keep[j].name, float(run.event_time_s[k]), run.event_state[k].copy(),
+                       keep[j].value) for k, j in enumerate(run.event_index))
+        y = run.state[-1].copy()
+        y[6:10] /= np.linalg.norm(y[6:10])   # renormalise at the phase boundary
+        reported = state.reported | {e[0] for e in found if e[0].startswith("q_")}
+        end = RigidState(float(run.time_s[-1]), y, frozenset(reported), 1e-2)
+        return RigidSegment(self.name, run.time_s, run.state, found, end, run.status,
+                            run.n_rhs)
+
+
+def _flight_phases(rocket: Rocket, ctx: _Context, t0: float, options: FlightOptions,
+                   ground_m: float) -> list[RigidFlight]:
+    """Powered flight until burnout (when the motor burns after t0), then the coast."""
     if not options.t_max_s > t0:
         raise ValueError(f"t_max_s = {options.t_max_s!r} must be later than the start "
                          f"time {t0!r} s")
-    evdefs = _events(options, ground_m)
-    atol = options.atol(core.MODEL_6DOF)
-    t_burn = rocket.burn_time_s
-    bounds = ([t_burn] if t0 < t_burn < options.t_max_s else []) + [options.t_max_s]
-    ts_all, ys_all, events = [], [], []
-    t, y, n_rhs, status = t0, y0, 0, IntegrationStatus.TIME_LIMIT
-    h_init = 1e-3
-    done_q = set()
-    for t_end in bounds:
-        if t_end <= t:
-            continue
-        # a q crossing is reported once: drop those already found
-        keep = [e for e in evdefs if e.name not in done_q]
-        run = integrate(core.MODEL_6DOF, ctx, t, y, t_end, keep, options.rtol, atol,
-                        options.max_step_s, h_init, options.max_steps)
-        ts, ys, status = run.time_s, run.state, run.status
-        n_rhs += run.n_rhs
-        ts_all.append(ts if not ts_all else ts[1:])
-        ys_all.append(ys if not ys_all else ys[1:])
-        for k, j in enumerate(run.event_index):
-            spec = keep[j]
-            events.append((spec.name, float(run.event_time_s[k]),
-                           run.event_state[k].copy(), spec.value))
-            if spec.name.startswith("q_"):
-                done_q.add(spec.name)
-        t, y = float(ts[-1]), ys[-1].copy()
-        y[6:10] /= np.linalg.norm(y[6:10])   # renormalise at the phase boundary
-        if status is not IntegrationStatus.TIME_LIMIT:
+    events = tuple(_events(options, ground_m))
+    t_burn, t_max = rocket.burn_time_s, options.t_max_s
+    if t0 < t_burn < t_max:
+        return [RigidFlight("powered", ctx, t_burn, events, options),
+                RigidFlight("coast", ctx, t_max, events, options)]
+    return [RigidFlight("powered" if t0 < t_burn else "coast", ctx, t_max, events,
+                        options)]
+
+
+@dataclass(frozen=True)
+class RailPhase:
+    """Motion on the launch rail (paper eqs 1-2): the slide until the front button
+    leaves, then the rotation about the aft button until it leaves; its end is the
+    free-flight state with the sinking angle and rate of that instant."""
+
+    rocket: Rocket
+    ctx: _Context
+    elevation_deg: float
+    azimuth_deg: float
+    options: FlightOptions
+    name: str = "rail"
+
+    def run(self, state: None, env: Environment) -> tuple[RailResult, RigidState]:
+        rts, rss, t_front = _run_rail(self.rocket, self.ctx, env, self.elevation_deg,
+                                      self.options)
+        omega = self.ctx.par[core.PAR_OMEGA:core.PAR_OMEGA + 3].copy()
+        y0 = _initial_from_rail(self.rocket, float(rts[-1]), rss[-1], self.elevation_deg,
+                                self.azimuth_deg, omega)
+        rail = _rail_result(rts, rss, t_front, self.elevation_deg,
+                            float(np.linalg.norm(y0[3:6])))
+        return rail, RigidState(rail.exit_time_s, y0)
+
+
+def _fly(rocket: Rocket, ctx: _Context, env: Environment, y0: np.ndarray, t0: float,
+         options: FlightOptions, ground_m: float):
+    """Free flight from (t0, y0) along its phases; burnout is an event between them."""
+    phases = _flight_phases(rocket, ctx, t0, options, ground_m)
+    state = RigidState(t0, y0)
+    ts_all, ys_all, events, names, n_rhs = [], [], [], [], 0
+    for k, ph in enumerate(phases):
+        seg = ph.run(state, env)
+        n_rhs += seg.n_rhs
+        names.append(seg.phase)
+        ts_all.append(seg.time_s if k == 0 else seg.time_s[1:])
+        ys_all.append(seg.state if k == 0 else seg.state[1:])
+        events.extend(seg.events)
+        state = seg.end
+        if seg.status is not IntegrationStatus.TIME_LIMIT:
             break
-        if t_end == t_burn:
-            events.append(("burnout", t, y.copy(), math.nan))
-        h_init = 1e-2
-    return np.concatenate(ts_all), np.vstack(ys_all), events, status, n_rhs
+        if ph.name == "powered" and ph.t_end == rocket.burn_time_s:
+            events.append(("burnout", state.time_s, state.y.copy(), math.nan))
+    return np.concatenate(ts_all), np.vstack(ys_all), events, seg.status, n_rhs, names
 
 
 def _finish(rocket: Rocket, ctx: _Context, env: Environment, elevation_deg: float,
             azimuth_deg: float, options: FlightOptions, ts, ys, raw_events, status,
-            n_rhs, rail: RailResult | None, t_start: float) -> FlightResult:
+            n_rhs, rail: RailResult | None, t_start: float,
+            phases: list[str]) -> FlightResult:
     if options.observables:
         obs = core.observe(core.MODEL_6DOF, ts, ys, *ctx.args())
     else:
@@ -500,7 +574,8 @@ def _finish(rocket: Rocket, ctx: _Context, env: Environment, elevation_deg: floa
                         azimuth_deg=azimuth_deg, options=options, time_s=ts, state=ys,
                         obs=obs, phase=phase.astype(str), events=events, rail=rail,
                         status=status, n_rhs=n_rhs,
-                        wall_time_s=time.perf_counter() - t_start, context=ctx)
+                        wall_time_s=time.perf_counter() - t_start, context=ctx,
+                        phases=tuple(phases))
 
 
 def simulate(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
@@ -519,18 +594,15 @@ def simulate(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
     _check_env(env)
     site = env.site
     ctx = _context(rocket, env)
-    rts, rss, t_front = _run_rail(rocket, ctx, env, elevation_deg, options)
-    omega = ctx.par[core.PAR_OMEGA:core.PAR_OMEGA + 3].copy()
-    y0 = _initial_from_rail(rocket, float(rts[-1]), rss[-1], elevation_deg, azimuth_deg,
-                            omega)
-    rail = _rail_result(rts, rss, t_front, elevation_deg, float(np.linalg.norm(y0[3:6])))
+    rail, start = RailPhase(rocket, ctx, elevation_deg, azimuth_deg, options).run(None, env)
+    y0 = start.y
     ground = site.altitude_m if options.ground_altitude_m is None \
         else options.ground_altitude_m
-    ts, ys, events, status, n_rhs = _fly(rocket, ctx, y0, rail.exit_time_s, options,
-                                         ground)
+    ts, ys, events, status, n_rhs, phases = _fly(rocket, ctx, env, y0, rail.exit_time_s,
+                                                 options, ground)
     events.append(("rail_exit", rail.exit_time_s, y0, math.nan))
     return _finish(rocket, ctx, env, elevation_deg, azimuth_deg, options, ts, ys,
-                   events, status, n_rhs, rail, t_start)
+                   events, status, n_rhs, rail, t_start, ["rail"] + phases)
 
 
 def simulate_from_state(rocket: Rocket, state: InitialState, env: Environment, *,
@@ -549,9 +621,10 @@ def simulate_from_state(rocket: Rocket, state: InitialState, env: Environment, *
                          np.asarray(state.omega_body_radps, float)])
     ground = site.altitude_m if options.ground_altitude_m is None \
         else options.ground_altitude_m
-    ts, ys, events, status, n_rhs = _fly(rocket, ctx, y0, state.time_s, options, ground)
+    ts, ys, events, status, n_rhs, phases = _fly(rocket, ctx, env, y0, state.time_s,
+                                                 options, ground)
     return _finish(rocket, ctx, env, math.nan, math.nan, options, ts, ys, events,
-                   status, n_rhs, None, t_start)
+                   status, n_rhs, None, t_start, phases)
 
 
 def _check_env(env) -> None:
