@@ -15,7 +15,7 @@ from sounding_ros.planning.compensation import (
     weighting_curve,
 )
 from sounding_ros.vehicle.rocket import load_rocket
-from sounding_ros.env.environment import Environment
+from sounding_ros.env.environment import AboveTop, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindProfile
 from sounding_ros.io.winds import load_environment
@@ -112,3 +112,22 @@ def test_impact_objective_brings_the_motor_back(paper):
                              error_tolerance_m=20.0, initial_mesh_deg=0.2)
     res = compensate(paper, env, s)
     assert res.converged and res.residual_m < 20.0
+
+
+def test_a_target_no_setting_reaches_is_a_failure_not_a_convergence(paper, curve):
+    """Issue repro: a 30 m/s wind from the ground up to its single layer (held: no
+    blend) that no launcher setting can fly through to q = 10 Pa at 66 km -- the search
+    ends on its mesh tolerance, and the result must say it found nothing."""
+    wind = WindProfile([1000.0], [30.0], [1.0])
+    env = Environment(site=SITE, wind=wind, above_top=AboveTop(wind="hold"))
+    res = compensate(paper, env, CompensationSettings())
+    assert not res.converged
+    assert "no solution" in res.message
+    assert not (res.residual_m <= CompensationSettings().acceptable_m)
+
+
+def test_an_unreachable_altitude_is_refused_or_failed(paper, curve):
+    """A target above what a vertical launch reaches is refused up front with the
+    reason; a nearly reachable one that the search misses is reported as failed."""
+    with pytest.raises(ValueError, match="out of reach"):
+        compensate(paper, ENV, CompensationSettings(target_altitude_m=90_000.0))

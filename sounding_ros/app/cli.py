@@ -182,13 +182,17 @@ def cmd_compensate(args) -> int:
           f"{res.altitude_at_target_q_before_m:,.1f} m in this wind)")
     print(f"  preliminary elevation {res.preliminary_elevation_deg:.4f} deg  azimuth "
           f"{res.preliminary_azimuth_deg:.3f} deg  (wind weighting)")
-    print(f"  compensated elevation {res.elevation_deg:.4f} deg  azimuth "
+    label = "compensated" if res.converged else "best found "
+    print(f"  {label} elevation {res.elevation_deg:.4f} deg  azimuth "
           f"{res.azimuth_deg:.3f} deg  (q = {res.target_q_pa:g} Pa at "
           f"{res.altitude_at_target_q_after_m:,.1f} m; residual {res.residual_m:.2f} m)")
     print(f"  {res.iterations} pattern-search iterations, {res.simulations} simulations "
           f"({res.weighting_simulations} for the weighting factors"
           f"{', cached' if res.weighting_from_cache else ''}), {res.wall_time_s:.2f} s")
-    if res.message:
+    if not res.converged:
+        why = (res.message or "the search did not converge").removeprefix("no solution: ")
+        print(f"NO SOLUTION: {why}; do not fly the setting above", file=sys.stderr)
+    elif res.message:
         print(f"  note: {res.message}")
     if args.json:
         Path(args.json).write_text(json.dumps(res.to_json(), indent=2) + "\n")

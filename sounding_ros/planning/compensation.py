@@ -89,6 +89,17 @@ class CompensationSettings:
     initial_mesh_deg: float = 0.1
     mesh_tolerance_deg: float = 1e-4
     error_tolerance_m: float = 0.5
+    # a solution that misses the target by more is reported as failed, whatever the
+    # search did. Separation altitude: the paper reports its solutions "almost within
+    # 10 m". Impact point: assumed, 100 m, two orders below the spent motor's 1-sigma
+    # landing dispersion (~10 km, docs/dispersion.md)
+    acceptable_residual_m: float = 10.0
+    acceptable_impact_residual_m: float = 100.0
+
+    @property
+    def acceptable_m(self) -> float:
+        return (self.acceptable_residual_m if self.objective == "separation_altitude"
+                else self.acceptable_impact_residual_m)
     expansion: float = 2.0
     contraction: float = 0.5                  # beta
     max_iterations: int = 60
@@ -447,6 +458,8 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
         while it < s.max_iterations:
             if fx <= s.error_tolerance_m or mesh < s.mesh_tolerance_deg:
+                # the search has ended; whether it found a solution is the caller's
+                # check of the residual (a mesh that shrank around NaN found nothing)
                 converged = True
                 break
             it += 1
@@ -475,6 +488,25 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
                 mesh *= s.contraction
             trace.append((*x, fx))
     return x, fx, it, converged, trace
+
+
+def _verdict(search_ended: bool, iterations: int, residual: float,
+             s: CompensationSettings) -> tuple[bool, str]:
+    """Converged only when the search ended and the residual is acceptable; else why."""
+    if not math.isfinite(residual):
+        what = (f"q = {s.target_q_pa:g} Pa is never reached on the way up"
+                if s.objective == "separation_altitude" else "the body does not land")
+        return False, (f"no solution: at the best setting found {what} (residual "
+                       f"{residual}); the search polled {iterations} iterations")
+    if residual > s.acceptable_m:
+        return False, (f"no solution: the best setting misses the target by "
+                       f"{residual:,.1f} m (acceptable: {s.acceptable_m:g} m)"
+                       + ("" if search_ended else
+                          f"; the search stopped after {iterations} iterations"))
+    if not search_ended:
+        return False, (f"pattern search stopped after {iterations} iterations (residual "
+                       f"{residual:.2f} m)")
+    return True, ""
 
 
 def compensate(rocket: Rocket | None, env: Environment,
@@ -547,7 +579,7 @@ def compensate(rocket: Rocket | None, env: Environment,
     after = ev.at_target_q(elev, az, env)
     residual = (abs(after["altitude_m"] - s.target_altitude_m)
                 if s.objective == "separation_altitude" else fx)
-    msg = "" if conv else f"pattern search stopped after {it} iterations"
+    conv, msg = _verdict(conv, it, residual, s)
     return CompensationResult(
         elevation_deg=elev, azimuth_deg=_azimuth(az), preliminary_elevation_deg=prelim[0],
         preliminary_azimuth_deg=_azimuth(prelim[1]), nominal_elevation_deg=e0,

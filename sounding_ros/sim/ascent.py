@@ -149,6 +149,11 @@ class _Context:
         return (self.par, self.site, self.mach_tab, self.aero_tab, self.burn_t,
                 self.burn_tab, self.atm, self.wind_h, self.wind_v)
 
+    def copy(self) -> _Context:
+        """The same tables (read-only, shared) with a parameter vector of its own."""
+        return _Context(self.par.copy(), self.site, self.mach_tab, self.aero_tab,
+                        self.burn_t, self.burn_tab, self.atm, self.wind_h, self.wind_v)
+
 
 def _context(rocket: Rocket, env: Environment) -> _Context:
     """The kernels' arrays for this rocket in this environment."""

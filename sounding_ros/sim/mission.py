@@ -33,8 +33,7 @@ import numpy as np
 from sounding_ros.env.earth import enu_to_geodetic, site_frame
 from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
-from sounding_ros.sim.ascent import (FlightOptions, FlightResult, _context,
-                                     dcm_from_quaternions, simulate)
+from sounding_ros.sim.ascent import (FlightOptions, FlightResult, dcm_from_quaternions, simulate)
 from sounding_ros.sim.events import Event
 from sounding_ros.sim.kernels import core
 from sounding_ros.sim.phases import (BodyState, DeploymentRecord, Inflation,
@@ -244,13 +243,16 @@ def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float =
             None, None, DeploymentRecord(None, None, math.nan),
             InflationRecord(None, None), np.zeros(0), np.zeros(0), (),
             options.descent_model, reason, time.perf_counter() - t_start)
-    sep, motor0, sonde0 = _separate(rocket, env, ev, plan)
+    kernel = ascent.context        # the kernels' view of (rocket, env), compiled once
+    sep, motor0, sonde0 = _separate(rocket, kernel, env, ev, plan)
     failure = None if sep.condition_ok else Failure(FailureKind.INFLATION_CONDITION, (
         f"separation at q = {sep.dynamic_pressure_pa:.2f} Pa is below q_min = "
         f"{sep.q_min_pa:.2f} Pa (eq 25, k_s = {rec.parachute.k_s:.4f}): the canopy cannot "
         "fill"))
-    motor, motor_segs = fly_chain(_motor_phases(rocket, options, sep, ground), motor0, env)
-    sonde, sonde_segs = fly_chain(_sonde_phases(rocket, options, sep, ground), sonde0, env)
+    motor, motor_segs = fly_chain(_motor_phases(rocket, kernel, options, sep, ground),
+                                  motor0, env)
+    sonde, sonde_segs = fly_chain(_sonde_phases(rocket, kernel, options, sep, ground),
+                                  sonde0, env)
     records = {type(s.record): s.record for s in sonde_segs if s.record is not None}
     win_end = sep.time_s + options.close_approach_window_s
     grid, dist = _distance(sonde, motor, min(sonde.time_s[-1], motor.time_s[-1], win_end))
@@ -266,14 +268,13 @@ def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float =
         segments={"motor": tuple(motor_segs), "sonde": tuple(sonde_segs)})
 
 
-def _separate(rocket: Rocket, env: Environment, ev: Event,
+def _separate(rocket: Rocket, kernel, env: Environment, ev: Event,
               plan: Separation) -> tuple[SeparationRecord, BodyState, BodyState]:
     """Eqs 23-25 at the separation event, and the two bodies pushed apart along the axis
     by the ejection velocity, momentum conserved."""
     rec = rocket.recovery
-    ctx6 = _context(rocket, env)
     o = core.observe(core.MODEL_6DOF, np.array([ev.time_s]), ev.state[None, :],
-                     *ctx6.args())[0]
+                     *kernel.args())[0]
     q_sep = float(o[core.OBS_Q])
     rho_sep = float(env.atmosphere.at(ev.altitude_m).density_kgpm3)
     g = 9.80665
@@ -300,10 +301,10 @@ def _separate(rocket: Rocket, env: Environment, ev: Event,
     return record, motor, sonde
 
 
-def _motor_phases(rocket: Rocket, o: MissionOptions, sep: SeparationRecord,
+def _motor_phases(rocket: Rocket, kernel, o: MissionOptions, sep: SeparationRecord,
                   ground: float) -> list:
     rec = rocket.recovery
-    return [TumblingFall(rocket, sep.motor_mass_kg, rec.motor_tumbling_drag_area_m2, ground,
+    return [TumblingFall(kernel, sep.motor_mass_kg, rec.motor_tumbling_drag_area_m2, ground,
                          close_until_s=sep.time_s + o.close_approach_window_s,
                          close_step_s=o.close_approach_step_s,
                          t_max_s=o.flight.t_max_s + sep.time_s, rtol=o.descent_rtol,
@@ -311,17 +312,17 @@ def _motor_phases(rocket: Rocket, o: MissionOptions, sep: SeparationRecord,
                                               if q < sep.dynamic_pressure_pa))]
 
 
-def _sonde_phases(rocket: Rocket, o: MissionOptions, sep: SeparationRecord,
+def _sonde_phases(rocket: Rocket, kernel, o: MissionOptions, sep: SeparationRecord,
                   ground: float) -> list:
     """Deployment, inflation, the opening transient (the full point mass until the rocket
     is away and ``transient_s`` after the opening), then the steady descent."""
     rec = rocket.recovery
     win_end = sep.time_s + o.close_approach_window_s
-    steady = (TwoBodyDescent(rocket, rec, ground) if o.descent_model == "two_body"
-              else QuasiSteadyDescent(rocket, rec, ground, o.descent_rtol))
-    return [LinesFirstDeployment(rocket, rec, ground, o.close_approach_step_s),
-            Inflation(rocket, rec, ground, o.close_approach_step_s),
-            OpeningTransient(rocket, rec, ground, win_end, o.close_approach_step_s,
+    steady = (TwoBodyDescent(kernel, rec, ground) if o.descent_model == "two_body"
+              else QuasiSteadyDescent(kernel, rec, ground, o.descent_rtol))
+    return [LinesFirstDeployment(kernel, rec, ground, o.close_approach_step_s),
+            Inflation(kernel, rec, ground, o.close_approach_step_s),
+            OpeningTransient(kernel, rec, ground, win_end, o.close_approach_step_s,
                              o.transient_s, o.descent_rtol),
             steady]
 

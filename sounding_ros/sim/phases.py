@@ -16,8 +16,9 @@ The phases of the paper's mission:
 * :class:`QuasiSteadyDescent` -- the reduced point mass (wind + local terminal rate);
 * :class:`TwoBodyDescent` -- the 9-DoF parachute-sonde system, eqs 16-22.
 
-Every phase flies the environment's one Earth, atmosphere and wind (the kernels' tables
-come from the environment, ``sounding_ros.sim.ascent._context``).
+Every phase flies the environment's one Earth, atmosphere and wind: ``kernel`` is the
+kernels' view of the vehicle in that environment (``sounding_ros.sim.ascent._context``),
+compiled once by the driver and copied by each phase for its own parameters.
 """
 
 from __future__ import annotations
@@ -29,11 +30,10 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from sounding_ros.env.environment import Environment
-from sounding_ros.sim.ascent import _context
+from sounding_ros.sim.ascent import _Context
 from sounding_ros.sim.events import Event, EventSpec, Integration, IntegrationStatus, integrate
 from sounding_ros.sim.kernels import core
 from sounding_ros.vehicle.recovery_system import RecoverySystem
-from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["BodyState", "Segment", "Track", "Phase", "fly_chain", "TumblingFall",
            "LinesFirstDeployment", "Inflation", "OpeningTransient", "QuasiSteadyDescent",
@@ -140,9 +140,9 @@ _TRACK_LABEL = {"tumbling_fall": "falling", "lines_first_deployment": "deploymen
 
 # -- helpers ---------------------------------------------------------------------------------
 
-def point_context(rocket: Rocket, env: Environment, mass_kg: float, drag_area_m2: float):
+def point_context(kernel: _Context, mass_kg: float, drag_area_m2: float) -> _Context:
     """The kernels' context for a point mass of ``mass_kg`` and drag area."""
-    ctx = _context(rocket, env)
+    ctx = kernel.copy()
     ctx.par[core.PAR_MASS] = mass_kg
     ctx.par[core.PAR_CDA] = drag_area_m2
     return ctx
@@ -180,7 +180,7 @@ class TumblingFall:
     steps while the sonde is close (the distance of Figure 9), then coarse ones; its
     apogee and the listed q crossings are reported."""
 
-    rocket: Rocket
+    kernel: _Context
     mass_kg: float
     drag_area_m2: float
     ground_m: float
@@ -192,7 +192,7 @@ class TumblingFall:
     name: str = "tumbling_fall"
 
     def run(self, state: BodyState, env: Environment) -> Segment:
-        ctx = point_context(self.rocket, env, self.mass_kg, self.drag_area_m2)
+        ctx = point_context(self.kernel, self.mass_kg, self.drag_area_m2)
         watch = [EventSpec.apogee(False)] + [EventSpec.q_crossing(q)
                                              for q in self.q_crossings_pa]
         ground = EventSpec.ground(self.ground_m)
@@ -238,15 +238,15 @@ class LinesFirstDeployment:
     pack (b) as two variable-mass points until the cord is drawn out (line stretch); then
     the snatch: the two bodies share their momentum (the end state)."""
 
-    rocket: Rocket
+    kernel: _Context
     recovery: RecoverySystem
     ground_m: float
     step_s: float
     name: str = "lines_first_deployment"
 
-    def _context(self, env: Environment):
+    def _context(self):
         rec, para = self.recovery, self.recovery.parachute
-        ctx = _context(self.rocket, env)
+        ctx = self.kernel.copy()
         par = ctx.par
         par[core.PAR_DEP_MF] = rec.sonde_mass_kg
         par[core.PAR_DEP_MB] = para.pack_mass_kg
@@ -258,7 +258,7 @@ class LinesFirstDeployment:
 
     def run(self, state: BodyState, env: Environment) -> Segment:
         rec, para = self.recovery, self.recovery.parachute
-        ctx = self._context(env)
+        ctx = self._context()
         p, v = state.position_enu_m, state.velocity_enu_mps
         y = np.concatenate([p, v, p, v, [0.0]])
         specs = [EventSpec("line_stretch", core.OBS_AUX, para.line_length_m, 1,
@@ -318,7 +318,7 @@ class Inflation:
     peak riser force on the sonde, its share of the system's deceleration less its own
     drag: (m_s/M)(D_c + D_s) - D_s."""
 
-    rocket: Rocket
+    kernel: _Context
     recovery: RecoverySystem
     ground_m: float
     step_s: float
@@ -344,7 +344,7 @@ class Inflation:
                                    - env.wind_enu(state.altitude_m)))
         stages = self._stages(state.time_s, v_l)
         s_sonde = rec.sonde_drag_area_m2
-        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+        ctx = point_context(self.kernel, rec.system_mass_kg,
                             para.drag_area_m2 + s_sonde)
         y, t_cur, peak, runs, landed = state.y6, state.time_s, 0.0, [], False
         for k, (ta, tb, p1, p2) in enumerate(stages):
@@ -381,7 +381,7 @@ class OpeningTransient:
     (the rocket is near), then the descent tolerance until ``transient_s`` after the
     opening (and at least to ``close_until_s``)."""
 
-    rocket: Rocket
+    kernel: _Context
     recovery: RecoverySystem
     ground_m: float
     close_until_s: float
@@ -392,7 +392,7 @@ class OpeningTransient:
 
     def run(self, state: BodyState, env: Environment) -> Segment:
         rec = self.recovery
-        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+        ctx = point_context(self.kernel, rec.system_mass_kg,
                             rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
         ground = [EventSpec.ground(self.ground_m)]
         until = max(self.close_until_s, state.time_s + self.transient_s)
@@ -417,7 +417,7 @@ class QuasiSteadyDescent:
     terminal rate sqrt(2 m g / (rho C_D S)) along the local vertical (exact to the drag
     lag v_t/g after the opening transient; hundreds of steps instead of ~50 000)."""
 
-    rocket: Rocket
+    kernel: _Context
     recovery: RecoverySystem
     ground_m: float
     rtol: float
@@ -425,7 +425,7 @@ class QuasiSteadyDescent:
 
     def run(self, state: BodyState, env: Environment) -> Segment:
         rec = self.recovery
-        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+        ctx = point_context(self.kernel, rec.system_mass_kg,
                             rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
         run = integrate(core.MODEL_DESCENT, ctx, state.time_s, state.position_enu_m.copy(),
                         state.time_s + 4 * 86400.0, [EventSpec.ground(self.ground_m)],
@@ -470,7 +470,7 @@ class TwoBodyDescent:
     Earth parameters and site frame as every other phase, so altitude, local vertical,
     gravity and the local wind axes are those of the point-mass descent."""
 
-    rocket: Rocket
+    kernel: _Context
     recovery: RecoverySystem
     ground_m: float
     step_s: float = 0.05
@@ -480,7 +480,7 @@ class TwoBodyDescent:
     def run(self, state: BodyState, env: Environment) -> Segment:
         from sounding_ros.sim.two_body import TwoBodyParams, simulate_two_body
         rec, para = self.recovery, self.recovery.parachute
-        ctx = point_context(self.rocket, env, rec.system_mass_kg,
+        ctx = point_context(self.kernel, rec.system_mass_kg,
                             para.drag_area_m2 + rec.sonde_drag_area_m2)
         params = TwoBodyParams.meteorological(
             sonde_mass_kg=rec.sonde_mass_kg, canopy_diameter_m=para.nominal_diameter_m,
