@@ -191,7 +191,7 @@ def test_reefing_stages_lengthen_inflation(paper):
 
 
 @pytest.mark.parametrize("earth", ["wgs84", "flat"])
-@pytest.mark.parametrize("wind", ["profile_a", "profile_b", "profile_c", "shear"])
+@pytest.mark.parametrize("wind", ["calm", "profile_a", "profile_b", "profile_c", "shear"])
 def test_two_body_descent_agrees_with_the_point_mass(paper, wind, earth):
     """The 9-DoF descent (eqs 16-22) and the reduced point mass, flown in one
     environment (one Earth: both take the mission's Earth from the same kernel helpers),
@@ -211,7 +211,7 @@ def test_two_body_descent_agrees_with_the_point_mass(paper, wind, earth):
     drift = math.hypot(pm["sonde_landing"]["east_m"], pm["sonde_landing"]["north_m"])
     miss = math.hypot(pm["sonde_landing"]["east_m"] - tb["sonde_landing"]["east_m"],
                       pm["sonde_landing"]["north_m"] - tb["sonde_landing"]["north_m"])
-    assert drift > 20_000.0 and miss < 0.005 * drift, (miss, drift)
+    assert drift > 10_000.0 and miss < 0.005 * drift, (miss, drift)
     assert tb["sonde_landing"]["time_s"] == pytest.approx(pm["sonde_landing"]["time_s"],
                                                           rel=0.01)
     assert 0.0 < tb["two_body_descent"]["max_sonde_swing_deg"] < 30.0

@@ -198,7 +198,7 @@ def _context(rocket: Rocket, env: Environment) -> _Context:
 
 # -- result ---------------------------------------------------------------------------
 
-@dataclass
+@dataclass(frozen=True)
 class FlightResult:
     """Time history and events of one flight.
 
