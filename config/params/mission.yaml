@@ -10,6 +10,7 @@ wind_profile_publisher:
     site_longitude_deg: 100.0
     site_altitude_m: 1000.0
     site_from_source: false
+    sounding_heights: msl           # a sounding from elsewhere: heights above sea level (msl) or ground (agl)
     watch_period_s: 1.0
     rate: 1.0
     loop: false
@@ -39,6 +40,7 @@ wind_compensator:
 recovery_predictor:
   ros__parameters:
     rocket: paper
+    earth: wgs84                    # the simulator's: every sample flies the same Earth
     samples: 200
     seed: 1
     workers: 0                      # 0: all cores
