@@ -43,20 +43,49 @@ class ConfigError(ValueError):
         if source:
             parts.append(str(source))
         if field:
-            parts.append(field if value is MISSING else f"{field} = {value!r}")
+            parts.append(field if value is MISSING else f"{field} = {_short_repr(value)}")
         parts.append(reason)
         super().__init__(": ".join(parts))
+
+
+#: a configuration file larger than this is refused (a rocket or wind file is kilobytes)
+MAX_CONFIG_BYTES = 16 * 1024 * 1024
+
+
+def _short_repr(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """YAML without anchors and aliases: configuration files never need them, and an
+    alias chain ("billion laughs") would expand to gigabytes while being read."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, "aliases (*name) are not accepted in configuration files",
+                event.start_mark)
+        return super().compose_node(parent, index)
 
 
 def load_yaml(path: str | Path) -> Section:
     """Read a YAML file whose top level is a mapping into a :class:`Section`."""
     path = Path(path)
     try:
-        text = path.read_text()
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{size:,} bytes: larger than any configuration file "
+                              f"({MAX_CONFIG_BYTES:,} bytes at most)", source=str(path))
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise ConfigError(f"cannot read file ({exc.strerror})", source=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not a text file (byte {exc.start} is not UTF-8)",
+                          source=str(path)) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader
     except yaml.YAMLError as exc:
         raise ConfigError(f"not valid YAML: {exc}", source=str(path)) from exc
     if data is None:

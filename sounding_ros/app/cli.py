@@ -20,7 +20,7 @@ import json
 import math
 import sys
 
-from sounding_ros.app.options import add_environment_options, environment
+from sounding_ros.app.options import add_environment_options, environment, vehicle
 from pathlib import Path
 
 __all__ = ["main", "format_summary"]
@@ -99,9 +99,8 @@ def _separation(args, rocket):
 def cmd_simulate(args) -> int:
     from sounding_ros.sim.ascent import FlightOptions, simulate
     from sounding_ros.sim.mission import MissionOptions, simulate_mission
-    from sounding_ros.vehicle.rocket import load_rocket
 
-    rocket = load_rocket(args.rocket)
+    rocket = vehicle(args.rocket)
     env = environment(args)
     opts = FlightOptions(stop=args.stop, q_crossings_pa=tuple(args.q_pa), rtol=args.rtol)
     mission = None
@@ -163,9 +162,8 @@ def _write_mission_tracks(mission, json_path: Path) -> None:
 
 def cmd_compensate(args) -> int:
     from sounding_ros.planning.compensation import CompensationSettings, compensate
-    from sounding_ros.vehicle.rocket import load_rocket
 
-    rocket = load_rocket(args.rocket)
+    rocket = vehicle(args.rocket)
     env = environment(args)
     wind = env.wind
     settings = CompensationSettings(

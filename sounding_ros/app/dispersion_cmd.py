@@ -11,7 +11,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from sounding_ros.app.options import add_environment_options, environment
+from sounding_ros.app.options import add_environment_options, environment, vehicle
 from sounding_ros.config import ConfigError
 from sounding_ros.sim.mission import MissionOptions
 from sounding_ros.planning.dispersion import (BODIES, SAMPLE_FLIGHT, UNCERTAINTY_YAML,
@@ -106,9 +106,8 @@ def cmd_dispersion(args) -> int:
     """``sounding dispersion``: 0 on success, 1 when no sample succeeded, 130 when
     cancelled by Ctrl-C (the partial results are still written)."""
     from sounding_ros.report import exports
-    from sounding_ros.vehicle.rocket import load_rocket
 
-    rocket = load_rocket(args.rocket)
+    rocket = vehicle(args.rocket)
     env = environment(args)
     model = UncertaintyModel.from_yaml(args.uncertainty or UNCERTAINTY_YAML)
     options = MissionOptions(flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol),

@@ -18,6 +18,17 @@ import sys
 __all__ = ["message_to_dict", "main"]
 
 
+def _count(text: str) -> int:
+    """--count: a whole number >= 0."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"{n} must be >= 0 (0: never stop)")
+    return n
+
+
 def message_to_dict(msg) -> dict:
     """A rosidl message as plain JSON-able data (NaN as null)."""
     out = {}
@@ -52,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="sounding echo", description=__doc__.split("\n")[0])
     p.add_argument("topic")
     p.add_argument("type", help="message type, e.g. sounding_ros_interfaces/msg/Status")
-    p.add_argument("--count", type=int, default=0, help="stop after N messages (0: never)")
+    p.add_argument("--count", type=_count, default=0,
+                   help="stop after N messages (0: never)")
     p.add_argument("--volatile", action="store_true",
                    help="do not ask for latched (transient-local) samples")
     p.add_argument("--output", help="write the JSON lines here instead of stdout")

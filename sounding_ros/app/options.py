@@ -5,8 +5,9 @@ from __future__ import annotations
 from sounding_ros.env.environment import AboveTop, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.io.winds import load_environment
+from sounding_ros.vehicle.rocket import Rocket, load_rocket
 
-__all__ = ["add_environment_options", "environment", "launch_site"]
+__all__ = ["add_environment_options", "environment", "launch_site", "vehicle"]
 
 
 def add_environment_options(sp, *, wind_default: str = "calm") -> None:
@@ -37,3 +38,11 @@ def environment(args, *, quiet: bool = False) -> Environment:
         for note in env.notes_all():
             print(f"NOTE {note.message}")
     return env
+
+
+def vehicle(name_or_path: str) -> Rocket:
+    """The rocket of --rocket; what must be said about it is printed (WARNING lines)."""
+    rocket = load_rocket(name_or_path)
+    for w in rocket.warnings():
+        print(f"WARNING {w}")
+    return rocket

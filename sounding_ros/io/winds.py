@@ -140,8 +140,10 @@ def _load_csv_profile(path: Path) -> Sounding:
     reader = csv.DictReader(lines)
     unknown = [k for k in (reader.fieldnames or []) if k.strip() not in _LAYER_KEYS]
     if unknown:
-        raise WindError(f"{path}: unknown column {unknown[0]!r} (known: "
-                        f"{', '.join(_LAYER_KEYS)})")
+        found = [k.strip() for k in (reader.fieldnames or [])]
+        raise WindError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))} among "
+                        f"{', '.join(found)}; the columns of a wind CSV are "
+                        f"{', '.join(_LAYER_KEYS)}")
     rows = []
     for i, rec in enumerate(reader):
         row = {}
@@ -186,14 +188,18 @@ def load_sounding(name_or_path: str | Path) -> Sounding:
             first = head.lstrip().splitlines()[0] if head.strip() else ""
             if all(c.strip() in _LAYER_KEYS for c in first.split(",") if c.strip()):
                 return _load_csv_profile(path)
-        if detect_format(path.read_text(errors="replace")) is not None:
-            return read_sounding(path).sounding
+        try:
+            fmt = detect_format(path.read_text(errors="replace"))
+        except WindError as exc:
+            if path.suffix.lower() == ".csv":
+                return _load_csv_profile(path)   # names the columns it does not know
+            raise WindError(f"{path}: not a wind profile (YAML/CSV) nor a known "
+                            f"radiosonde format: {exc}") from None
+        return read_sounding(path, fmt=fmt).sounding
     except ConfigError as exc:
         raise WindError(str(exc)) from None
     except OSError as exc:
         raise WindError(f"{path}: cannot read ({exc.strerror})") from None
-    raise WindError(f"{path}: not a wind profile (YAML/CSV), a known radiosonde format "
-                    "(Wyoming, SPC, IGRA2) or a bag")
 
 
 def load_wind(name_or_path: str | Path) -> WindProfile:

@@ -35,7 +35,7 @@ PARAMS = [
           read_only=True),
     Param("earth", "wgs84", "Earth model of every sample: wgs84 or flat (the "
           "simulator's).", read_only=True),
-    Param("samples", 200, "Monte Carlo samples per solution.", (1, 1_000_000)),
+    Param("samples", 200, "Monte Carlo samples per solution.", (1, 20_000)),
     Param("seed", 1, "Random seed (the same seed gives the same samples).", (0, 2**31 - 1)),
     Param("workers", 0, "Local worker processes (0: all cores).", (0, 1024)),
     Param("scheduler", "", "Dask scheduler address (empty: run locally)."),

@@ -25,7 +25,7 @@ from sounding_ros_interfaces.srv import SimulateTrajectory
 
 from sounding_ros.planning.compensation import rocket_fingerprint
 from sounding_ros.config import ConfigError
-from sounding_ros.sim.ascent import FlightOptions, simulate
+from sounding_ros.sim.ascent import MAX_Q_CROSSINGS, FlightOptions, simulate
 from sounding_ros.sim.mission import DESCENT_MODELS, MissionOptions, simulate_mission
 from sounding_ros.vehicle.recovery_system import Separation, q_min_pa
 from sounding_ros.vehicle.rocket import load_rocket
@@ -84,7 +84,12 @@ class TrajectorySimulator(Node):
                                        callback_group=ReentrantCallbackGroup())
         self.srv.configure_introspection(self.get_clock(), SERVICE_EVENTS,
                                          ServiceIntrospectionState.CONTENTS)
-        self.status.set("ready", f"serving {SIMULATE_SERVICE} for {self.rocket.name}")
+        warnings = self.rocket.warnings()
+        for w in warnings:
+            self.get_logger().warning(w)
+        self.status.set("ready", f"serving {SIMULATE_SERVICE} for {self.rocket.name}"
+                        + "".join(f"; {w}" for w in warnings),
+                        Status.WARN if warnings else Status.OK)
 
     def _options(self, ascent_only: bool, q_list=(), separation: Separation | None = None
                  ) -> FlightOptions:
@@ -101,6 +106,9 @@ class TrajectorySimulator(Node):
             return f"elevation_deg = {req.elevation_deg!r}: must be in (0, 90]"
         if not math.isfinite(req.azimuth_deg):
             return f"azimuth_deg = {req.azimuth_deg!r}: must be finite"
+        if len(req.q_crossings_pa) > MAX_Q_CROSSINGS:
+            return (f"q_crossings_pa: {len(req.q_crossings_pa)} values; at most "
+                    f"{MAX_Q_CROSSINGS} can be reported")
         for q in req.q_crossings_pa:
             if not (math.isfinite(q) and q > 0.0):
                 return f"q_crossings_pa: {q!r} must be a positive number"

@@ -396,7 +396,12 @@ class _Run:
         self.mission = self.json("mission.json")
         if not isinstance(self.mission, dict):
             raise ReportError(f"{run_dir / 'mission.json'}: not a JSON object")
-        self.info = self.mission.get("run") or {}
+        missing = [k for k in ("run", "separation", "sonde_landing", "motor_landing")
+                   if not isinstance(self.mission.get(k), dict)]
+        if missing:
+            raise ReportError(f"{run_dir / 'mission.json'}: not a mission summary of "
+                              f"write_run (no {', '.join(missing)})")
+        self.info = self.mission["run"]
 
     def has(self, name: str) -> bool:
         return (self.dir / name).is_file()

@@ -44,6 +44,10 @@ __all__ = ["FlightOptions", "InitialState", "Event", "RailResult", "FlightResult
            "EARTH_MODELS"]
 
 EARTH_MODELS = tuple(m.value for m in EarthModel)
+
+#: dynamic-pressure crossings a flight reports at most (each may be found twice in one
+#: integration, and the compiled integrator records 64 events a call)
+MAX_Q_CROSSINGS = 24
 PHASES = ("rail", "powered", "coast", "descent")
 
 
@@ -77,6 +81,10 @@ class FlightOptions:
             raise ValueError(f"stop = {self.stop!r}: must be 'apogee' or 'impact'")
         if not (0.0 < self.rtol < 1e-2):
             raise ValueError(f"rtol = {self.rtol!r}: must be in (0, 1e-2)")
+        if len(self.q_crossings_pa) > MAX_Q_CROSSINGS:
+            raise ValueError(f"q_crossings_pa: {len(self.q_crossings_pa)} values; at most "
+                             f"{MAX_Q_CROSSINGS} can be reported (the integrator records "
+                             "64 events a call)")
         for q in self.q_crossings_pa:
             if not (q > 0.0 and math.isfinite(q)):
                 raise ValueError(f"q_crossings_pa: {q!r} must be a positive number")
@@ -591,8 +599,9 @@ def simulate(rocket: Rocket, env: Environment, *, elevation_deg: float = 85.0,
     options = options or FlightOptions()
     if not (0.0 < elevation_deg <= 90.0):
         raise ValueError(f"elevation_deg = {elevation_deg!r}: must be in (0, 90]")
-    if not math.isfinite(azimuth_deg):
-        raise ValueError(f"azimuth_deg = {azimuth_deg!r}: must be finite")
+    if not (math.isfinite(azimuth_deg) and -720.0 <= azimuth_deg <= 720.0):
+        raise ValueError(f"azimuth_deg = {azimuth_deg!r}: must be a bearing in degrees "
+                         "(within [-720, 720])")
     if rocket.motor is None or rocket.rail.length_m <= 0.0:
         raise ValueError(f"rocket {rocket.name!r} has no motor or no rail: use "
                          "simulate_from_state() for an unpowered body")

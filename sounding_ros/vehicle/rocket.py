@@ -39,6 +39,10 @@ __all__ = ["Rocket", "Motor", "Aerodynamics", "MassProperties", "Rail", "load_ro
 
 ROCKETS_DIR = config_dir() / "rockets"
 
+#: below this static margin a vehicle is reported as marginally stable (assumed: the
+#: usual 1-caliber rule of thumb of amateur and sounding-rocket practice)
+MIN_STATIC_MARGIN_CALIBERS = 1.0
+
 
 def _ro(a) -> np.ndarray:
     arr = np.ascontiguousarray(np.asarray(a, dtype=float))
@@ -198,6 +202,32 @@ class Rocket:
     def mass_state(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(mass, CM from nose, inertia 3x3) at time(s) t since ignition."""
         return mass_state(self.motor, self.mass, t)
+
+    def static_margin_calibers(self, mach: float = 0.3) -> tuple[float, float]:
+        """(at lift-off, at burnout): centre of pressure minus centre of mass, in
+        calibers, at ``mach`` (positive: the CP is aft, statically stable). NaN for a
+        drag-only body."""
+        if self.aero.drag_only:
+            return math.nan, math.nan
+        xcp = float(np.interp(mach, self.aero.mach, self.aero.cp_from_nose_m))
+        d = self.diameter_m
+        return ((xcp - self.mass.cm_liftoff_from_nose_m) / d,
+                (xcp - self.mass.cm_burnout_from_nose_m) / d)
+
+    def warnings(self, min_margin_calibers: float = MIN_STATIC_MARGIN_CALIBERS) -> list[str]:
+        """What a range engineer must be told before flying this vehicle."""
+        out = []
+        for when, sm in zip(("lift-off", "burnout"), self.static_margin_calibers()):
+            if not math.isfinite(sm):
+                continue
+            if sm <= 0.0:
+                out.append(f"{self.name}: statically unstable at {when}: the centre of "
+                           f"pressure is {-sm:.2f} calibers ahead of the centre of mass "
+                           "(static margin at Mach 0.3)")
+            elif sm < min_margin_calibers:
+                out.append(f"{self.name}: static margin at {when} is {sm:.2f} calibers, "
+                           f"below {min_margin_calibers:g} (Mach 0.3): marginal stability")
+        return out
 
     def fingerprint(self) -> str:
         """Content hash of everything that defines the flight (``sounding_ros.fingerprint``):

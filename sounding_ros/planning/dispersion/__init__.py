@@ -78,8 +78,8 @@ true (samples never run have status ``not_run``); it does not raise.
 """
 
 from sounding_ros.planning.dispersion.result import DispersionResult
-from sounding_ros.planning.dispersion.runner import (SAMPLE_FLIGHT, default_options,
-                                                     run_dispersion)
+from sounding_ros.planning.dispersion.runner import (MAX_SAMPLES, SAMPLE_FLIGHT,
+                                                     default_options, run_dispersion)
 from sounding_ros.planning.dispersion.sample import OUTPUTS
 from sounding_ros.planning.dispersion.sampling import perturb_rocket, sample_inputs
 from sounding_ros.planning.dispersion.statistics import (BODIES, SIGMAS,
@@ -93,6 +93,7 @@ from sounding_ros.planning.dispersion.uncertainty import (DEFAULT_SAFETY_AREA,
 from sounding_ros.planning.geometry import points_in_polygon
 
 __all__ = ["DispersionResult", "run_dispersion", "default_options", "SAMPLE_FLIGHT",
+           "MAX_SAMPLES",
            "OUTPUTS", "perturb_rocket", "sample_inputs", "BODIES", "SIGMAS",
            "ellipse_from_covariance", "ellipse_points", "landing_statistics",
            "DEFAULT_SAFETY_AREA", "DISTRIBUTIONS", "PARAMETERS", "UNCERTAINTY_YAML",

@@ -25,7 +25,11 @@ from sounding_ros.planning.dispersion.sampling import sample_inputs
 from sounding_ros.planning.dispersion.statistics import _clean
 from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, UncertaintyModel
 
-__all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT"]
+__all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT", "MAX_SAMPLES"]
+
+#: samples of one run at most: drawing 20,000 takes ~160 MB at its peak (measured, 199 wind
+#: levels); a larger study is several runs with other seeds
+MAX_SAMPLES = 20_000
 
 
 # -- distributions -------------------------------------------------------------------
@@ -123,8 +127,10 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
     if rocket.recovery is None:
         raise ValueError(f"rocket {rocket.name!r} has no recovery section: nothing to "
                          "disperse")
-    if not (isinstance(samples, int) and samples >= 1):
-        raise ValueError(f"samples = {samples!r}: must be a positive integer")
+    if not (isinstance(samples, int) and 1 <= samples <= MAX_SAMPLES):
+        raise ValueError(f"samples = {samples!r}: must be a whole number in [1, "
+                         f"{MAX_SAMPLES:,}] (the draws of every sample are held in "
+                         "memory: split a larger study into runs with other seeds)")
     if not (isinstance(seed, (int, np.integer)) and seed >= 0):
         raise ValueError(f"seed = {seed!r}: must be a non-negative integer")
     model = model or UncertaintyModel.default()

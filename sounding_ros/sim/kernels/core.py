@@ -858,6 +858,8 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
                     ev_y[keep] = ev_y[k]
                     keep += 1
             n_found = keep
+            if n_found >= 64:
+                n_found = 63        # the terminal event is always recorded
             if n_found < 64:
                 ev_idx[n_found] = best_j
                 ev_t[n_found] = t + hh
