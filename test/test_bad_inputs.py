@@ -164,3 +164,64 @@ def test_compensate_says_no_solution_and_exits_1(tmp_path):
                        cwd=ROOT, env=env)
     assert r.returncode == 1, r.stdout + r.stderr
     assert "NO SOLUTION" in r.stderr and "Traceback" not in r.stderr
+
+
+# -- damaged soundings ------------------------------------------------------------------------
+
+SOUNDINGS = ROOT.parent / "shared" / "data" / "soundings"
+OUN = SOUNDINGS / "wyoming_72357_OUN_2018-12-22_12Z.txt"
+needs_soundings = pytest.mark.skipif(not OUN.exists(), reason="shared soundings absent")
+
+
+@needs_soundings
+def test_a_garbage_row_inside_a_wyoming_table_is_dropped_and_said(tmp_path):
+    """Issue repro: one garbage row at line 70 used to end the profile at 18,954 m
+    (instead of 33,089 m), without a word."""
+    from sounding_ros.io.radiosonde import read_sounding
+    lines = OUN.read_text().splitlines(keepends=True)
+    damaged = tmp_path / "oun_damaged.txt"
+    damaged.write_text("".join(lines[:69] + ["  garbage ### row\n"] + lines[69:]))
+    good, bad = read_sounding(OUN), read_sounding(damaged)
+    assert bad.profile.top_m == pytest.approx(good.profile.top_m)      # 33,089 m
+    assert bad.profile.n_layers == good.profile.n_layers
+    malformed = bad.dropped_by_reason()["malformed"]
+    assert [d.line for d in malformed] == [70]
+    env = Environment.from_sounding(bad.sounding, LaunchSite(35.18, -97.44, 345.0))
+    note = {n.code: n.message for n in env.notes_all()}["dropped_rows"]
+    assert "malformed" in note and "line 70" in note
+
+
+@needs_soundings
+@pytest.mark.parametrize("name", ["wyoming_72357_OUN_2018-12-22_12Z.txt",
+                                  "wyoming-csv_72681_BOI_2010-12-09_12Z.csv",
+                                  "spc_OAX_2014-06-16_19Z.txt"])
+def test_a_file_cut_mid_row_drops_the_partial_row_and_says_so(tmp_path, name):
+    from sounding_ros.io.radiosonde import read_sounding
+    text = (SOUNDINGS / name).read_text()
+    # cut inside the last data row of the table (keep the header and most rows)
+    if name.startswith("spc"):
+        end = text.index("%END%")
+        body = text[:end].rstrip("\n")
+    elif name.endswith(".csv"):
+        body = text.rstrip("\n")
+    else:
+        body = text[:text.index("Station information")].rstrip("\n")
+    cut = tmp_path / name
+    cut.write_text(body[:-3])                  # the last row loses its last characters
+    res = read_sounding(cut, station=None if not name.startswith("spc") else
+                        __import__("sounding_ros.env.site", fromlist=["Station"]).Station(
+                            41.32, -96.37, 350.0))
+    reasons = res.dropped_by_reason()
+    assert "truncated" in reasons, reasons.keys()
+    assert any("dropped" in r and "truncated" in r for r in res.sounding.remarks)
+
+
+def test_a_ragged_wind_csv_names_the_row(tmp_path):
+    f = tmp_path / "ragged.csv"
+    f.write_text("altitude_m,east_mps,north_mps\n1000,1,2\n2000,2,3,99\n")
+    with pytest.raises(WindError, match="data row 2 has 4 fields"):
+        load_sounding(f)
+    short = tmp_path / "short.csv"
+    short.write_text("altitude_m,east_mps,north_mps\n1000,1,2\n2000,2\n")
+    with pytest.raises(WindError, match="data row 2 lacks column 'north_mps'"):
+        load_sounding(short)

@@ -177,7 +177,7 @@ class Environment:
         if heights not in HEIGHTS:
             raise ValueError(f"heights = {heights!r}: must be one of {HEIGHTS}")
         above_top = above_top or AboveTop()
-        notes: list[Note] = []
+        notes: list[Note] = [Note("dropped_rows", r) for r in sounding.remarks]
         st = sounding.station
         dh = 0.0
         if st is None:

@@ -34,6 +34,7 @@ class Sounding:
     pressure_pa: np.ndarray | None = None
     density_kgpm3: np.ndarray | None = None
     station: Station | None = None
+    remarks: tuple[str, ...] = ()     # what the reader dropped or doubted, for the record
 
     def __post_init__(self) -> None:
         n = self.wind.n_layers

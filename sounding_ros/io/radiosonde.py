@@ -147,7 +147,8 @@ _FORMAT_NAMES = {"wyoming": "Wyoming TEXT:LIST", "wyoming_csv": "Wyoming TEXT:CS
                  "spc": "SPC tabular", "igra2": "IGRA 2"}
 
 #: Reason codes of :class:`DroppedLevel`, in the order the rules are tested.
-REASONS = ("missing_height", "below_ground", "missing_wind", "bad_wind", "non_increasing")
+REASONS = ("missing_height", "below_ground", "missing_wind", "bad_wind", "non_increasing",
+           "malformed", "truncated")
 
 KNOT_MPS = 1852.0 / 3600.0
 #: Earth radius of the geopotential-to-geometric conversion (US Standard Atmosphere 1976).
@@ -229,6 +230,7 @@ class _Row:
     spd_mps: float = _NAN
     surface: bool = False
     note: str = ""              # e.g. "-8888: removed by QC"
+    bad: str = ""               # "malformed" or "truncated": dropped whatever it holds
 
 
 @dataclass
@@ -296,6 +298,14 @@ _W = 7  # field width
 _WY_TITLE = re.compile(r"^(?P<station>.*?)\s*Observations at\s+(?P<hour>\d{1,2})Z\s+"
                        r"(?P<day>\d{1,2})\s+(?P<mon>[A-Za-z]{3})\s+(?P<year>\d{4})")
 _DATA_LINE = re.compile(r"^[\d\s.+\-]+$")
+#: what ends a TEXT:LIST table: HTML, or the station information / indices that follow
+_WY_TABLE_END = re.compile(r"^\s*(<|Station (information|identifier|number)|"
+                          r"[A-Za-z][A-Za-z ]*:\s)")
+
+
+def _cut_last_line(text: str) -> bool:
+    """A file whose last line has no line end was cut (its last row may be partial)."""
+    return bool(text) and not text.endswith(("\n", "\r"))
 
 
 def _fields(line: str, n: int) -> list[str]:
@@ -347,10 +357,21 @@ def _parse_wyoming(text: str) -> _Parsed:
     while i < len(lines) and lines[i].strip() and set(lines[i].strip()) <= {"-"}:
         i += 1
     idx = 0
+    cut = _cut_last_line(text)
     for j in range(i, len(lines)):
         ln = lines[j]
-        if not ln.strip() or not _DATA_LINE.match(ln):
+        if not ln.strip() or _WY_TABLE_END.match(ln):
             break
+        if not _DATA_LINE.match(ln):
+            out.rows.append(_Row(index=idx, line=j + 1, bad="malformed",
+                                 note=f"not a data row: {ln.strip()[:40]!r}"))
+            idx += 1
+            continue
+        if cut and j == len(lines) - 1:
+            out.rows.append(_Row(index=idx, line=j + 1, bad="truncated",
+                                 note="the file ends in the middle of this row"))
+            idx += 1
+            continue
         f = _fields(ln, n)
         t = _num(f[kt]) if kt is not None else _NAN
         out.rows.append(_Row(index=idx, line=j + 1, z=_num(f[kz]), p_pa=_num(f[kp]) * 100.0,
@@ -427,8 +448,18 @@ def _parse_wyoming_csv(text: str) -> _Parsed:
         raise WindError(f"Wyoming CSV temperature in unknown unit {tc[1]!r}")
     timec, latc, lonc = find("time"), find("latitude"), find("longitude")
 
-    for idx, rec in enumerate(reader):
+    records = list(reader)
+    cut = _cut_last_line(text)
+    for idx, rec in enumerate(records):
         if not any(x.strip() for x in rec):
+            continue
+        if cut and idx == len(records) - 1:
+            out.rows.append(_Row(index=idx, line=first + idx + 2, bad="truncated",
+                                 note="the file ends in the middle of this row"))
+            continue
+        if len(rec) != len(header):
+            out.rows.append(_Row(index=idx, line=first + idx + 2, bad="malformed",
+                                 note=f"{len(rec)} fields for the header's {len(header)}"))
             continue
 
         def get(c: tuple[int, str] | None) -> float:
@@ -476,6 +507,8 @@ def _parse_spc(text: str) -> _Parsed:
             raise WindError(f"SPC table without a {name} column")
     missing = (-9999.0,)
     idx = 0
+    ended = any(ln.strip().startswith("%END%") for ln in lines[raw + 1:])
+    last = max((k for k in range(raw + 1, len(lines)) if lines[k].strip()), default=-1)
     for j in range(raw + 1, len(lines)):
         ln = lines[j].strip()
         if ln.startswith("%END%"):
@@ -483,7 +516,18 @@ def _parse_spc(text: str) -> _Parsed:
         if not ln:
             continue
         f = [x.strip() for x in ln.split(",")]
-        f += [""] * (len(names) - len(f))
+        if not ended and j == last:
+            out.rows.append(_Row(index=idx, line=j + 1, bad="truncated",
+                                 note="no %END% and no line end after this row: the file "
+                                 "was cut" if _cut_last_line(text) else
+                                 "no %END%: the file may have been cut after this row"))
+            idx += 1
+            continue
+        if len(f) != len(names):
+            out.rows.append(_Row(index=idx, line=j + 1, bad="malformed",
+                                 note=f"{len(f)} fields for the table's {len(names)}"))
+            idx += 1
+            continue
 
         def get(name: str) -> float:
             return _num(f[col[name]], missing) if name in col else _NAN
@@ -604,6 +648,9 @@ def _clean(parsed: _Parsed, ground_altitude_m: float | None
 
         def drop(reason: str, detail: str) -> None:
             dropped.append(DroppedLevel(r.index, h, reason, detail, r.line))
+        if r.bad:
+            drop(r.bad, r.note)
+            continue
         if not math.isfinite(h):
             drop("missing_height", "no height" + (f" ({r.note})" if r.note else ""))
             continue
@@ -638,6 +685,20 @@ def _clean(parsed: _Parsed, ground_altitude_m: float | None
         last = (h, r.index)
     dropped.sort(key=lambda d: d.index)
     return cols, dropped, ground, why
+
+
+def _dropped_remarks(path: Path, dropped: list[DroppedLevel], rows: int) -> tuple[str, ...]:
+    """One line for the record: how many rows were dropped and why (the worrying kinds
+    -- malformed, truncated -- with their lines)."""
+    if not dropped:
+        return ()
+    by: dict[str, list[DroppedLevel]] = {}
+    for d in dropped:
+        by.setdefault(d.reason, []).append(d)
+    kinds = ", ".join(f"{len(v)} {k}" for k, v in by.items())
+    worst = [d for k in ("malformed", "truncated") for d in by.get(k, [])][:3]
+    detail = "".join(f"; line {d.line}: {d.reason} ({d.detail})" for d in worst)
+    return (f"{path.name}: dropped {len(dropped)} of {rows} rows ({kinds}){detail}",)
 
 
 def _name_without_id(label: str, station_id: str) -> str:
@@ -709,7 +770,8 @@ def read_sounding(path: str | Path, *, fmt: str = "auto", station: Station | Non
                            station_id=parsed.station_id)
         sounding = Sounding(wind=wind, temperature_k=cols["temperature_k"],
                             pressure_pa=cols["pressure_pa"],
-                            density_kgpm3=cols["density_kgpm3"], station=station)
+                            density_kgpm3=cols["density_kgpm3"], station=station,
+                            remarks=_dropped_remarks(path, dropped, len(parsed.rows)))
     except WindError as exc:
         raise WindError(f"{path}: {exc}") from None
     return SoundingResult(sounding=sounding, dropped=dropped, fmt=fmt, rows=len(parsed.rows))

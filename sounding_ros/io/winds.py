@@ -135,8 +135,12 @@ def _load_yaml_profile(path: Path) -> Sounding:
 
 
 def _load_csv_profile(path: Path) -> Sounding:
-    with open(path, newline="") as fh:
-        lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+    except UnicodeDecodeError as exc:
+        raise WindError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") \
+            from None
     reader = csv.DictReader(lines)
     unknown = [k for k in (reader.fieldnames or []) if k.strip() not in _LAYER_KEYS]
     if unknown:
@@ -147,8 +151,16 @@ def _load_csv_profile(path: Path) -> Sounding:
     rows = []
     for i, rec in enumerate(reader):
         row = {}
+        if None in rec:          # more fields than the header names
+            names = list(reader.fieldnames or [])
+            extra = len(rec[None])
+            raise WindError(f"{path}: data row {i + 1} has {len(names) + extra} fields for "
+                            f"the header's {len(names)} ({', '.join(names)})")
         for k, v in rec.items():
-            v = (v or "").strip()
+            if v is None:        # fewer fields than the header: a truncated row
+                raise WindError(f"{path}: data row {i + 1} lacks column {k.strip()!r} "
+                                "(a truncated row?)")
+            v = v.strip()
             if v == "":
                 continue
             try:

@@ -107,6 +107,11 @@ class WindProfilePublisher(Node):
                 self.status.error("bad_profile", str(exc))
             self._seen = fp
             return
+        except Exception as exc:  # noqa: BLE001 - a damaged file must not kill the node
+            self.status.error("bad_profile", f"{self.p['wind']}: unreadable "
+                              f"({type(exc).__name__}: {exc}); keeping the last profile")
+            self._seen = fp
+            return
         self._seen = fp
         self._publish(env, sounding)
 
