@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import threading
 import time
 
@@ -150,8 +152,9 @@ def test_bad_input_is_reported_and_nothing_dies(ros_graph, tmp_path):
              ("empty", profile([]), "no layers")]
     for name, msg, text in cases:
         pub.publish(msg)
-        bad = ros_graph.take(statuses, timeout=20, where=lambda s: s.level == Status.ERROR
-                             and "rejected" in s.message)
+        # wait for this case's own report: the status topic also repeats the last one
+        bad = ros_graph.take(statuses, timeout=20, where=lambda s, text=text: (
+            s.level == Status.ERROR and "rejected" in s.message and text in s.message))
         assert text in bad.message, (name, bad.message)
     # an impossible simulation request: answered with the reason
     req = SimulateTrajectory.Request(elevation_deg=-5.0, azimuth_deg=0.0)
@@ -298,3 +301,32 @@ def test_recorder_closes_cleanly_on_sigterm(ros_graph, tmp_path):
         conn = next(c for c in reader.connections if c.topic == "/wind/profile")
         msg = reader.deserialize(next(reader.messages(connections=[conn]))[2], conn.msgtype)
     assert len(msg.layers) == 32
+
+
+def test_the_main_job_names_a_node_that_dies_within_seconds(tmp_path):
+    """A node of the main job's graph that dies (here the simulator and the predictor, on
+    a rocket file that does not exist) is reported by name within seconds, not after
+    --timeout-s."""
+    from harness import next_domain_id
+    from sounding_ros.app.processes import local_dds_env
+    env = local_dds_env(next_domain_id())
+    cmd = [sys.executable, "-c", "from sounding_ros.app.cli import main; "
+           "raise SystemExit(main())", "mission", "--samples", "5", "--out",
+           str(tmp_path / "run"), "--rocket", str(tmp_path / "no_such_rocket.yaml"),
+           "--timeout-s", "300"]
+    t0 = time.monotonic()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=env)
+    elapsed = time.monotonic() - t0
+    out = r.stdout + r.stderr
+    assert r.returncode != 0, out
+    assert ("node trajectory_simulator died" in out
+            or "node recovery_predictor died" in out), out
+    assert "no_such_rocket.yaml" in out, out          # its log says why
+    assert elapsed < 60.0, elapsed      # the graph's start-up included, not 300 s
+
+
+def test_the_main_job_refuses_zero_samples():
+    r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
+                        "raise SystemExit(main())", "mission", "--samples", "0"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--samples" in r.stderr and "Traceback" not in r.stderr

@@ -203,6 +203,18 @@ def cmd_mission(args) -> int:
     return run_mission(args)
 
 
+def _samples(text: str) -> int:
+    """--samples: a whole number in [1, MAX_SAMPLES] (the predictor's range)."""
+    from sounding_ros.planning.dispersion import MAX_SAMPLES
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= n <= MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"{n} must be within [1, {MAX_SAMPLES:,}]")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sounding", description=__doc__.split("\n")[0],
                                 epilog="sounding echo TOPIC TYPE [--count N]: print a "
@@ -266,7 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default: runs/<UTC time>)")
     m.add_argument("--target-q-pa", type=float, default=10.0)
     m.add_argument("--target-altitude-m", type=float, default=66000.0)
-    m.add_argument("--samples", type=int, default=200, help="dispersion samples")
+    m.add_argument("--samples", type=_samples, default=200,
+                   help="dispersion samples (1 to 20,000)")
     m.add_argument("--seed", type=int, default=1)
     m.add_argument("--range-peers", default="",
                    help="unicast DDS peers (comma-separated addresses) for a range "

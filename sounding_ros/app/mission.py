@@ -141,10 +141,11 @@ def run_mission(args) -> int:
         solutions = probe.subscribe(LaunchSolution, LAUNCH_SOLUTION_TOPIC, LATCHED)
         dispersions = probe.subscribe(LandingDispersion, DISPERSION_TOPIC, LATCHED)
         _say(f"graph started; waiting for the launch solution ({args.wind})")
-        sol = probe.take(solutions, timeout=args.timeout_s)
+        sol = _take_watching(probe, solutions, args.timeout_s, graph, "the launch solution")
         _say(f"launch solution after {time.monotonic() - t0:.1f} s; waiting for the "
              f"landing dispersion ({args.samples} samples)")
-        disp = probe.take(dispersions, timeout=args.timeout_s)
+        disp = _take_watching(probe, dispersions, args.timeout_s, graph,
+                              "the landing dispersion")
         _say(f"landing dispersion after {time.monotonic() - t0:.1f} s")
         print()
         print(format_solution(sol, disp))
@@ -180,6 +181,29 @@ def run_mission(args) -> int:
             _say("graph shut down cleanly")
     _say(f"results in {out}")
     return rc
+
+
+#: how often the main job looks at its node processes while it waits
+_WATCH_PERIOD_S = 0.5
+
+
+def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str):
+    """The next message of ``q``, but fail within a watch period when a node process of
+    the graph dies meanwhile, naming it, its exit code and its last log lines."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        for proc in graph.processes:
+            if not proc.running() and not proc.ended_on_purpose:
+                tail = "\n".join(proc.log().splitlines()[-8:])
+                raise RuntimeError(f"node {proc.name} died (exit code {proc.returncode}) "
+                                   f"while waiting for {what}; its last log lines:\n{tail}")
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError(f"no {what} in {timeout_s:g} s (every node still running)")
+        try:
+            return probe.take(q, timeout=min(_WATCH_PERIOD_S, left))
+        except TimeoutError:
+            continue
 
 
 def _msg_dict(msg) -> dict:
