@@ -1,8 +1,10 @@
 """sounding_ros: sounding-rocket mission planning.
 
-The physics (``sounding_ros.env.atmosphere``, ``.wind``, ``.rocket``, ``.flight`` and the
-recovery and compensation modules) is a plain numpy/scipy library that never imports
-rclpy; ``sounding_ros.nodes`` are the thin ROS 2 adapters around it.
+The physics -- ``env`` (site, Earth, atmosphere, wind, the Environment), ``vehicle``,
+``sim`` (kernels, ascent, phases, mission), ``planning`` (compensation, dispersion),
+``io`` and ``report`` -- is a plain numpy/scipy library that never imports rclpy;
+``ros`` and ``nodes`` are the thin ROS 2 adapters around it, ``app`` the command line
+and the main job (``docs/architecture.md``).
 """
 
 __version__ = "0.1.0"

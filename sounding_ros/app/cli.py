@@ -20,7 +20,8 @@ import json
 import math
 import sys
 
-from sounding_ros.app.options import add_environment_options, environment, vehicle
+from sounding_ros.app.options import (add_environment_options, environment, samples_arg,
+                                      vehicle)
 from pathlib import Path
 
 __all__ = ["main", "format_summary"]
@@ -203,18 +204,6 @@ def cmd_mission(args) -> int:
     return run_mission(args)
 
 
-def _samples(text: str) -> int:
-    """--samples: a whole number in [1, MAX_SAMPLES] (the predictor's range)."""
-    from sounding_ros.planning.dispersion import MAX_SAMPLES
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= n <= MAX_SAMPLES:
-        raise argparse.ArgumentTypeError(f"{n} must be within [1, {MAX_SAMPLES:,}]")
-    return n
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sounding", description=__doc__.split("\n")[0],
                                 epilog="sounding echo TOPIC TYPE [--count N]: print a "
@@ -278,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default: runs/<UTC time>)")
     m.add_argument("--target-q-pa", type=float, default=10.0)
     m.add_argument("--target-altitude-m", type=float, default=66000.0)
-    m.add_argument("--samples", type=_samples, default=200,
+    m.add_argument("--samples", type=samples_arg, default=200,
                    help="dispersion samples (1 to 20,000)")
     m.add_argument("--seed", type=int, default=1)
     m.add_argument("--range-peers", default="",

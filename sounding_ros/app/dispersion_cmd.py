@@ -11,21 +11,12 @@ import sys
 import threading
 import time
 from pathlib import Path
-from sounding_ros.app.options import add_environment_options, environment, vehicle
+from sounding_ros.app.options import (add_environment_options, environment, samples_arg,
+                                      vehicle)
 from sounding_ros.config import ConfigError
 from sounding_ros.sim.mission import MissionOptions
-from sounding_ros.planning.dispersion import (BODIES, MAX_SAMPLES, SAMPLE_FLIGHT, UNCERTAINTY_YAML,
+from sounding_ros.planning.dispersion import (BODIES, SAMPLE_FLIGHT, UNCERTAINTY_YAML,
     UncertaintyModel, run_dispersion)
-
-
-def _samples(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= n <= MAX_SAMPLES:
-        raise argparse.ArgumentTypeError(f"{n} must be within [1, {MAX_SAMPLES:,}]")
-    return n
 
 
 def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
@@ -42,7 +33,7 @@ def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
                    help="ascent rtol of the samples (default 1e-5)")
     d.add_argument("--uncertainty", default=None,
                    help="uncertainty-model YAML (default: config/uncertainty.yaml)")
-    d.add_argument("--samples", type=_samples, default=1000,
+    d.add_argument("--samples", type=samples_arg, default=1000,
                    help="samples (1 to 20,000: a larger study is several runs with other "
                    "seeds)")
     d.add_argument("--seed", type=int, default=1)

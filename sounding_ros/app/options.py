@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
+
 from sounding_ros.env.environment import AboveTop, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.io.winds import load_environment
+from sounding_ros.planning.dispersion import MAX_SAMPLES
 from sounding_ros.vehicle.rocket import Rocket, load_rocket
 
-__all__ = ["add_environment_options", "environment", "launch_site", "vehicle"]
+__all__ = ["add_environment_options", "environment", "launch_site", "vehicle",
+           "samples_arg"]
 
 
 def add_environment_options(sp, *, wind_default: str = "calm") -> None:
@@ -46,3 +50,14 @@ def vehicle(name_or_path: str) -> Rocket:
     for w in rocket.warnings():
         print(f"WARNING {w}")
     return rocket
+
+
+def samples_arg(text: str) -> int:
+    """--samples: a whole number in [1, MAX_SAMPLES] (a larger study is several runs)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= n <= MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"{n} must be within [1, {MAX_SAMPLES:,}]")
+    return n

@@ -7,10 +7,12 @@ SIGTERM or an external shutdown, then destroyed and rclpy shut down.
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
@@ -19,8 +21,15 @@ from sounding_ros.config import ConfigError
 __all__ = ["run_node"]
 
 
+def _quiet_sigint(signum, frame) -> None:
+    """SIGINT without KeyboardInterrupt: rclpy's own handler (which chains to this one)
+    shuts the context down and the executor returns; a KeyboardInterrupt raised at an
+    arbitrary point (a Future's __del__, say) would only print a traceback."""
+
+
 def run_node(make: Callable[[], Node], name: str, *, args: list[str] | None = None,
              threads: int | Callable[[Node], int] = 0) -> int:
+    signal.signal(signal.SIGINT, _quiet_sigint)
     rclpy.init(args=args)
     node = None
     try:
@@ -38,6 +47,11 @@ def run_node(make: Callable[[], Node], name: str, *, args: list[str] | None = No
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGINT shut the context down between two checks of the executor: a shutdown
+        # like the others (a real error with the context still valid is raised)
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
