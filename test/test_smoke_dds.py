@@ -151,3 +151,39 @@ def test_nodes_read_the_shipped_params_file(ros_graph, tmp_path):
     winds = probe.subscribe(WindProfile, WIND_TOPIC, LATCHED)
     assert len(ros_graph.take(winds, timeout=30).layers) == 32   # wind: profile_a
     assert all(p.running() for p in ros_graph.graph.processes)
+
+
+def test_parameters_take_integers_for_floats_refuse_bad_values_and_are_read_only(
+        ros_graph, tmp_path):
+    """An integer for a float parameter just works; a value of the wrong type ends the
+    start with a message naming the parameter (exit 2, no traceback); a parameter the
+    node reads only at start is read-only at run time (the set is refused, and said)."""
+    import time as _time
+
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    from sounding_ros_interfaces.msg import WindProfile
+    from sounding_ros.ros.qos import LATCHED, WIND_TOPIC
+    pub = ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                          params={"wind": "calm", "site_altitude_m": 1234,
+                                  "watch_period_s": 0.0})
+    probe = ros_graph.probe
+    probe.wait_for_publishers(WIND_TOPIC)
+    winds = probe.subscribe(WindProfile, WIND_TOPIC, LATCHED)
+    msg = ros_graph.take(winds, timeout=30)
+    assert msg.site.altitude_m == 1234.0
+    client = AsyncParameterClient(probe.node, "wind_profile_publisher")
+    assert client.wait_for_services(timeout_sec=20.0)
+    future = client.set_parameters([Parameter("wind", value="profile_b")])
+    deadline = _time.monotonic() + 20.0
+    while not future.done() and _time.monotonic() < deadline:
+        _time.sleep(0.05)
+    result = future.result().results[0]
+    assert not result.successful and "read-only" in result.reason.lower(), result
+    assert pub.running()
+    bad = ros_graph.start("wind_profile_publisher", name="bad_publisher",
+                          params={"site_altitude_m": "high"}, expected_returncodes=(2,))
+    bad.popen.wait(60)
+    assert bad.returncode == 2
+    log = bad.log()
+    assert "site_altitude_m" in log and "Traceback" not in log, log

@@ -45,7 +45,7 @@ PARAMS = [
     Param("rtol", 1e-7, "Relative integration tolerance.", (1e-12, 1e-3), read_only=True),
     Param("threads", 2, "Requests computed at once.", (1, 64), read_only=True),
     Param("max_history_points", 2000, "Samples of the time history sent back when a "
-          "request asks for it (decimated).", (10, 1_000_000)),
+          "request asks for it (decimated).", (10, 1_000_000), live=True),
     Param("descent_model", "point_mass", "Sonde descent: point_mass or two_body."),
 ]
 

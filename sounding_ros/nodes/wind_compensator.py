@@ -89,10 +89,16 @@ class ServiceEvaluator:
         done = threading.Event()
         future = self.client.call_async(req)
         future.add_done_callback(lambda _f: done.set())
-        if not done.wait(max(0.1, deadline - time.monotonic())):
-            self.client.remove_pending_request(future)
-            raise SimulatorUnavailable(f"{SIMULATE_SERVICE} did not answer in "
-                                       f"{self.timeout_s:g} s")
+        # wait in short slices: a shutdown must not wait out the service timeout (the
+        # pattern search's worker threads are joined when the process exits)
+        while not done.wait(0.1):
+            if not rclpy.ok(context=self.node.context) or not self.node.running:
+                self.client.remove_pending_request(future)
+                raise SimulatorUnavailable("shutting down")
+            if time.monotonic() > deadline:
+                self.client.remove_pending_request(future)
+                raise SimulatorUnavailable(f"{SIMULATE_SERVICE} did not answer in "
+                                           f"{self.timeout_s:g} s")
         resp = future.result()
         if resp is None:
             raise SimulatorUnavailable(f"{SIMULATE_SERVICE} call failed")
@@ -271,6 +277,10 @@ class WindCompensator(Node):
             f"{res.azimuth_deg:.3f} deg (q = {res.target_q_pa:g} Pa at "
             f"{res.altitude_at_target_q_after_m:.1f} m, residual {res.residual_m:.2f} m, "
             f"{ev.count} simulations in {res.wall_time_s:.2f} s)")
+
+    @property
+    def running(self) -> bool:
+        return self._running
 
     def destroy_node(self) -> None:
         self._running = False

@@ -1,17 +1,25 @@
 """Parameter declaration tables: one table per node, read into plain values.
 
 Each entry becomes a declared parameter with a descriptor (description, type, range),
-so that ``ros2 param describe`` explains it and rclpy itself rejects out-of-range sets.
-Floats are declared as doubles: write them with a decimal point in params files.
+so that ``ros2 param describe`` explains it. A node reads its parameters once, when it
+starts, so every parameter is **read-only** at run time (a set is refused with rclpy's
+reason) unless its entry says ``live`` (the node reads it each time it uses it). A
+float parameter also takes an integer (``-p site_altitude_m:=1000``); a value of the
+wrong type or out of range ends the start with a ConfigError that names the parameter
+and the value, never a traceback.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+
+from sounding_ros.config import ConfigError
 
 __all__ = ["Param", "declare_parameters"]
 
@@ -24,11 +32,13 @@ class Param:
     range: tuple[float, float] | None = None
     read_only: bool = False
     dynamic_typing: bool = False
+    live: bool = False          # read at each use: may change at run time
 
 
 def _descriptor(p: Param) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=p.description, read_only=p.read_only,
-                            dynamic_typing=p.dynamic_typing)
+    is_float = isinstance(p.default, float)
+    d = ParameterDescriptor(description=p.description, read_only=p.read_only or not p.live,
+                            dynamic_typing=p.dynamic_typing or is_float)
     if p.range is not None:
         lo, hi = p.range
         if isinstance(p.default, bool):
@@ -42,9 +52,29 @@ def _descriptor(p: Param) -> ParameterDescriptor:
 
 
 def declare_parameters(node: Node, table: list[Param]) -> dict[str, Any]:
-    """Declare every parameter of ``table`` and return their current values."""
+    """Declare every parameter of ``table`` and return their current values; a bad
+    value raises ConfigError naming the node's parameter and the value."""
     values = {}
     for p in table:
-        param = node.declare_parameter(p.name, p.default, _descriptor(p))
-        values[p.name] = param.value
+        try:
+            param = node.declare_parameter(p.name, p.default, _descriptor(p))
+        except (ParameterException, TypeError, ValueError) as exc:
+            raise ConfigError(f"not accepted: {exc}", source=node.get_name(),
+                              field=p.name) from None
+        values[p.name] = _checked(node, p, param.value)
     return values
+
+
+def _checked(node: Node, p: Param, value: Any) -> Any:
+    if isinstance(p.default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError("must be a number", source=node.get_name(), field=p.name,
+                              value=value)
+        value = float(value)
+        if p.range is not None and not (p.range[0] <= value <= p.range[1]):
+            raise ConfigError(f"must be within [{p.range[0]:g}, {p.range[1]:g}]",
+                              source=node.get_name(), field=p.name, value=value)
+        if not math.isfinite(value):
+            raise ConfigError("must be finite", source=node.get_name(), field=p.name,
+                              value=value)
+    return value
