@@ -188,6 +188,8 @@ def cmd_compensate(args) -> int:
     print(f"  {res.iterations} pattern-search iterations, {res.simulations} simulations "
           f"({res.weighting_simulations} for the weighting factors"
           f"{', cached' if res.weighting_from_cache else ''}), {res.wall_time_s:.2f} s")
+    for note in res.notes:
+        print(f"NOTE {note}")
     if not res.converged:
         why = (res.message or "the search did not converge").removeprefix("no solution: ")
         print(f"NO SOLUTION: {why}; do not fly the setting above", file=sys.stderr)

@@ -53,10 +53,10 @@ def _stamp_from(t) -> float:
     return sec + nsec * 1e-9
 
 
-def _profile_from_msg(msg) -> Sounding:
-    """The field mapping of ``sounding_ros.ros.convert.sounding_from_msg`` on a rosbags
-    object: the message's site is where the profile applies (its station); a NaN
-    latitude or longitude there means "not said"."""
+def sounding_from_message(msg) -> Sounding:
+    """A WindProfile message -- a rosbags object or an rclpy one, the fields are the
+    same -- as a validated Sounding: the message's site is where the profile applies
+    (its station; a NaN latitude or longitude means "not said"). Raises WindError."""
     frame = msg.header.frame_id
     if frame not in ("", "enu"):
         raise WindError(f"header.frame_id {frame!r}: wind components must be given in the "
@@ -197,7 +197,7 @@ def _convert(path: Path, items, topic: str) -> list[tuple[int, Sounding]]:
     for i, (t, decode) in enumerate(items):
         try:
             msg = decode()
-            out.append((int(t), _profile_from_msg(msg)))
+            out.append((int(t), sounding_from_message(msg)))
         except WindError as exc:
             raise WindError(f"{path}: message {i} on {topic} (log time {t} ns): {exc}") \
                 from None

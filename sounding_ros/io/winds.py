@@ -195,13 +195,13 @@ def load_sounding(name_or_path: str | Path) -> Sounding:
             return found[-1][1]
         if path.suffix.lower() in (".yaml", ".yml"):
             return _load_yaml_profile(path)
-        head = path.read_text(errors="replace")[:4096]
+        text = path.read_text(errors="replace")
         if path.suffix.lower() == ".csv":
-            first = head.lstrip().splitlines()[0] if head.strip() else ""
+            first = text.lstrip().splitlines()[0] if text.strip() else ""
             if all(c.strip() in _LAYER_KEYS for c in first.split(",") if c.strip()):
                 return _load_csv_profile(path)
         try:
-            fmt = detect_format(path.read_text(errors="replace"))
+            fmt = detect_format(text)
         except WindError as exc:
             if path.suffix.lower() == ".csv":
                 return _load_csv_profile(path)   # names the columns it does not know

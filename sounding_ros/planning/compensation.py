@@ -170,6 +170,7 @@ class CompensationResult:
     converged: bool
     message: str = ""
     trace: list = field(default_factory=list)    # (elevation, azimuth, objective)
+    notes: tuple[str, ...] = ()                  # what the method assumed
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -490,6 +491,13 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
     return x, fx, it, converged, trace
 
 
+def _notes(env: Environment, curve: WeightingCurve | None) -> tuple[str, ...]:
+    if curve is not None and math.isfinite(env.atmosphere.top_m):
+        return ("the weighting factors (the preliminary setting) are the rocket's in US "
+                "1976 calm air; the pattern search flies the measured atmosphere",)
+    return ()
+
+
 def _verdict(search_ended: bool, iterations: int, residual: float,
              s: CompensationSettings) -> tuple[bool, str]:
     """Converged only when the search ended and the residual is acceptable; else why."""
@@ -593,4 +601,4 @@ def compensate(rocket: Rocket | None, env: Environment,
         wall_time_s=time.perf_counter() - t0,
         weighting_simulations=0 if curve is None else curve.simulations,
         weighting_from_cache=bool(curve is not None and curve.from_cache), converged=conv,
-        message=msg, trace=trace)
+        message=msg, trace=trace, notes=_notes(env, curve))

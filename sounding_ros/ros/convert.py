@@ -17,7 +17,7 @@ from sounding_ros.env.environment import AboveTop, Earth, Environment
 from sounding_ros.env.site import LaunchSite, Station
 from sounding_ros.env.sounding import Sounding
 from sounding_ros.env.wind import SOURCES, WindError, WindProfile
-from sounding_ros.io.bags import station_from_fields
+from sounding_ros.io.bags import sounding_from_message
 
 __all__ = ["site_to_msg", "site_from_msg", "wind_to_msg", "sounding_from_msg",
            "environment_from_msg", "environment_to_msg", "stamp_to_msg", "stamp_from_msg",
@@ -101,31 +101,7 @@ def environment_to_msg(env: Environment, sounding: Sounding | None = None) -> Wi
 def sounding_from_msg(msg: WindProfileMsg) -> Sounding:
     """Validate a received profile; raises :class:`WindError` saying what is wrong. The
     message's site becomes the sounding's station (where the profile applies)."""
-    if msg.header.frame_id not in ("", "enu"):
-        raise WindError(f"header.frame_id {msg.header.frame_id!r}: wind components must "
-                        "be given in the site's ENU frame ('enu')")
-    if msg.source >= len(SOURCES):
-        raise WindError(f"source {msg.source} is not a known SOURCE_* constant")
-    layers = msg.layers
-
-    def col(name: str, zero_unknown: bool = False) -> np.ndarray:
-        arr = np.array([getattr(layer, name) for layer in layers], dtype=float)
-        if zero_unknown:  # a message's fields start at 0: 0 K, 0 Pa mean "not given"
-            arr[arr == 0.0] = np.nan
-        return arr
-
-    wind = WindProfile(
-        altitude_m=col("altitude_m"), east_mps=col("wind_east_mps"),
-        north_mps=col("wind_north_mps"), up_mps=col("wind_up_mps"),
-        stamp=stamp_from_msg(msg.header.stamp), source=SOURCES[msg.source],
-        provenance=msg.provenance, station_id=msg.station_id)
-    return Sounding(wind=wind, temperature_k=col("temperature_k", True),
-                    pressure_pa=col("pressure_pa", True),
-                    density_kgpm3=col("density_kgpm3", True),
-                    station=station_from_fields(msg.site.latitude_deg,
-                                                msg.site.longitude_deg,
-                                                msg.site.altitude_m, msg.site.name,
-                                                msg.station_id))
+    return sounding_from_message(msg)
 
 
 def environment_from_msg(msg: WindProfileMsg, *, earth: Earth | str | None = None,

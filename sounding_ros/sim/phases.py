@@ -148,6 +148,13 @@ def point_context(kernel: _Context, mass_kg: float, drag_area_m2: float) -> _Con
     return ctx
 
 
+def canopy_context(kernel: _Context, rec: RecoverySystem) -> _Context:
+    """The point-mass context of the parachute system under its full canopy (the sonde
+    plus the pack, the canopy's and the sonde's drag areas)."""
+    return point_context(kernel, rec.system_mass_kg,
+                         rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
+
+
 def _segment(phase: str, model: int, ctx, runs: Sequence[Integration], *, landed: bool,
              completed: bool, events=(), record=None, velocity=None) -> Segment:
     """A segment of one or more consecutive integrations of a point model."""
@@ -344,8 +351,7 @@ class Inflation:
                                    - env.wind_enu(state.altitude_m)))
         stages = self._stages(state.time_s, v_l)
         s_sonde = rec.sonde_drag_area_m2
-        ctx = point_context(self.kernel, rec.system_mass_kg,
-                            para.drag_area_m2 + s_sonde)
+        ctx = canopy_context(self.kernel, rec)
         y, t_cur, peak, runs, landed = state.y6, state.time_s, 0.0, [], False
         for k, (ta, tb, p1, p2) in enumerate(stages):
             ctx.par[core.PAR_INF_T1], ctx.par[core.PAR_INF_T2] = ta, tb
@@ -392,8 +398,7 @@ class OpeningTransient:
 
     def run(self, state: BodyState, env: Environment) -> Segment:
         rec = self.recovery
-        ctx = point_context(self.kernel, rec.system_mass_kg,
-                            rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
+        ctx = canopy_context(self.kernel, rec)
         ground = [EventSpec.ground(self.ground_m)]
         until = max(self.close_until_s, state.time_s + self.transient_s)
         runs = []
@@ -425,8 +430,7 @@ class QuasiSteadyDescent:
 
     def run(self, state: BodyState, env: Environment) -> Segment:
         rec = self.recovery
-        ctx = point_context(self.kernel, rec.system_mass_kg,
-                            rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
+        ctx = canopy_context(self.kernel, rec)
         run = integrate(core.MODEL_DESCENT, ctx, state.time_s, state.position_enu_m.copy(),
                         state.time_s + 4 * 86400.0, [EventSpec.ground(self.ground_m)],
                         self.rtol, ATOL_POINT[:3], 120.0, 1.0)
@@ -480,8 +484,7 @@ class TwoBodyDescent:
     def run(self, state: BodyState, env: Environment) -> Segment:
         from sounding_ros.sim.two_body import TwoBodyParams, simulate_two_body
         rec, para = self.recovery, self.recovery.parachute
-        ctx = point_context(self.kernel, rec.system_mass_kg,
-                            para.drag_area_m2 + rec.sonde_drag_area_m2)
+        ctx = canopy_context(self.kernel, rec)
         params = TwoBodyParams.meteorological(
             sonde_mass_kg=rec.sonde_mass_kg, canopy_diameter_m=para.nominal_diameter_m,
             canopy_drag_coefficient=para.drag_coefficient, canopy_mass_kg=para.pack_mass_kg,

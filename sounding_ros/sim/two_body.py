@@ -394,12 +394,10 @@ def standard_atmosphere_arrays(atmosphere_model: Atmosphere | None = None
     return atmosphere_table(atmosphere_model)
 
 
-def wind_arrays(profile=None) -> tuple[np.ndarray, np.ndarray]:
-    """(wind_h (n,), wind_v (3, n)) of an environment (its wind table, the above-top
-    policy included); None: calm."""
-    if profile is None:
-        return np.array([0.0]), np.zeros((3, 1))
-    return profile.wind_table()
+def wind_arrays() -> tuple[np.ndarray, np.ndarray]:
+    """(wind_h (1,), wind_v (3, 1)) of calm air; a flight's wind table is its
+    environment's (``Environment.wind_table``)."""
+    return np.array([0.0]), np.zeros((3, 1))
 
 
 # =======================================================================================
@@ -983,7 +981,7 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
         raise ValueError("atm given without atm_h0 and atm_dh")
     atm = np.ascontiguousarray(atm, dtype=float)
     if wind_h is None:
-        wind_h, wind_v = wind_arrays(None)
+        wind_h, wind_v = wind_arrays()
     wind_h = np.ascontiguousarray(wind_h, dtype=float).reshape(-1)
     wind_v = np.ascontiguousarray(wind_v, dtype=float).reshape(3, -1)
     if wind_v.shape[1] != wind_h.size:
