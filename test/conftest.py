@@ -3,11 +3,7 @@
 from __future__ import annotations
 
 import os
-import shutil
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -19,6 +15,7 @@ os.environ.pop("ROS_STATIC_PEERS", None)
 sys.path.insert(0, str(Path(__file__).parent))
 
 from harness import RosGraphHarness  # noqa: E402
+from leak_guard import GuardUnavailable, LeakGuard  # noqa: E402
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 
@@ -66,61 +63,34 @@ def artifacts_dir(request) -> Path:
 
 
 # -- DDS leak guard ---------------------------------------------------------------------
-# For the whole session, tcpdump watches every interface for DDS/RTPS traffic (UDP to the
-# RTPS ports of domains 0..232, or to the multicast group) that does not come from
-# loopback. Any such packet fails the run. Without tcpdump (or root) the guard says so;
-# .ci/run installs tcpdump, so CI always has it.
-_LEAK_FILTER = ("udp and (portrange 7400-65535 or dst net 239.255.0.0/16) "
-                "and not src net 127.0.0.0/8 and not (ip6 and src host ::1)")
+# For the whole session, tcpdump watches every interface for RTPS packets (and packets to
+# the DDS multicast groups) that do not come from loopback; any such packet fails the run
+# (test/leak_guard.py says what counts and why). Without tcpdump (or root) the guard says
+# so; .ci/run installs tcpdump, so CI always has it.
 _guard: dict = {}
 
 
 def pytest_sessionstart(session):
-    tcpdump = shutil.which("tcpdump")
-    if tcpdump is None or os.geteuid() != 0:
-        _guard["skipped"] = "tcpdump not installed" if tcpdump is None else "not root"
-        return
     pcap = Path(os.environ.get("TMPDIR", "/tmp")) / f"sounding-dds-guard-{os.getpid()}.pcap"
-    proc = subprocess.Popen([tcpdump, "-i", "any", "-n", "-U", "-w", str(pcap),
-                             _LEAK_FILTER], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
-    # wait until it is capturing before the first node starts
-    import selectors
-    sel = selectors.DefaultSelector()
-    sel.register(proc.stderr, selectors.EVENT_READ)
-    seen = b""
-    deadline = time.monotonic() + 10.0
-    while b"listening on" not in seen and time.monotonic() < deadline:
-        if sel.select(timeout=0.5):
-            chunk = os.read(proc.stderr.fileno(), 4096)
-            if not chunk:
-                break
-            seen += chunk
-    sel.close()
-    if proc.poll() is not None or b"listening on" not in seen:
-        proc.kill()
-        _guard["skipped"] = "tcpdump did not start: " + seen.decode(errors="replace")[-200:]
+    try:
+        guard = LeakGuard(pcap)
+        guard.start()
+    except GuardUnavailable as exc:
+        _guard["skipped"] = str(exc)
         return
-    time.sleep(0.2)
-    _guard.update(proc=proc, pcap=pcap, tcpdump=tcpdump)
+    _guard["guard"] = guard
 
 
 def pytest_sessionfinish(session, exitstatus):
-    proc = _guard.get("proc")
-    if proc is None:
+    guard = _guard.get("guard")
+    if guard is None:
         if "skipped" in _guard:
             print(f"\nDDS leak guard not active: {_guard['skipped']}")
         return
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(10)
-    out = subprocess.run([_guard["tcpdump"], "-n", "-r", str(_guard["pcap"])],
-                         capture_output=True, text=True)
-    packets = [ln for ln in out.stdout.splitlines() if ln.strip()]
-    _guard["pcap"].unlink(missing_ok=True)
+    packets = guard.stop()
     if packets:
-        print(f"\nDDS leak guard: {len(packets)} DDS packet(s) left loopback:")
+        print(f"\nDDS leak guard: {len(packets)} RTPS packet(s) left loopback:")
         print("\n".join(packets[:20]))
         session.exitstatus = 1
     else:
-        print("\nDDS leak guard: no DDS traffic outside loopback during the session")
+        print("\nDDS leak guard: no RTPS traffic outside loopback during the session")
