@@ -245,45 +245,6 @@ def test_four_clients_25_requests_each_all_answered(ros_graph):
         assert len(set(alts)) == 25
 
 
-def test_recording_survives_kill_9_but_the_last_chunk(ros_graph, tmp_path):
-    """After kill -9 (no footer, no metadata.yaml) the MCAP still reads up to its last
-    complete chunk."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message
-    from mcap.stream_reader import StreamReader
-    from sounding_ros.ros.qos import STATUS
-    Status = _types()[1]
-    bag = tmp_path / "bag"
-    rec = ros_graph.start("mission_recorder", name="mission_recorder",
-                          params={"output": str(bag), "chunk_size_bytes": 2048})
-    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
-                    params={"wind": "profile_b", "watch_period_s": 0.05})
-    pub = ros_graph.probe.publisher(Status, "/flood", STATUS)
-    ros_graph.probe.wait_for_subscribers("/flood", timeout=30)
-    for i in range(400):
-        pub.publish(Status(node="flood", state=f"n{i}", message="x" * 100))
-        time.sleep(0.002)
-    time.sleep(1.0)
-    rec.kill()
-    rec.expected_returncodes = (-9,)
-    assert not (bag / "metadata.yaml").exists()
-    mcap = next(bag.glob("*.mcap"))
-    messages, channels = [], {}
-    with open(mcap, "rb") as fh:
-        try:
-            for record in StreamReader(fh).records:
-                if isinstance(record, Channel):
-                    channels[record.id] = record.topic
-                elif isinstance(record, Message):
-                    messages.append(record)
-        except (McapError, EOFError, ValueError):
-            pass  # the truncated last chunk
-    flood = [m for m in messages if channels.get(m.channel_id) == "/flood"]
-    # 400 messages of ~150 bytes in 2 KiB chunks: all but the open chunk's few survive
-    assert 350 <= len(flood) <= 400, len(flood)
-    assert "/wind/profile" in channels.values()
-
-
 def test_recorder_closes_cleanly_on_sigterm(ros_graph, tmp_path):
     import signal
     from rosbags.highlevel import AnyReader

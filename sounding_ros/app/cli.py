@@ -206,6 +206,16 @@ def cmd_mission(args) -> int:
     return run_mission(args)
 
 
+def cmd_bag_repair(args) -> int:
+    from sounding_ros.io.recording import repair_recording
+    src = Path(args.recording)
+    out = Path(args.output) if args.output else src.with_name(
+        (src.stem if src.is_file() else src.name) + "-repaired")
+    report = repair_recording(src, out)
+    print(report.describe())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sounding", description=__doc__.split("\n")[0],
                                 epilog="sounding echo TOPIC TYPE [--count N]: print a "
@@ -261,6 +271,12 @@ def build_parser() -> argparse.ArgumentParser:
     from sounding_ros.app.report_cmd import add_report_parser
     add_dispersion_parser(sub)
     add_report_parser(sub)
+
+    r = sub.add_parser("bag-repair", help="write a closed copy of a recording cut by "
+                       "kill -9 or a full disk (all but its incomplete last chunk)")
+    r.add_argument("recording", help="a bag folder or an .mcap file")
+    r.add_argument("--output", help="bag folder to write (default: <recording>-repaired)")
+    r.set_defaults(func=cmd_bag_repair)
 
     m = sub.add_parser("mission", help="run the node graph on a mission (the main job)")
     common(m, elevation=False)

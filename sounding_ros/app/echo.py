@@ -10,7 +10,6 @@ file that is flushed line by line.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import math
 import sys
@@ -49,11 +48,6 @@ def _value(v):
     return v
 
 
-def _message_class(type_name: str):
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
 def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -69,6 +63,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="do not ask for latched (transient-local) samples")
     p.add_argument("--output", help="write the JSON lines here instead of stdout")
     args, ros_args = p.parse_known_args(argv)
+    from sounding_ros.ros.schemas import SchemaError, message_class
+    try:
+        msg_type = message_class(args.type)
+    except SchemaError as exc:
+        print(f"sounding echo: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=["sounding_echo", *ros_args])
     out = open(args.output, "a", buffering=1) if args.output else sys.stdout
     node = rclpy.create_node("sounding_echo")
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
             seen += 1
             if args.count and seen >= args.count:
                 raise SystemExit(0)
-        node.create_subscription(_message_class(args.type), args.topic, on_msg, qos)
+        node.create_subscription(msg_type, args.topic, on_msg, qos)
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass

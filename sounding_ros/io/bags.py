@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Sequence
@@ -207,47 +208,61 @@ def _convert(path: Path, items, topic: str) -> list[tuple[int, Sounding]]:
     return out
 
 
-def _read_plain_mcap(path: Path, topic: str | None) -> list[tuple[int, Sounding]]:
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+def _read_recorded(path: Path, files: list[Path], topic: str | None,
+                   notes: list[str]) -> list[tuple[int, Sounding]]:
+    """WindProfile messages of MCAP files read by io.recording (whole or cut short), each
+    decoded with the file's own ``ros2msg`` definition; what was dropped becomes a
+    remark of every sounding read."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-    stores: dict[int, object] = {}
+    from sounding_ros.io.recording import RecordingError, iter_messages, read_recording
     items = []
+    have: set[tuple[str, str]] = set()
     try:
-        with open(path, "rb") as fh:
-            reader = make_reader(fh)
-            summary = reader.get_summary()
-            if summary is not None:
-                have = {(c.topic, summary.schemas[c.schema_id].name
-                         if c.schema_id in summary.schemas else "?")
-                        for c in summary.channels.values()}
-                if not any(ty == WIND_PROFILE_TYPE and (topic is None or tp == topic)
-                           for tp, ty in have):
-                    raise WindError(f"no {WIND_PROFILE_TYPE} topic {topic or ''} (topics: "
-                                    + (", ".join(f"{tp} ({ty})" for tp, ty in sorted(have))
-                                       or "none") + ")")
-            for schema, channel, message in reader.iter_messages(
-                    topics=None if topic is None else [topic], log_time_order=True):
-                if schema is None or schema.name != WIND_PROFILE_TYPE:
+        for f in files:
+            rec = read_recording(f)
+            notes.extend(rec.notes)
+            stores: dict[int, object] = {}
+            for tp, ty, m in iter_messages(rec):
+                have.add((tp, ty or "?"))
+                if ty != WIND_PROFILE_TYPE or (topic is not None and tp != topic):
                     continue
-                if channel.message_encoding != "cdr":
-                    raise WindError(f"{channel.topic} is encoded as "
-                                    f"{channel.message_encoding!r}, not 'cdr'")
-                if schema.id not in stores:   # decode with the file's own definition
-                    if schema.encoding == "ros2msg" and schema.data:
+                ch = rec.channels[m.channel_id]
+                if ch.message_encoding != "cdr":
+                    raise WindError(f"{f}: {tp} is encoded as {ch.message_encoding!r}, "
+                                    "not 'cdr'")
+                if ch.schema_id not in stores:   # decode with the file's own definition
+                    sc = rec.schemas[ch.schema_id]
+                    if sc.encoding == "ros2msg" and sc.data:
                         st = get_typestore(Stores.EMPTY)
-                        st.register(get_types_from_msg(schema.data.decode(), schema.name))
-                        stores[schema.id] = st
+                        st.register(get_types_from_msg(bytes(sc.data).decode(), sc.name))
+                        stores[ch.schema_id] = st
                     else:
-                        stores[schema.id] = wind_typestore()
-                st, data = stores[schema.id], bytes(message.data)
-                items.append((message.log_time, lambda st=st, data=data:
+                        stores[ch.schema_id] = wind_typestore()
+                st = stores[ch.schema_id]
+                items.append((m.log_time_ns, lambda st=st, data=m.data:
                               st.deserialize_cdr(data, WIND_PROFILE_TYPE)))
-    except WindError as exc:
-        raise WindError(f"{path}: {exc}") from None
-    except (McapError, OSError, ValueError) as exc:
-        raise WindError(f"{path}: cannot read the MCAP file: {exc}") from None
-    return _convert(path, items, topic or "any topic")
+    except RecordingError as exc:
+        raise WindError(str(exc)) from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise WindError(f"{path}: cannot read the recording: {exc}") from None
+    if not items:
+        raise WindError(f"{path}: no {WIND_PROFILE_TYPE} topic {topic or ''} (topics: "
+                        + (", ".join(f"{tp} ({ty})" for tp, ty in sorted(have)) or "none")
+                        + ")" + ("; " + "; ".join(notes) if notes else ""))
+    out = _convert(path, items, topic or "any topic")
+    if notes:
+        out = [(t, replace(snd, remarks=snd.remarks + tuple(notes))) for t, snd in out]
+    return out
+
+
+def _storage(bag_dir: Path) -> str:
+    """The storage identifier in a rosbag2 folder's metadata.yaml ("" if unreadable)."""
+    import yaml
+    try:
+        info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())
+        return str(info["rosbag2_bagfile_information"]["storage_identifier"])
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return ""
 
 
 def read_wind_bag(path: str | Path, *, topic: str | None = "/wind/profile"
@@ -263,7 +278,22 @@ def read_wind_bag(path: str | Path, *, topic: str | None = "/wind/profile"
     if not path.exists():
         raise WindError(f"{path}: no such bag")
     if path.is_file() and path.suffix.lower() == ".mcap":
-        return _read_plain_mcap(path, topic)
+        return _read_recorded(path, [path], topic, [])
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        files = sorted(path.glob("*.mcap"))
+        if not files:
+            raise WindError(f"{path}: not a rosbag2 folder (no metadata.yaml and no .mcap "
+                            "file), a ROS 1 .bag or an .mcap file")
+        return _read_recorded(path, files, topic, [
+            f"{path}: no metadata.yaml (the recorder did not close this recording); "
+            f"read from {', '.join(f.name for f in files)}"])
+    if path.is_dir() and _storage(path) == "mcap":
+        from sounding_ros.io.recording import RecordingError, recording_files
+        try:
+            files = recording_files(path)
+        except RecordingError as exc:
+            raise WindError(str(exc)) from None
+        return _read_recorded(path, files, topic, [])
     if not ((path.is_dir() and (path / "metadata.yaml").is_file())
             or (path.is_file() and path.suffix.lower() == ".bag")):
         raise WindError(f"{path}: not a rosbag2 folder (with metadata.yaml), a ROS 1 .bag or "

@@ -13,10 +13,21 @@ written when the recording is closed, ``metadata.yaml``. The MCAP is written in 
 chunks and flushed as each chunk completes, so after ``kill -9`` everything but the last
 (open) chunk can still be read; SIGINT and SIGTERM close the file cleanly (summary,
 footer, metadata).
+
+Every message keeps two times: ``log_time`` when the recorder received it, and
+``publish_time`` when its publisher sent it (the DDS source timestamp), so a latched
+message replayed to a restarted recorder is not stamped as new. A topic whose type is not
+declared by an installed interface package is not subscribed (its type name is never
+imported): it is named once as WARN on ``~/status``. When a write fails (a full disk), the
+recorder stops recording, cuts the file back to its last complete chunk and ends it there,
+writes ``metadata.yaml`` if it can, reports ERROR ``write_failed`` and stays up so that the
+failure is seen; ``sounding bag-repair`` rebuilds the summary of such a file or of one cut
+by ``kill -9``.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import time
@@ -27,9 +38,10 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sounding_ros_interfaces.msg import Status
 
+from sounding_ros.io.recording import MAGIC, rosbag2_metadata, write_metadata
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
-from sounding_ros.ros.schemas import SchemaError, ros2msg_schema
+from sounding_ros.ros.schemas import SchemaError, message_class, ros2msg_schema
 from sounding_ros.ros.status import StatusReporter
 
 PARAMS = [
@@ -40,13 +52,6 @@ PARAMS = [
           "chunk.", (1024, 64 * 1024 * 1024), read_only=True),
     Param("exclude", [""], "Topics not to record (exact names).", dynamic_typing=True),
 ]
-
-
-def message_class(type_name: str):
-    """The Python class of ``pkg/msg/Name`` or ``pkg/srv/Name_Event`` (and parts)."""
-    import importlib
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def _qos_yaml(infos) -> str:
@@ -69,11 +74,13 @@ def _qos_yaml(infos) -> str:
 
 
 def _subscription_qos(infos) -> QoSProfile:
-    """A QoS that matches every publisher: transient-local only if they all are."""
+    """A QoS that matches every publisher: transient-local only if they all are; keep-all,
+    so that a burst faster than the recorder writes is queued (reliable publishers are
+    held back) rather than overwritten in the reader's history."""
     reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
     latched = infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                             for i in infos)
-    return QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
                       reliability=ReliabilityPolicy.RELIABLE if reliable
                       else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
@@ -81,13 +88,23 @@ def _subscription_qos(infos) -> QoSProfile:
 
 
 class _FlushingFile:
-    """A binary file that reaches the disk whenever the MCAP writer completes a record."""
+    """A binary file that reaches the disk whenever the MCAP writer completes a record.
+
+    The writer hands over whole records in each ``write`` (a chunk and its message
+    indexes, or the header), so ``good_bytes`` -- the size after the last write that
+    went through -- is always a record boundary."""
 
     def __init__(self, path: Path) -> None:
+        self.path = path
         self._f = open(path, "wb", buffering=0)
+        self.good_bytes = 0
 
     def write(self, data) -> int:
-        return self._f.write(data)
+        n = self._f.write(data)
+        if n != len(data):   # a short write on a regular file: the disk is full
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
+        self.good_bytes += n
+        return n
 
     def tell(self) -> int:
         return self._f.tell()
@@ -95,8 +112,36 @@ class _FlushingFile:
     def flush(self) -> None:
         self._f.flush()
 
+    def seal(self) -> str:
+        """After a failed write: cut the file back to its last complete record and end it
+        there with DataEnd, a footer without summary and the closing magic (readers then
+        read it linearly). Returns "" or why the ending could not be written."""
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import DataEnd, Footer
+        b = RecordBuilder()
+        DataEnd(data_section_crc=0).write(b)
+        Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(b)
+        tail = b.end() + MAGIC
+        fd = self._f.fileno()
+        try:
+            os.ftruncate(fd, self.good_bytes)
+            os.lseek(fd, self.good_bytes, os.SEEK_SET)
+            if os.write(fd, tail) != len(tail):
+                os.ftruncate(fd, self.good_bytes)
+                return "no room for the file's ending"
+        except OSError as exc:
+            try:
+                os.ftruncate(fd, self.good_bytes)
+            except OSError:
+                pass
+            return f"the file's ending could not be written ({exc.strerror or exc})"
+        return ""
+
     def close(self) -> None:
-        self._f.close()
+        try:
+            self._f.close()
+        except OSError:
+            pass
 
 
 class MissionRecorder(Node):
@@ -115,21 +160,27 @@ class MissionRecorder(Node):
         self._file = _FlushingFile(self.bag_dir / self.file_name)
         self.writer = Writer(self._file, chunk_size=self.p["chunk_size_bytes"],
                              compression=CompressionType.NONE)
-        self.writer.start(profile="ros2", library="sounding_ros mission_recorder")
         self._channels: dict[str, dict] = {}
         self._schemas: dict[str, int] = {}
         self._excluded = {t for t in self.p["exclude"] if t}
-        self._t_first = None
-        self._t_last = None
+        self._t_first: int | None = None
+        self._t_last: int | None = None
         self._closed = False
+        self._failed = False
+        try:
+            self.writer.start(profile="ros2", library="sounding_ros mission_recorder")
+        except OSError as exc:
+            self._write_failed(exc)
+            return
         self.create_timer(self.p["discovery_period_s"], self.discover)
         self.discover()
-        self.status.set("recording", f"recording to {self.bag_dir}")
-        self.get_logger().info(f"recording to {self.bag_dir / self.file_name}")
+        if not self._failed:
+            self.status.set("recording", f"recording to {self.bag_dir}")
+            self.get_logger().info(f"recording to {self.bag_dir / self.file_name}")
 
     # -- discovery -------------------------------------------------------------------------
     def discover(self) -> None:
-        if self._closed:
+        if self._closed or self._failed:
             return
         for topic, types in self.get_topic_names_and_types():
             if topic in self._channels or topic in self._excluded or not types:
@@ -143,38 +194,72 @@ class MissionRecorder(Node):
         try:
             msg_type = message_class(type_name)
             schema_text = ros2msg_schema(type_name)
-        except (SchemaError, AttributeError, ModuleNotFoundError, ValueError) as exc:
+        except SchemaError as exc:
             # record what can be recorded; say once what cannot
             self._channels[topic] = {"id": None, "type": type_name, "count": 0}
             self.status.set("recording", f"cannot record {topic} ({type_name}): {exc}",
                             Status.WARN)
             self.get_logger().warning(f"not recording {topic} ({type_name}): {exc}")
             return
-        if type_name not in self._schemas:
-            self._schemas[type_name] = self.writer.register_schema(
-                name=type_name, encoding="ros2msg", data=schema_text.encode())
         qos_text = _qos_yaml(infos)
-        cid = self.writer.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
-            metadata={"offered_qos_profiles": qos_text})
+        try:
+            if type_name not in self._schemas:
+                self._schemas[type_name] = self.writer.register_schema(
+                    name=type_name, encoding="ros2msg", data=schema_text.encode())
+            cid = self.writer.register_channel(
+                topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
+                metadata={"offered_qos_profiles": qos_text})
+        except OSError as exc:
+            self._write_failed(exc)
+            return
         entry = {"id": cid, "type": type_name, "count": 0, "qos": qos_text}
         self._channels[topic] = entry
 
-        def on_message(data: bytes, entry=entry) -> None:
-            self._write(entry, data)
+        def on_message(data: bytes, info: dict, entry=entry) -> None:
+            self._write(entry, data, info)
         self.create_subscription(msg_type, topic, on_message, _subscription_qos(infos),
                                  raw=True)
         self.get_logger().info(f"recording {topic} ({type_name})")
 
-    def _write(self, entry: dict, data: bytes) -> None:
-        if self._closed:
+    def _write(self, entry: dict, data: bytes, info: dict | None = None) -> None:
+        """One message: logged at its reception, published at its source time (a latched
+        message replayed to a restarted recorder keeps the time it was published)."""
+        if self._closed or self._failed:
             return
-        now = time.time_ns()
-        self._t_first = self._t_first or now
-        self._t_last = now
-        self.writer.add_message(channel_id=entry["id"], log_time=now, publish_time=now,
-                                data=bytes(data), sequence=entry["count"])
+        received = int((info or {}).get("received_timestamp") or time.time_ns())
+        source = int((info or {}).get("source_timestamp") or received)
+        self._t_first = received if self._t_first is None else min(self._t_first, received)
+        self._t_last = received if self._t_last is None else max(self._t_last, received)
+        try:
+            self.writer.add_message(channel_id=entry["id"], log_time=received,
+                                    publish_time=source, data=bytes(data),
+                                    sequence=entry["count"])
+        except OSError as exc:
+            self._write_failed(exc)
+            return
         entry["count"] += 1
+
+    def _write_failed(self, exc: OSError) -> None:
+        """A write failed (a full disk, a lost device): stop recording, leave what is on
+        disk readable, say so on ~/status and keep running so that the failure is seen."""
+        self._failed = True
+        sealed = self._file.seal()
+        self._file.close()
+        kept = sum(e["count"] for e in self._channels.values())
+        meta_err = self._write_metadata()
+        what = (f"recording stopped: cannot write {self._file.path}: "
+                f"{exc.strerror or exc} (errno {exc.errno}); {kept} messages had been "
+                f"accepted; the file ends at its last complete chunk "
+                f"({self._file.good_bytes} bytes)")
+        if sealed:
+            what += f"; {sealed}: 'sounding bag-repair' reads it"
+        else:
+            what += (" and is closed there, readable (without a summary; 'sounding "
+                     "bag-repair' rebuilds one)")
+        if meta_err:
+            what += f"; metadata.yaml not written ({meta_err})"
+        self.status.set("write_failed", what, Status.ERROR)
+        self.get_logger().error(what)
 
     # -- closing -------------------------------------------------------------------------
     def destroy_node(self) -> None:
@@ -185,36 +270,42 @@ class MissionRecorder(Node):
         """Finish the MCAP (summary, footer) and write rosbag2's metadata.yaml."""
         if self._closed:
             return
+        if self._failed:          # sealed when the write failed: nothing more to write
+            self._closed = True
+            print(f"[mission_recorder] {self.bag_dir}: the recording had stopped on a "
+                  "failed write", file=sys.stderr, flush=True)
+            return
+        try:
+            self.writer.finish()
+        except OSError as exc:
+            self._write_failed(exc)
+            self._closed = True
+            return
         self._closed = True
-        self.writer.finish()
         self._file.close()
+        err = self._write_metadata()
+        recorded = [e for e in self._channels.values() if e["id"] is not None]
+        print(f"[mission_recorder] closed {self.bag_dir}: "
+              f"{sum(e['count'] for e in recorded)} messages on {len(recorded)} topics"
+              + (f"; metadata.yaml not written ({err})" if err else ""),
+              file=sys.stderr, flush=True)
+
+    def _write_metadata(self) -> str:
+        """rosbag2's metadata.yaml; "" or why it could not be written."""
         t0 = self._t_first or time.time_ns()
         t1 = self._t_last or t0
-        topics = []
-        for topic, e in sorted(self._channels.items()):
-            if e["id"] is None:
-                continue
-            topics.append({"topic_metadata": {
-                "name": topic, "type": e["type"], "serialization_format": "cdr",
-                "offered_qos_profiles": e["qos"], "type_description_hash": ""},
-                "message_count": e["count"]})
-        total = sum(t["message_count"] for t in topics)
-        meta = {"rosbag2_bagfile_information": {
-            "version": 8, "storage_identifier": "mcap",
-            "duration": {"nanoseconds": t1 - t0},
-            "starting_time": {"nanoseconds_since_epoch": t0},
-            "message_count": total, "topics_with_message_count": topics,
-            "compression_format": "", "compression_mode": "",
-            "relative_file_paths": [self.file_name],
-            "files": [{"path": self.file_name,
-                       "starting_time": {"nanoseconds_since_epoch": t0},
-                       "duration": {"nanoseconds": t1 - t0}, "message_count": total}],
-            "custom_data": {}, "ros_distro": "jazzy"}}
-        tmp = self.bag_dir / "metadata.yaml.tmp"
-        tmp.write_text(yaml.safe_dump(meta, sort_keys=False))
-        os.replace(tmp, self.bag_dir / "metadata.yaml")
-        print(f"[mission_recorder] closed {self.bag_dir}: {total} messages on "
-              f"{len(topics)} topics", file=sys.stderr, flush=True)
+        topics = [{"name": topic, "type": e["type"], "offered_qos_profiles": e["qos"],
+                   "message_count": e["count"]}
+                  for topic, e in self._channels.items() if e["id"] is not None]
+        try:
+            write_metadata(self.bag_dir, rosbag2_metadata(self.file_name, topics, t0, t1))
+        except OSError as exc:
+            try:
+                (self.bag_dir / "metadata.yaml.tmp").unlink(missing_ok=True)
+            except OSError:
+                pass
+            return exc.strerror or str(exc)
+        return ""
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,12 +9,14 @@ service-introspection topics) are built from the ``.srv`` file the same way rosi
 
 from __future__ import annotations
 
+import importlib
+import os
 import re
 import sys
 from functools import lru_cache
 from pathlib import Path
 
-__all__ = ["ros2msg_schema", "SchemaError"]
+__all__ = ["ros2msg_schema", "SchemaError", "interface_packages", "message_class"]
 
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
                "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"}
@@ -38,6 +40,70 @@ def _share(pkg: str) -> Path:
             return local
         raise SchemaError(f"package {pkg!r} is not in the ament index nor under "
                           f"{sys.prefix}/share") from None
+
+
+def _prefixes() -> list[Path]:
+    """The install prefixes of the ament index: AMENT_PREFIX_PATH, then this venv."""
+    out = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if Path(sys.prefix) not in out:
+        out.append(Path(sys.prefix))
+    return out
+
+
+def interface_packages() -> dict[str, frozenset[str]]:
+    """Every installed interface package (the ament index's ``rosidl_interfaces``
+    resources) with the interfaces it declares (``msg/Name``, ``srv/Name``)."""
+    found: dict[str, frozenset[str]] = {}
+    for prefix in _prefixes():
+        index = prefix / "share" / "ament_index" / "resource_index" / "rosidl_interfaces"
+        try:
+            entries = sorted(index.iterdir())
+        except OSError:
+            continue
+        for entry in entries:
+            if entry.name in found:
+                continue                      # the first prefix wins, as in ament
+            try:
+                lines = entry.read_text().split()
+            except (OSError, UnicodeDecodeError):
+                continue
+            found[entry.name] = frozenset(ln.rsplit(".", 1)[0] for ln in lines
+                                          if ln.endswith((".msg", ".srv", ".action")))
+    return found
+
+
+_TYPE_NAME = re.compile(r"^([a-z][a-z0-9_]*)/(msg|srv)/([A-Z][A-Za-z0-9_]*)$")
+_SRV_PARTS = ("_Request", "_Response", "_Event")
+
+
+def message_class(type_name: str):
+    """The rclpy class of ``pkg/msg/Name`` (or ``pkg/srv/Name_Event``, ``_Request``,
+    ``_Response``), imported only from an installed interface package that declares it.
+
+    A type name a remote publisher chose is never imported blindly: ``os/msg/Foo`` or a
+    package that is not an interface package raises SchemaError instead of running that
+    package's import code."""
+    m = _TYPE_NAME.match(type_name or "")
+    if m is None:
+        raise SchemaError(f"type name {type_name!r} is not pkg/msg/Name or pkg/srv/Name")
+    pkg, kind, name = m.groups()
+    base = name
+    if kind == "srv":
+        for suffix in _SRV_PARTS:
+            if name.endswith(suffix):
+                base = name[: -len(suffix)]
+                break
+    packages = interface_packages()
+    if pkg not in packages:
+        raise SchemaError(f"{type_name}: {pkg!r} is not an installed interface package")
+    if f"{kind}/{base}" not in packages[pkg]:
+        raise SchemaError(f"{type_name}: package {pkg} declares no {kind}/{base}")
+    try:
+        cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise SchemaError(f"{type_name}: declared by {pkg} but its Python type support "
+                          f"is not importable: {exc}") from None
+    return cls
 
 
 def _split_srv(pkg: str, name: str) -> tuple[str, str]:

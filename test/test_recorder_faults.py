@@ -1,0 +1,213 @@
+"""The recorder under faults, as real processes on real DDS: kill -9, a full disk, a
+restart that is replayed latched samples.
+
+What a recording holds is read back by independent readers (mcap's own stream and
+indexed readers, rosbags) as well as by the project's tools (``read_wind_bag``,
+``sounding simulate --wind <bag>``, ``sounding bag-repair``).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+import uuid
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _stream_count(mcap_path, topic: str) -> int:
+    """Messages on ``topic`` that mcap's stream reader finds before the file ends."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+    channels, n = {}, 0
+    with open(mcap_path, "rb") as fh:
+        try:
+            for record in StreamReader(fh).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message) and channels.get(record.channel_id) == topic:
+                    n += 1
+        except (McapError, EOFError, ValueError):
+            pass  # the cut last chunk
+    return n
+
+
+def _flood_qos():
+    """Reliable with a deep history: a burst is delivered whole, none overwritten."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def _wait_until(cond, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while True:
+        value = cond()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def _cli(*args, env=None, timeout=240):
+    return subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
+                           "raise SystemExit(main())", *args], capture_output=True,
+                          text=True, timeout=timeout, env=env)
+
+
+def test_a_kill_9_recording_is_read_and_repaired_by_our_own_tools(ros_graph, tmp_path):
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from sounding_ros_interfaces.msg import Status
+    from sounding_ros.io.bags import read_wind_bag
+    bag = tmp_path / "bag"
+    rec = ros_graph.start("mission_recorder", name="mission_recorder",
+                          params={"output": str(bag), "chunk_size_bytes": 2048})
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_b"})
+    pub = ros_graph.probe.publisher(Status, "/flood", _flood_qos())
+    ros_graph.probe.wait_for_subscribers("/flood", timeout=30)
+    for i in range(400):
+        pub.publish(Status(node="flood", state=f"n{i}", message="x" * 100))
+    mcap = _wait_until(lambda: next(bag.glob("*.mcap"), None), 30, "the MCAP file")
+    # wait on the file itself: the complete chunks hold nearly all 400
+    _wait_until(lambda: _stream_count(mcap, "/flood") >= 350, 30, "350 recorded messages")
+    rec.kill()
+    rec.expected_returncodes = (-9,)
+    assert not (bag / "metadata.yaml").exists()
+    on_disk = _stream_count(mcap, "/flood")
+    # mcap's indexed reader refuses the cut file ...
+    with open(mcap, "rb") as fh, pytest.raises(Exception):
+        list(make_reader(fh).iter_messages())
+    # ... our reader takes the wind from it and says what it is
+    found = read_wind_bag(bag)
+    assert len(found) == 1 and len(found[0][1].wind.altitude_m) > 10
+    assert any("no metadata.yaml" in r for r in found[0][1].remarks)
+    r = _cli("simulate", "--wind", str(bag), "--stop", "apogee", env=ros_graph.env)
+    assert r.returncode == 0, r.stderr
+    assert "no metadata.yaml" in r.stdout + r.stderr
+    # the repaired copy opens in every reader, with every message the file held whole
+    r = _cli("bag-repair", str(bag), env=ros_graph.env)
+    assert r.returncode == 0, r.stderr
+    fixed = tmp_path / "bag-repaired"
+    with open(fixed / "bag-repaired_0.mcap", "rb") as fh:
+        reader = make_reader(fh)
+        assert reader.get_summary() is not None
+        flood = sum(1 for _, ch, _ in reader.iter_messages(topics=["/flood"]))
+    assert flood == on_disk
+    with AnyReader([fixed]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/flood"]
+        assert sum(1 for _ in reader.messages(connections=conns)) == on_disk
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 1 MiB tmpfs of the test's own (root only; CI runs as root)."""
+    import os
+    if os.geteuid() != 0:
+        pytest.fail("the full-disk test mounts a tmpfs: run as root (CI is)")
+    d = tmp_path / f"small-{uuid.uuid4().hex[:6]}"
+    d.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(d)], check=True)
+    try:
+        yield d
+    finally:
+        subprocess.run(["umount", "-l", str(d)], capture_output=True)
+
+
+def test_a_full_disk_stops_the_recording_with_a_clear_error_and_a_readable_file(
+        ros_graph, small_disk):
+    from mcap.reader import make_reader
+    from sounding_ros_interfaces.msg import Status
+    from sounding_ros.io.recording import read_recording
+    from sounding_ros.ros.qos import STATUS
+    bag = small_disk / "bag"
+    ros_graph.expect_errors("mission_recorder", r"recording stopped: cannot write")
+    status = ros_graph.probe.subscribe(Status, "/mission_recorder/status", STATUS)
+    rec = ros_graph.start("mission_recorder", name="mission_recorder",
+                          params={"output": str(bag), "chunk_size_bytes": 4096})
+    ros_graph.take(status, timeout=30, where=lambda m: m.state == "recording")
+    pub = ros_graph.probe.publisher(Status, "/flood", _flood_qos())
+    ros_graph.probe.wait_for_subscribers("/flood", timeout=30)
+    sent = 0
+    failed = None
+    deadline = time.monotonic() + 60
+    while failed is None and time.monotonic() < deadline:
+        for _ in range(10):             # ~20 KB a message: 1 MiB fills after about 50
+            pub.publish(Status(node="flood", state=f"n{sent}", message="y" * 20000))
+            sent += 1
+        try:
+            failed = ros_graph.probe.take(status, timeout=0.2,
+                                          where=lambda m: m.state == "write_failed")
+        except TimeoutError:
+            pass
+    assert failed is not None, f"no write_failed status after {sent} messages"
+    assert failed.level == Status.ERROR
+    assert "No space left on device" in failed.message and str(bag) in failed.message
+    assert rec.running()               # it stays up and says so
+    ros_graph.take(status, timeout=5, where=lambda m: m.state == "write_failed")
+    rec.signal(2)
+    assert rec.popen.wait(20) == 0
+    mcap = next(bag.glob("*.mcap"))
+    # closed at its last complete chunk: mcap reads it (linearly, no summary) ...
+    with open(mcap, "rb") as fh:
+        reader = make_reader(fh)
+        n_mcap = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic == "/flood")
+    assert 10 < n_mcap < sent
+    # ... and so does ours, with nothing missing between the two
+    got = read_recording(mcap)
+    assert got.scan.closed
+    assert sum(1 for m in got.messages if got.channels[m.channel_id].topic == "/flood") \
+        == n_mcap
+
+
+def test_a_restarted_recorder_keeps_the_publish_times_of_replayed_samples(ros_graph,
+                                                                          tmp_path):
+    """Latched samples (the wind, the simulation's service events) replayed to a recorder
+    started later keep the time they were published; only their log time is new."""
+    from sounding_ros_interfaces.srv import SimulateTrajectory
+    from sounding_ros.io.recording import iter_messages, read_recording
+    from sounding_ros.ros.qos import SIMULATE_SERVICE
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_a"})
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator")
+    from sounding_ros.env.site import LaunchSite
+    from sounding_ros.io.winds import load_wind
+    from sounding_ros.ros.convert import wind_to_msg
+    req = SimulateTrajectory.Request(elevation_deg=85.0, azimuth_deg=0.0, ascent_only=True,
+                                     wind=wind_to_msg(load_wind("profile_a"), LaunchSite()))
+    t_call = time.time_ns()
+    resp = ros_graph.probe.call(SimulateTrajectory, SIMULATE_SERVICE, req, timeout=120)
+    assert resp.success
+    time.sleep(1.0)                 # a gap: the recorder starts a second later
+    t_start = time.time_ns()
+    bag = tmp_path / "late"
+    # 1 KiB chunks: each of these samples (a few KiB) completes a chunk on arrival, so
+    # the growing file shows it
+    rec = ros_graph.start("mission_recorder", name="mission_recorder",
+                          params={"output": str(bag), "chunk_size_bytes": 1024})
+    mcap = bag / "late_0.mcap"
+    want = {"/wind/profile", "/trajectory/simulate/_service_event"}
+
+    def replayed():
+        rows = {}
+        try:
+            for topic, _, m in iter_messages(read_recording(mcap)):
+                rows.setdefault(topic, m)
+        except ValueError:
+            return None
+        return rows if want <= set(rows) else None
+    rows = _wait_until(replayed, 30, "the replayed samples in the recording")
+    rec.signal(2)
+    assert rec.popen.wait(20) == 0
+    for topic in want:
+        m = rows[topic]
+        assert m.log_time_ns >= t_start, topic
+        assert m.publish_time_ns < t_start, (topic, m.publish_time_ns, t_start)
+    assert rows["/trajectory/simulate/_service_event"].publish_time_ns >= t_call
