@@ -203,7 +203,10 @@ def test_four_clients_25_requests_each_all_answered(ros_graph):
     from sounding_ros.env.site import LaunchSite
     from sounding_ros.env.wind import WindProfile as Profile
     SimulateTrajectory = _types()[3]
-    ros_graph.start("trajectory_simulator", name="trajectory_simulator")
+    # a queue deep enough for all 100 (a shallower one answers the rest busy: see
+    # test_graph_faults.py)
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator",
+                    params={"queue_depth": 100})
     ros_graph.probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)
     wind = wind_to_msg(Profile.calm(), LaunchSite.default())
     results: dict[int, list] = {}

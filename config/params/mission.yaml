@@ -22,6 +22,7 @@ trajectory_simulator:
     earth: wgs84
     rtol: 1.0e-7
     threads: 2
+    queue_depth: 16                 # more requests than threads + this are answered busy
     max_history_points: 2000
     descent_model: point_mass
 

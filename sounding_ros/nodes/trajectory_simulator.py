@@ -1,10 +1,13 @@
 """trajectory_simulator: serves ``/trajectory/simulate`` with the phase model.
 
 Each request flies the configured rocket from the launcher setting and wind it carries
-and answers with the trajectory summary (and the time history if asked). Requests are
-served concurrently (a reentrant callback group on a multi-threaded executor; the
-compiled integrator releases the GIL), none is dropped; a request with impossible
-values gets ``success = false`` and the reason, and the node keeps serving. Service
+and answers with the trajectory summary (and the time history if asked). ``threads``
+requests are computed at once (a reentrant callback group on a multi-threaded executor;
+the compiled integrator releases the GIL) and up to ``queue_depth`` more wait their turn;
+a request beyond that is answered at once with ``busy = true`` and the limits, so that
+every request gets an answer and none waits unbounded (the service QoS is keep-all: DDS
+drops none either). A request with impossible values gets ``success = false`` and the
+reason, and the node keeps serving. Service
 introspection publishes every request and response on
 ``/trajectory/simulate/_service_event`` so that the recorder keeps them.
 """
@@ -44,6 +47,8 @@ PARAMS = [
     Param("earth", "wgs84", "Earth model: wgs84 (rotating, J2) or flat.", read_only=True),
     Param("rtol", 1e-7, "Relative integration tolerance.", (1e-12, 1e-3), read_only=True),
     Param("threads", 2, "Requests computed at once.", (1, 64), read_only=True),
+    Param("queue_depth", 16, "Requests that may wait for a free thread; one more is "
+          "answered busy at once.", (0, 256), read_only=True),
     Param("max_history_points", 2000, "Samples of the time history sent back when a "
           "request asks for it (decimated).", (10, 1_000_000), live=True),
     Param("descent_model", "point_mass", "Sonde descent: point_mass or two_body."),
@@ -73,6 +78,8 @@ class TrajectorySimulator(Node):
         self.status = StatusReporter(self)
         self._lock = threading.Lock()
         self._in_flight = 0
+        self._compute = threading.Semaphore(self.p["threads"])
+        self.busy_answers = 0
         t0 = time.perf_counter()
         self.earth = Earth(self.p["earth"])
         simulate(self.rocket, Environment.standard(LaunchSite(), earth=self.earth),
@@ -134,8 +141,33 @@ class TrajectorySimulator(Node):
     def on_request(self, req: SimulateTrajectory.Request,
                    resp: SimulateTrajectory.Response) -> SimulateTrajectory.Response:
         t0 = time.perf_counter()
+        limit = self.p["threads"] + self.p["queue_depth"]
         with self._lock:
-            self._in_flight += 1
+            admitted = self._in_flight < limit
+            if admitted:
+                self._in_flight += 1
+            else:
+                self.busy_answers += 1
+                n_busy = self.busy_answers
+        if not admitted:
+            resp.success = False
+            resp.busy = True
+            resp.message = (f"busy: {limit} requests in flight ({self.p['threads']} "
+                            f"computing, {self.p['queue_depth']} queued); ask again later")
+            resp.wall_time_s = time.perf_counter() - t0
+            if n_busy == 1 or n_busy % 100 == 0:
+                self.status.set("busy", f"{n_busy} requests answered busy so far "
+                                f"({limit} in flight at most)", Status.WARN)
+            return resp
+        try:
+            with self._compute:
+                return self._serve(req, resp, t0)
+        finally:
+            with self._lock:
+                self._in_flight -= 1
+
+    def _serve(self, req: SimulateTrajectory.Request, resp: SimulateTrajectory.Response,
+               t0: float) -> SimulateTrajectory.Response:
         try:
             reason = self._check(req)
             env = None
@@ -201,8 +233,6 @@ class TrajectorySimulator(Node):
             return resp
         finally:
             resp.wall_time_s = time.perf_counter() - t0
-            with self._lock:
-                self._in_flight -= 1
 
     def _fill_history(self, resp, res) -> None:
         n = len(res.time_s)
@@ -219,7 +249,9 @@ class TrajectorySimulator(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(TrajectorySimulator, "trajectory_simulator", args=args, threads=lambda node: node.p["threads"] + 1)
+    # one executor thread per computing and per queued request, and one to answer busy
+    return run_node(TrajectorySimulator, "trajectory_simulator", args=args,
+                    threads=lambda node: node.p["threads"] + node.p["queue_depth"] + 1)
 
 
 if __name__ == "__main__":

@@ -75,15 +75,43 @@ class ServiceEvaluator:
                  timeout_s: float) -> None:
         self.node, self.client, self.s, self.timeout_s = node, client, settings, timeout_s
         self.count = 0
+        self.busy_answers = 0
         self._lock = threading.Lock()
         self._rocket_id: str | None = None
         self.env: Environment | None = None        # the solution's environment ...
         self.msg: WindProfileMsg | None = None     # ... as received (T, p, rho and all)
 
     def _call(self, req: SimulateTrajectory.Request) -> SimulateTrajectory.Response:
+        """One simulation on the service. A ``busy`` answer (the simulator's queue is full,
+        other clients are using it) is asked again after a growing pause, up to the
+        service timeout; each busy answer is counted."""
         deadline = time.monotonic() + self.timeout_s
+        pause = 0.02
+        while True:
+            resp = self._call_once(req, deadline)
+            if not resp.busy:
+                break
+            with self._lock:
+                self.busy_answers += 1
+            if time.monotonic() + pause > deadline:
+                raise SimulatorUnavailable(f"{SIMULATE_SERVICE} stayed busy for "
+                                           f"{self.timeout_s:g} s ({resp.message})")
+            if self._stopping():
+                raise SimulatorUnavailable("shutting down")
+            time.sleep(pause)
+            pause = min(2 * pause, 1.0)
+        with self._lock:
+            self.count += 1
+            self._rocket_id = resp.rocket_id or self._rocket_id
+        return resp
+
+    def _stopping(self) -> bool:
+        return not rclpy.ok(context=self.node.context) or not self.node.running
+
+    def _call_once(self, req: SimulateTrajectory.Request, deadline: float
+                   ) -> SimulateTrajectory.Response:
         while not self.client.service_is_ready():
-            if time.monotonic() > deadline or not rclpy.ok(context=self.node.context):
+            if time.monotonic() > deadline or self._stopping():
                 raise SimulatorUnavailable(f"{SIMULATE_SERVICE} is not available")
             time.sleep(0.05)
         done = threading.Event()
@@ -92,7 +120,7 @@ class ServiceEvaluator:
         # wait in short slices: a shutdown must not wait out the service timeout (the
         # pattern search's worker threads are joined when the process exits)
         while not done.wait(0.1):
-            if not rclpy.ok(context=self.node.context) or not self.node.running:
+            if self._stopping():
                 self.client.remove_pending_request(future)
                 raise SimulatorUnavailable("shutting down")
             if time.monotonic() > deadline:
@@ -102,9 +130,6 @@ class ServiceEvaluator:
         resp = future.result()
         if resp is None:
             raise SimulatorUnavailable(f"{SIMULATE_SERVICE} call failed")
-        with self._lock:
-            self.count += 1
-            self._rocket_id = resp.rocket_id or self._rocket_id
         return resp
 
     def _request(self, elev: float, az: float, env: Environment | None, *,
@@ -271,12 +296,16 @@ class WindCompensator(Node):
         state = Status.STALE if self._stale else Status.OK
         self.status.set("solved", f"elevation {res.elevation_deg:.4f} deg, azimuth "
                         f"{res.azimuth_deg:.3f} deg, residual {res.residual_m:.2f} m, "
-                        f"{ev.count} simulations, {res.wall_time_s:.2f} s", state)
+                        f"{ev.count} simulations, {res.wall_time_s:.2f} s"
+                        + (f", {ev.busy_answers} busy answers asked again"
+                           if ev.busy_answers else ""), state)
         self.get_logger().info(
             f"launch solution: elevation {res.elevation_deg:.4f} deg azimuth "
             f"{res.azimuth_deg:.3f} deg (q = {res.target_q_pa:g} Pa at "
             f"{res.altitude_at_target_q_after_m:.1f} m, residual {res.residual_m:.2f} m, "
-            f"{ev.count} simulations in {res.wall_time_s:.2f} s)")
+            f"{ev.count} simulations in {res.wall_time_s:.2f} s"
+            + (f"; the simulator answered busy {ev.busy_answers} times, each asked again"
+               if ev.busy_answers else "") + ")")
 
     @property
     def running(self) -> bool:

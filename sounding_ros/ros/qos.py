@@ -24,9 +24,11 @@ STATUS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: The simulation service (server and clients): deep queues, so that many requests in
-#: flight at once are all served (the default depth of 10 drops the rest).
-SERVICE = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+#: The simulation service (server and clients): keep-all, so that no request or answer
+#: is overwritten in a DDS history however many are in flight (a depth of 1000 lost a
+#: third of 1500 requests sent at once); the server answers what it cannot take at once
+#: with ``busy`` (trajectory_simulator's queue_depth), so every request gets an answer.
+SERVICE = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 

@@ -1,0 +1,77 @@
+"""Faults on the live graph (real processes, real DDS): overload, and peers that go away
+and come back."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _request(**kw):
+    from sounding_ros_interfaces.srv import SimulateTrajectory
+    from sounding_ros.env.site import LaunchSite
+    from sounding_ros.io.winds import load_wind
+    from sounding_ros.ros.convert import wind_to_msg
+    return SimulateTrajectory.Request(wind=wind_to_msg(load_wind("profile_a"), LaunchSite()),
+                                      **kw)
+
+
+def test_overload_answers_busy_at_once_and_loses_no_request(ros_graph):
+    """1,500 requests in flight at once on a simulator that computes one and queues two:
+    every request is answered, either computed or refused at once as busy."""
+    from sounding_ros_interfaces.msg import Status
+    from sounding_ros_interfaces.srv import SimulateTrajectory
+    from sounding_ros.ros.qos import SIMULATE_SERVICE, STATUS
+    n = 1500
+    status = ros_graph.probe.subscribe(Status, "/trajectory_simulator/status", STATUS)
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator",
+                    params={"threads": 1, "queue_depth": 2})
+    ros_graph.probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)
+    client = ros_graph.probe.client(SimulateTrajectory, SIMULATE_SERVICE)
+    req = _request(elevation_deg=85.0, azimuth_deg=0.0, ascent_only=True)
+    done = threading.Semaphore(0)
+    futures = []
+    for _ in range(n):
+        f = client.call_async(req)
+        f.add_done_callback(lambda _f: done.release())
+        futures.append(f)
+    deadline = time.monotonic() + 240
+    for i in range(n):
+        if not done.acquire(timeout=max(0.0, deadline - time.monotonic())):
+            break
+    results = [f.result() for f in futures if f.done()]
+    assert len(results) == n, f"{n - len(results)} of {n} requests never answered"
+    busy = [r for r in results if r.busy]
+    served = [r for r in results if not r.busy]
+    print(f"{len(busy)} busy, {len(served)} served")
+    assert busy and served, (len(busy), len(served))
+    assert all(r.success for r in served), {r.message for r in served if not r.success}
+    assert all(not r.success and "busy: 3 requests in flight" in r.message for r in busy)
+    # refused at once: answering busy costs no simulation
+    assert max(r.wall_time_s for r in busy) < 0.05
+    assert min(r.wall_time_s for r in served) > 0.005
+    msg = ros_graph.take(status, timeout=10, where=lambda m: m.state == "busy")
+    assert msg.level == Status.WARN
+
+
+def test_the_compensator_asks_again_when_the_simulator_is_busy(ros_graph,
+                                                               module_weighting_cache):
+    """A simulator that takes one request at a time and queues none answers most of the
+    compensator's parallel evaluations busy; the compensator asks again and solves."""
+    from sounding_ros_interfaces.msg import LaunchSolution, Status
+    from sounding_ros.ros.qos import LATCHED, LAUNCH_SOLUTION_TOPIC, STATUS
+    status = ros_graph.probe.subscribe(Status, "/wind_compensator/status", STATUS)
+    solutions = ros_graph.probe.subscribe(LaunchSolution, LAUNCH_SOLUTION_TOPIC, LATCHED)
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator",
+                    params={"threads": 1, "queue_depth": 0})
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_a"})
+    ros_graph.start("wind_compensator", name="wind_compensator", params={"threads": 4})
+    sol = ros_graph.take(solutions, timeout=240)
+    assert sol.success and abs(sol.residual_m) < 10.0, sol.message
+    msg = ros_graph.take(status, timeout=10, where=lambda m: m.state == "solved")
+    assert "busy answers asked again" in msg.message, msg.message
