@@ -47,7 +47,6 @@ def test_overload_answers_busy_at_once_and_loses_no_request(ros_graph):
     assert len(results) == n, f"{n - len(results)} of {n} requests never answered"
     busy = [r for r in results if r.busy]
     served = [r for r in results if not r.busy]
-    print(f"{len(busy)} busy, {len(served)} served")
     assert busy and served, (len(busy), len(served))
     assert all(r.success for r in served), {r.message for r in served if not r.success}
     assert all(not r.success and "busy: 3 requests in flight" in r.message for r in busy)
@@ -75,3 +74,54 @@ def test_the_compensator_asks_again_when_the_simulator_is_busy(ros_graph,
     assert sol.success and abs(sol.residual_m) < 10.0, sol.message
     msg = ros_graph.take(status, timeout=10, where=lambda m: m.state == "solved")
     assert "busy answers asked again" in msg.message, msg.message
+
+
+def _gone(name):
+    return lambda m: f"waiting for: {name}" in m.message and m.level >= 1
+
+
+def _back(name):
+    return lambda m: name not in m.message and m.level == 0
+
+
+@pytest.mark.parametrize("how", ["sigint", "kill9"])
+def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighting_cache,
+                                                       how):
+    """The compensator says when the simulator service or the wind publisher goes away
+    and when it comes back; the predictor says so of the compensator."""
+    from sounding_ros_interfaces.msg import Status
+    from sounding_ros.ros.qos import STATUS
+    comp_status = ros_graph.probe.subscribe(Status, "/wind_compensator/status", STATUS)
+    pred_status = ros_graph.probe.subscribe(Status, "/recovery_predictor/status", STATUS)
+    sim = ros_graph.start("trajectory_simulator", name="trajectory_simulator")
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_a"})
+    comp = ros_graph.start("wind_compensator", name="wind_compensator")
+    ros_graph.start("recovery_predictor", name="recovery_predictor",
+                    params={"samples": 5})
+    ros_graph.take(comp_status, timeout=240, where=lambda m: m.state == "solved"
+                   and m.level == 0)
+
+    def stop(proc):
+        if how == "kill9":
+            proc.kill()
+            proc.expected_returncodes = (-9,)
+        else:
+            assert proc.stop(timeout=20) == 0
+
+    t0 = time.monotonic()
+    stop(sim)
+    ros_graph.take(comp_status, timeout=60, where=_gone("service /trajectory/simulate"))
+    lost_s = time.monotonic() - t0
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator_2")
+    ros_graph.take(comp_status, timeout=120, where=_back("/trajectory/simulate"))
+    t0 = time.monotonic()
+    stop(comp)
+    ros_graph.take(pred_status, timeout=60,
+                   where=_gone("a publisher of /mission/launch_solution"))
+    pred_lost_s = time.monotonic() - t0
+    ros_graph.start("wind_compensator", name="wind_compensator_2")
+    ros_graph.take(pred_status, timeout=120, where=_back("/mission/launch_solution"))
+    print(f"{how}: simulator loss seen in {lost_s:.1f} s, compensator loss in "
+          f"{pred_lost_s:.1f} s")
+    assert lost_s < 5.0 and pred_lost_s < 5.0, (lost_s, pred_lost_s)

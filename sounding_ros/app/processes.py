@@ -41,6 +41,12 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
         pass
 
 
+def dds_profiles_file() -> Path:
+    """The graph's Fast DDS participant profile (config/dds/fastdds_profiles.xml)."""
+    from sounding_ros.paths import config_dir
+    return config_dir() / "dds" / "fastdds_profiles.xml"
+
+
 def local_dds_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
     """An environment whose DDS traffic stays on loopback, in its own domain."""
     env = dict(os.environ if base is None else base)
@@ -48,6 +54,8 @@ def local_dds_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict
     env["ROS_DOMAIN_ID"] = str(int(domain_id))
     env.pop("ROS_STATIC_PEERS", None)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    # a 3 s discovery lease: a peer killed or cut off is seen gone in seconds, not 20 s
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(dds_profiles_file()))
     # rclpy's console output: one line per record, level first, easy to scan for errors.
     env["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = "[{severity}] [{time}] [{name}]: {message}"
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"

@@ -27,7 +27,7 @@ from sounding_ros.ros.convert import site_to_msg, environment_from_msg
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
-from sounding_ros.ros.status import StatusReporter
+from sounding_ros.ros.status import PeerWatch, StatusReporter
 from sounding_ros.env.wind import WindError
 
 PARAMS = [
@@ -83,8 +83,11 @@ class RecoveryPredictor(Node):
         self.status = StatusReporter(self)
         self.status.set("waiting", "waiting for a launch solution")
         self.pub = self.create_publisher(LandingDispersion, DISPERSION_TOPIC, LATCHED)
-        self.create_subscription(LaunchSolution, LAUNCH_SOLUTION_TOPIC, self._on_solution,
-                                 LATCHED)
+        sub = self.create_subscription(LaunchSolution, LAUNCH_SOLUTION_TOPIC,
+                                       self._on_solution, LATCHED)
+        self.peers = PeerWatch(self, self.status, {
+            f"a publisher of {sub.topic_name}":
+                lambda: self.count_publishers(sub.topic_name) > 0})
         self._lock = threading.Lock()
         self._cancel: threading.Event | None = None
         self._job: threading.Thread | None = None

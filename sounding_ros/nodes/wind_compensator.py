@@ -44,7 +44,7 @@ from sounding_ros.ros.qos import (
     WIND,
     WIND_TOPIC,
 )
-from sounding_ros.ros.status import StatusReporter
+from sounding_ros.ros.status import PeerWatch, StatusReporter
 from sounding_ros.env.wind import WindError, WindProfile
 
 PARAMS = [
@@ -202,6 +202,10 @@ class WindCompensator(Node):
         events = SubscriptionEventCallbacks(liveliness=self._on_liveliness)
         self.sub = self.create_subscription(WindProfileMsg, WIND_TOPIC, self._on_wind, WIND,
                                             event_callbacks=events, callback_group=group)
+        self.peers = PeerWatch(self, self.status, {
+            f"service {self.client.srv_name}": self.client.service_is_ready,
+            f"a publisher of {self.sub.topic_name}":
+                lambda: self.count_publishers(self.sub.topic_name) > 0})
         self._cv = threading.Condition()
         self._pending: tuple[Environment, WindProfileMsg] | None = None
         self._last_key: bytes | None = None
