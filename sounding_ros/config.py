@@ -52,8 +52,17 @@ class ConfigError(ValueError):
 MAX_CONFIG_BYTES = 16 * 1024 * 1024
 
 
+def _plain(value: Any) -> Any:
+    """numpy scalars and arrays as the Python numbers and lists a user wrote."""
+    if hasattr(value, "tolist") and callable(value.tolist):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def _short_repr(value: Any, limit: int = 120) -> str:
-    text = repr(value)
+    text = repr(_plain(value))
     return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
@@ -122,7 +131,11 @@ class Section:
         self._used.add(key)
         if key not in self._data or self._data[key] is None:
             if default is MISSING:
-                raise self.error(key, "required field is missing")
+                import difflib
+                near = difflib.get_close_matches(
+                    key, [str(k) for k in self._data if k not in self._used], n=1)
+                raise self.error(key, "required field is missing" + (
+                    f" (is {near[0]!r} a misspelling of it?)" if near else ""))
             return default
         return self._data[key]
 

@@ -20,7 +20,8 @@ import json
 import math
 import sys
 
-from sounding_ros.app.options import (add_environment_options, environment, samples_arg,
+from sounding_ros.app.options import (add_environment_options, environment, output_file,
+                                      samples_arg,
                                       vehicle)
 from pathlib import Path
 
@@ -114,9 +115,17 @@ def cmd_simulate(args) -> int:
         res = mission.ascent
         summary = mission.summary()
     else:
+        sep = _separation(args, rocket)
+        if sep is not None:        # without the descent, the flight stops there
+            opts = FlightOptions(stop=args.stop, q_crossings_pa=tuple(args.q_pa),
+                                 rtol=args.rtol, separation_trigger=sep.trigger,
+                                 separation_value=sep.value)
         res = simulate(rocket, env, elevation_deg=args.elevation_deg,
                        azimuth_deg=args.azimuth_deg, options=opts)
         summary = res.summary()
+        if sep is not None and not summary.get("separation"):
+            summary["failure_reason"] = (f"the separation trigger ({sep.trigger} "
+                                         f"{sep.value:g}) was never reached")
     summary["wind"] = "calm" if env.wind is None else env.wind.provenance
     print(format_summary(summary))
     if args.json:
@@ -135,7 +144,7 @@ def cmd_simulate(args) -> int:
             for row in zip(*cols.values()):
                 w.writerow([f"{v:.9g}" if isinstance(v, float) else v for v in row])
         print(f"time history written to {history}")
-    return 0
+    return 1 if summary.get("failure_reason") else 0
 
 
 def _write_mission_tracks(mission, json_path: Path) -> None:
@@ -246,8 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
     sep.add_argument("--separation-time-s", type=float, default=None)
     s.add_argument("--descent-model", choices=("point_mass", "two_body"),
                    default="point_mass")
-    s.add_argument("--json", help="write the summary here (and the history beside it)")
-    s.add_argument("--history", help="write the time history CSV here")
+    s.add_argument("--json", type=output_file,
+                   help="write the summary here (and the history beside it)")
+    s.add_argument("--history", type=output_file, help="write the time history CSV here")
     s.set_defaults(func=cmd_simulate)
 
     c = sub.add_parser("compensate", help="launcher setting that compensates the wind")
@@ -264,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--no-cache", action="store_true", help="recompute the weighting factors")
     c.add_argument("--pattern-search-only", action="store_true",
                    help="skip the wind weighting (for comparison)")
-    c.add_argument("--json", help="write the result here")
+    c.add_argument("--json", type=output_file, help="write the result here")
     c.set_defaults(func=cmd_compensate)
 
     from sounding_ros.app.dispersion_cmd import add_dispersion_parser
@@ -312,6 +322,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, WindError, ValueError) as exc:
         print(f"sounding {args.command}: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:   # an output that cannot be written (a full disk, a lost mount)
+        print(f"sounding {args.command}: cannot write {exc.filename or 'an output'}: "
+              f"{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 

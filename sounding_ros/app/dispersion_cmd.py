@@ -11,7 +11,8 @@ import sys
 import threading
 import time
 from pathlib import Path
-from sounding_ros.app.options import (add_environment_options, environment, samples_arg,
+from sounding_ros.app.options import (add_environment_options, environment, output_file,
+                                      samples_arg,
                                       vehicle)
 from sounding_ros.config import ConfigError
 from sounding_ros.sim.mission import MissionOptions
@@ -42,10 +43,10 @@ def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
     d.add_argument("--scheduler", default=None,
                    help="Dask scheduler address (tcp://host:8786): run there instead")
     d.add_argument("--chunk-size", type=int, default=None)
-    d.add_argument("--json", help="write the summary here")
-    d.add_argument("--geojson", help="write sample points, means, ellipses here")
-    d.add_argument("--kml", help="the same as KML 2.2")
-    d.add_argument("--csv", help="write every sample's inputs and outputs here")
+    d.add_argument("--json", type=output_file, help="write the summary here")
+    d.add_argument("--geojson", type=output_file, help="write sample points, means, ellipses here")
+    d.add_argument("--kml", type=output_file, help="the same as KML 2.2")
+    d.add_argument("--csv", type=output_file, help="write every sample's inputs and outputs here")
     d.set_defaults(func=cmd_dispersion)
     return d
 

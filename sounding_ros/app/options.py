@@ -61,3 +61,19 @@ def samples_arg(text: str) -> int:
     if not 1 <= n <= MAX_SAMPLES:
         raise argparse.ArgumentTypeError(f"{n} must be within [1, {MAX_SAMPLES:,}]")
     return n
+
+
+def output_file(text: str) -> str:
+    """An output file option (--json, --csv ...): checked before any work is done, so
+    that a minute of computing is not lost to a typo in a folder name."""
+    import os
+    from pathlib import Path
+    p = Path(text).expanduser()
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a folder; give a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{text}: folder {parent} is not writable")
+    return text

@@ -33,6 +33,12 @@ SOURCES = ("unknown", "file", "radiosonde", "bag", "forecast", "synthetic")
 MAX_HORIZONTAL_WIND_MPS = 200.0
 MAX_VERTICAL_WIND_MPS = 50.0
 
+#: Layer altitudes outside these limits are refused (an assumption, not a fit): the
+#: lowest land is the Dead Sea shore at -430 m, and no sounding rocket's wind matters
+#: above 200 km (the atmosphere tables end at 150 km).
+MIN_ALTITUDE_M = -500.0
+MAX_ALTITUDE_M = 200_000.0
+
 
 class WindError(ValueError):
     """A wind profile is unusable; the message names the layer and the reason."""
@@ -56,6 +62,9 @@ def check_altitudes(alt: np.ndarray, what: str = "layer") -> None:
         a = float(alt[i])
         if not math.isfinite(a):
             raise WindError(f"{what} {i}: altitude is {a!r}; it must be a finite number")
+        if not MIN_ALTITUDE_M <= a <= MAX_ALTITUDE_M:
+            raise WindError(f"{what} {i}: altitude {a:g} m is outside "
+                            f"[{MIN_ALTITUDE_M:g}, {MAX_ALTITUDE_M:g}] m (above sea level)")
         if i and not a > alt[i - 1]:
             word = "repeats" if a == alt[i - 1] else "is below"
             raise WindError(f"{what} {i} (altitude {a:g} m) {word} {what} {i - 1} "

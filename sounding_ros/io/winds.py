@@ -86,6 +86,12 @@ def _layers_from_rows(rows: list[dict[str, float]], where: str) -> dict[str, lis
                 spd, dfrom = row["speed_mps"], row["direction_from_deg"]
             except KeyError as exc:
                 raise WindError(f"{where}: layer {i} lacks {exc.args[0]}") from exc
+            if not (isinstance(spd, (int, float)) and math.isfinite(spd) and spd >= 0.0):
+                raise WindError(f"{where}: layer {i}: speed_mps = {spd!r}: must be a "
+                                "number >= 0")
+            if not (isinstance(dfrom, (int, float)) and 0.0 <= dfrom <= 360.0):
+                raise WindError(f"{where}: layer {i}: direction_from_deg = {dfrom!r}: must "
+                                "be in [0, 360] (degrees clockwise from north)")
             rad = math.radians(dfrom)
             row = dict(row, east_mps=-spd * math.sin(rad), north_mps=-spd * math.cos(rad))
         for k in cols:

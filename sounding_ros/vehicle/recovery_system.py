@@ -7,11 +7,31 @@ from dataclasses import dataclass, field
 from sounding_ros.config import Section
 
 
+SEPARATION_TRIGGERS = ("dynamic_pressure", "altitude", "time", "apogee")
+
+
 @dataclass(frozen=True)
 class Separation:
     trigger: str = "dynamic_pressure"      # dynamic_pressure | altitude | time | apogee
     value: float = 10.0                    # Pa, m (above MSL) or s
     relative_velocity_mps: float = 10.0    # sonde away from the rocket, along the axis
+
+    def __post_init__(self) -> None:
+        if self.trigger not in SEPARATION_TRIGGERS:
+            raise ValueError(f"separation trigger {self.trigger!r}: must be one of "
+                             f"{', '.join(SEPARATION_TRIGGERS)}")
+        v = float(self.value)
+        if self.trigger in ("dynamic_pressure", "time") and not (math.isfinite(v)
+                                                                 and v > 0.0):
+            unit = "Pa" if self.trigger == "dynamic_pressure" else "s"
+            raise ValueError(f"separation {self.trigger} = {self.value!r} {unit}: must be "
+                             "a positive number")
+        if self.trigger == "altitude" and not math.isfinite(v):
+            raise ValueError(f"separation altitude = {self.value!r} m: must be finite")
+        if not (math.isfinite(self.relative_velocity_mps)
+                and self.relative_velocity_mps >= 0.0):
+            raise ValueError(f"separation relative_velocity_mps = "
+                             f"{self.relative_velocity_mps!r}: must be >= 0")
 
 
 @dataclass(frozen=True)
