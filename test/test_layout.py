@@ -32,7 +32,7 @@ def _module_name(path: Path) -> str:
 
 def _layer(module: str) -> str:
     parts = module.split(".")[1:]
-    if not parts or parts[0] in ("config", "paths", "fingerprint"):
+    if not parts or parts[0] in ("config", "paths", "fingerprint", "files"):
         return "base"
     if parts[0] == "sim" and len(parts) > 1 and parts[1] == "kernels":
         return "sim.kernels"

@@ -106,15 +106,21 @@ def test_a_kill_9_recording_is_read_and_repaired_by_our_own_tools(ros_graph, tmp
         assert sum(1 for _ in reader.messages(connections=conns)) == on_disk
 
 
+def _mount_small(tmp_path, size: str):
+    import os
+    if os.geteuid() != 0:
+        pytest.fail("the full-disk tests mount a tmpfs: run as root (CI is)")
+    d = tmp_path / f"small-{uuid.uuid4().hex[:6]}"
+    d.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(d)],
+                   check=True)
+    return d
+
+
 @pytest.fixture
 def small_disk(tmp_path):
     """A 1 MiB tmpfs of the test's own (root only; CI runs as root)."""
-    import os
-    if os.geteuid() != 0:
-        pytest.fail("the full-disk test mounts a tmpfs: run as root (CI is)")
-    d = tmp_path / f"small-{uuid.uuid4().hex[:6]}"
-    d.mkdir()
-    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(d)], check=True)
+    d = _mount_small(tmp_path, "1m")
     try:
         yield d
     finally:
@@ -211,3 +217,41 @@ def test_a_restarted_recorder_keeps_the_publish_times_of_replayed_samples(ros_gr
         assert m.log_time_ns >= t_start, topic
         assert m.publish_time_ns < t_start, (topic, m.publish_time_ns, t_start)
     assert rows["/trajectory/simulate/_service_event"].publish_time_ns >= t_call
+
+
+@pytest.mark.parametrize("size", ["100k", "2m"])
+def test_the_main_job_on_a_full_disk_says_what_it_could_not_write(tmp_path, size):
+    """--out on a small disk: the main job prints its results, names each file it could
+    not write and exits 1; no traceback, no truncated file, a readable recording."""
+    import csv
+    from harness import next_domain_id
+    from mcap.reader import make_reader
+    from sounding_ros.app.processes import local_dds_env
+    from sounding_ros.io.recording import read_recording
+    disk = _mount_small(tmp_path, size)
+    try:
+        out = disk / "run"
+        env = local_dds_env(next_domain_id())
+        r = _cli("mission", "--samples", "20", "--out", str(out), "--timeout-s", "300",
+                 env=env, timeout=400)
+        text = r.stdout + r.stderr
+        assert r.returncode == 1, text[-3000:]
+        assert "LAUNCH SOLUTION" in r.stdout and "LANDING DISPERSION" in r.stdout
+        assert "No space left on device" in text, text[-3000:]
+        # which file meets the full disk first varies (the logs, the bag, the report
+        # files race for it); each one that does is named
+        assert f"cannot write {out}/" in text, text[-3000:]
+        if "RECORDING INCOMPLETE" in text:
+            assert f"cannot write {out / 'bag' / 'bag_0.mcap'}: No space left" in text
+        logs = "".join(p.read_text(errors="replace") for p in (out / "logs").glob("*.log"))
+        assert "Traceback" not in text + logs
+        assert not list(out.rglob("*.part")), list(out.rglob("*.part"))
+        for f in out.rglob("*.csv"):             # each CSV there is whole
+            rows = list(csv.reader(f.open(newline="")))
+            assert rows and len({len(row) for row in rows}) == 1, f
+        rec = read_recording(next((out / "bag").glob("*.mcap")))
+        assert rec.scan.closed and rec.messages
+        with open(rec.path, "rb") as fh:
+            assert sum(1 for _ in make_reader(fh).iter_messages()) == len(rec.messages)
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)

@@ -200,3 +200,23 @@ def test_recording_times_are_the_publishers(tmp_path):
     _write(f, finish=True)
     rec = read_recording(f)
     assert all(m.log_time_ns - m.publish_time_ns == 500 for m in rec.messages)
+
+
+def test_an_output_file_is_whole_or_absent(tmp_path):
+    """A write that fails half-way leaves neither a truncated file nor its temporary, and
+    the error names the file asked for."""
+    import errno
+
+    from sounding_ros.files import atomic_output
+    target = tmp_path / "out.csv"
+    target.write_text("the previous, whole version\n")
+    with pytest.raises(OSError) as err:
+        with atomic_output(target) as fh:
+            fh.write("half of a new vers")
+            raise OSError(errno.ENOSPC, "No space left on device")
+    assert err.value.filename == str(target) and err.value.errno == errno.ENOSPC
+    assert target.read_text() == "the previous, whole version\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+    with atomic_output(target) as fh:
+        fh.write("new\n")
+    assert target.read_text() == "new\n"

@@ -20,6 +20,7 @@ import json
 import math
 import sys
 
+from sounding_ros.files import atomic_output, write_text_atomic
 from sounding_ros.app.options import (add_environment_options, environment, output_file,
                                       samples_arg,
                                       vehicle)
@@ -129,7 +130,7 @@ def cmd_simulate(args) -> int:
     summary["wind"] = "calm" if env.wind is None else env.wind.provenance
     print(format_summary(summary))
     if args.json:
-        Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
+        write_text_atomic(args.json, json.dumps(summary, indent=2) + "\n")
         print(f"summary written to {args.json}")
     history = args.history
     if history is None and args.json:
@@ -138,7 +139,7 @@ def cmd_simulate(args) -> int:
         _write_mission_tracks(mission, Path(args.json))
     if history:
         cols = res.history()
-        with open(history, "w", newline="") as fh:
+        with atomic_output(history, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(cols.keys())
             for row in zip(*cols.values()):
@@ -153,7 +154,7 @@ def _write_mission_tracks(mission, json_path: Path) -> None:
         if track is None:
             continue
         path = json_path.with_name(json_path.stem + f"_{name}.csv")
-        with open(path, "w", newline="") as fh:
+        with atomic_output(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["time_s", "phase", "east_m", "north_m", "up_m", "altitude_m",
                         "vel_east_mps", "vel_north_mps", "vel_up_mps"])
@@ -163,7 +164,7 @@ def _write_mission_tracks(mission, json_path: Path) -> None:
                             *(f"{x:.9g}" for x in p), f"{track.altitude_m[i]:.9g}",
                             *(f"{x:.9g}" for x in v)])
     path = json_path.with_name(json_path.stem + "_distance.csv")
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["time_since_separation_s", "rocket_sonde_distance_m"])
         for t, d in zip(mission.distance_time_s, mission.distance_m):
@@ -205,7 +206,7 @@ def cmd_compensate(args) -> int:
     elif res.message:
         print(f"  note: {res.message}")
     if args.json:
-        Path(args.json).write_text(json.dumps(res.to_json(), indent=2) + "\n")
+        write_text_atomic(args.json, json.dumps(res.to_json(), indent=2) + "\n")
         print(f"written to {args.json}")
     return 0 if res.converged else 1
 

@@ -10,7 +10,7 @@ import signal
 import sys
 import threading
 import time
-from pathlib import Path
+from sounding_ros.files import write_text_atomic
 from sounding_ros.app.options import (add_environment_options, environment, output_file,
                                       samples_arg,
                                       vehicle)
@@ -142,7 +142,7 @@ def cmd_dispersion(args) -> int:
     s["rocket"] = rocket.name
     print(format_dispersion(s))
     if args.json:
-        Path(args.json).write_text(json.dumps(s, indent=2) + "\n")
+        write_text_atomic(args.json, json.dumps(s, indent=2) + "\n")
         print(f"summary written to {args.json}")
     for path, writer in ((args.geojson, exports.write_geojson), (args.kml, exports.write_kml),
                          (args.csv, exports.write_csv)):

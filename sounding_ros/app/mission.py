@@ -21,6 +21,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from sounding_ros.files import write_text_atomic
 from sounding_ros.app.processes import ProcessGraph, local_dds_env
 
 __all__ = ["run_mission", "format_solution"]
@@ -90,11 +91,12 @@ def format_solution(sol, disp=None) -> str:
 
 
 def run_mission(args) -> int:
-    from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution
+    from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution, Status
 
     from sounding_ros.ros.convert import environment_from_msg
     from sounding_ros.app.probe import GraphProbe
-    from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
+    from sounding_ros.ros.qos import (DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC,
+                                      STATUS)
     from sounding_ros.env.site import LaunchSite
 
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
@@ -138,6 +140,7 @@ def run_mission(args) -> int:
                             "site_longitude_deg": site.longitude_deg,
                             "site_altitude_m": site.altitude_m})
         probe = GraphProbe(domain, name="mission_monitor")
+        rec_status = probe.subscribe(Status, "/mission_recorder/status", STATUS)
         solutions = probe.subscribe(LaunchSolution, LAUNCH_SOLUTION_TOPIC, LATCHED)
         dispersions = probe.subscribe(LandingDispersion, DISPERSION_TOPIC, LATCHED)
         _say(f"graph started; waiting for the launch solution ({args.wind})")
@@ -150,18 +153,30 @@ def run_mission(args) -> int:
         print()
         print(format_solution(sol, disp))
         print()
-        time.sleep(0.5)                   # the recorder sees the last messages
+        recorded = _recording_holds(probe, rec_status, graph,
+                                    (LAUNCH_SOLUTION_TOPIC, DISPERSION_TOPIC))
         code = rec.stop()
+        if recorded is not None and recorded.state == "write_failed":
+            _say(f"RECORDING INCOMPLETE: {recorded.message}")
+        elif recorded is None:
+            _say("RECORDING INCOMPLETE: the recorder had not recorded the solution and the "
+                 "dispersion 10 s after they were published")
         _say(f"recording closed ({'cleanly' if code == 0 else f'exit {code}'}): "
              f"{out / 'bag'}")
+        rc = 0 if sol.success and recorded is not None and \
+            recorded.state != "write_failed" else 1
         summary = {"launch_solution": _msg_dict(sol), "landing_dispersion": _msg_dict(disp),
                    "wind": sol.wind.provenance, "bag": str(out / "bag")}
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        rc = 0 if sol.success else 1
-        report = _write_report(out, args, sol, disp,
-                               environment_from_msg(sol.wind, earth=args.earth))
-        if report:
-            _say(f"report {report}")
+        try:
+            write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+            report = _write_report(out, args, sol, disp,
+                                   environment_from_msg(sol.wind, earth=args.earth))
+            if report:
+                _say(f"report {report}")
+        except OSError as exc:
+            _say(f"cannot write {exc.filename or out}: {exc.strerror or exc}; the results "
+                 "above are complete, the files in the output folder are not")
+            rc = 1
     except (TimeoutError, RuntimeError) as exc:
         _say(f"mission failed: {exc}")
         for proc in graph.processes:
@@ -187,7 +202,20 @@ def run_mission(args) -> int:
 _WATCH_PERIOD_S = 0.5
 
 
-def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str):
+def _recording_holds(probe, q, graph: ProcessGraph, topics, timeout_s: float = 10.0):
+    """The recorder's status once it lists every topic of ``topics`` as recorded, or
+    once it reports a failed write; None if neither comes within ``timeout_s``."""
+    def done(m) -> bool:
+        return m.state == "write_failed" or all(t in m.message for t in topics)
+    try:
+        return _take_watching(probe, q, timeout_s, graph, "the recording of the results",
+                              where=done)
+    except TimeoutError:
+        return None
+
+
+def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str,
+                   where=None):
     """The next message of ``q``, but fail within a watch period when a node process of
     the graph dies meanwhile, naming it, its exit code and its last log lines."""
     deadline = time.monotonic() + timeout_s
@@ -201,7 +229,7 @@ def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str):
         if left <= 0:
             raise TimeoutError(f"no {what} in {timeout_s:g} s (every node still running)")
         try:
-            return probe.take(q, timeout=min(_WATCH_PERIOD_S, left))
+            return probe.take(q, timeout=min(_WATCH_PERIOD_S, left), where=where)
         except TimeoutError:
             continue
 

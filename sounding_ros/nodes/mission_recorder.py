@@ -87,6 +87,14 @@ def _subscription_qos(infos) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
+def _say(text: str) -> None:
+    """A last word on stderr, which may itself sit on the full disk."""
+    try:
+        print(f"[mission_recorder] {text}", file=sys.stderr, flush=True)
+    except OSError:
+        pass
+
+
 class _FlushingFile:
     """A binary file that reaches the disk whenever the MCAP writer completes a record.
 
@@ -238,6 +246,19 @@ class MissionRecorder(Node):
             self._write_failed(exc)
             return
         entry["count"] += 1
+        if entry["count"] == 1:          # a topic's first message: say it is recorded
+            self._report_recording()
+
+    def _report_recording(self) -> None:
+        """~/status lists the topics that have messages in the file, so that a monitor
+        can wait until what it needs is recorded before it stops the recorder."""
+        if self._failed:
+            return
+        have = sorted(t for t, e in self._channels.items() if e["id"] is not None
+                      and e["count"])
+        self.status.requests_served = sum(e["count"] for e in self._channels.values())
+        self.status.set("recording", f"recording to {self.bag_dir}; messages on: "
+                        + ", ".join(have))
 
     def _write_failed(self, exc: OSError) -> None:
         """A write failed (a full disk, a lost device): stop recording, leave what is on
@@ -272,8 +293,7 @@ class MissionRecorder(Node):
             return
         if self._failed:          # sealed when the write failed: nothing more to write
             self._closed = True
-            print(f"[mission_recorder] {self.bag_dir}: the recording had stopped on a "
-                  "failed write", file=sys.stderr, flush=True)
+            _say(f"{self.bag_dir}: the recording had stopped on a failed write")
             return
         try:
             self.writer.finish()
@@ -285,10 +305,9 @@ class MissionRecorder(Node):
         self._file.close()
         err = self._write_metadata()
         recorded = [e for e in self._channels.values() if e["id"] is not None]
-        print(f"[mission_recorder] closed {self.bag_dir}: "
-              f"{sum(e['count'] for e in recorded)} messages on {len(recorded)} topics"
-              + (f"; metadata.yaml not written ({err})" if err else ""),
-              file=sys.stderr, flush=True)
+        _say(f"closed {self.bag_dir}: {sum(e['count'] for e in recorded)} messages on "
+             f"{len(recorded)} topics" + (f"; metadata.yaml not written ({err})"
+                                          if err else ""))
 
     def _write_metadata(self) -> str:
         """rosbag2's metadata.yaml; "" or why it could not be written."""

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sounding_ros.files import atomic_output, write_text_atomic
 from sounding_ros.planning.dispersion import (BODIES, OUTPUTS, SIGMAS, DispersionResult,
                                               ellipse_points)
 from sounding_ros.planning.geometry import _ground_geodetic
@@ -154,7 +155,7 @@ def to_geojson(res: DispersionResult) -> dict:
 
 def write_geojson(res: DispersionResult, path: str | Path) -> Path:
     path = Path(path)
-    path.write_text(json.dumps(to_geojson(res)) + "\n")
+    write_text_atomic(path, json.dumps(to_geojson(res)) + "\n")
     return path
 
 
@@ -280,7 +281,8 @@ def to_kml(res: DispersionResult) -> ET.ElementTree:
 
 def write_kml(res: DispersionResult, path: str | Path) -> Path:
     path = Path(path)
-    to_kml(res).write(path, encoding="UTF-8", xml_declaration=True)
+    with atomic_output(path, "wb") as fh:
+        to_kml(res).write(fh, encoding="UTF-8", xml_declaration=True)
     return path
 
 
@@ -300,7 +302,7 @@ def write_csv(res: DispersionResult, path: str | Path) -> Path:
     dn = res.wind_perturbation_north_mps
     rms_e = np.sqrt(np.mean(de * de, axis=1)) if de.size else np.zeros(res.samples)
     rms_n = np.sqrt(np.mean(dn * dn, axis=1)) if dn.size else np.zeros(res.samples)
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["index", "status", "failure_kind", "failure_reason", *inputs,
                     "wind.perturbation_rms_east_mps", "wind.perturbation_rms_north_mps",

@@ -25,6 +25,7 @@ This module never imports rclpy. matplotlib is imported only when figures are dr
 """
 
 from __future__ import annotations
+from sounding_ros.files import atomic_output, write_text_atomic
 
 import base64
 import csv
@@ -99,7 +100,7 @@ def _plain(x: Any) -> Any:
 
 
 def _write_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(_plain(data), indent=2, allow_nan=False) + "\n")
+    write_text_atomic(path, json.dumps(_plain(data), indent=2, allow_nan=False) + "\n")
 
 
 def _write_csv(path: Path, columns: Mapping[str, Any]) -> None:
@@ -114,7 +115,7 @@ def _write_csv(path: Path, columns: Mapping[str, Any]) -> None:
             text.append([f"{v:.9g}" if math.isfinite(v) else "" for v in c.tolist()])
         else:
             text.append([str(v) for v in c.tolist()])
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(names)
         w.writerows(zip(*text))
@@ -380,7 +381,8 @@ def _figure(width_in: float, height_in: float):
 
 
 def _save(fig, path: Path) -> None:
-    fig.savefig(path, format="png", dpi=_DPI)
+    with atomic_output(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=_DPI)
 
 
 def _downrange_km(d: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -1238,7 +1240,7 @@ def render_report(run_dir: str | Path, *, title: str | None = None) -> Path:
             target.unlink()
     page = _html(run, drawn, figdir, title)
     out = run_path / "report.html"
-    out.write_text(page, encoding="utf-8")
+    write_text_atomic(out, page)
     return out
 
 
