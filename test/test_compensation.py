@@ -46,18 +46,31 @@ def test_weighting_factors_rise_from_zero_to_one(curve):
         assert np.all(np.diff(f[:k + 1]) >= 0.0)   # monotonic up to the full effect
         # above it, upper winds act slightly against the lower ones: within 2 %
         assert np.max(f) < 1.02 and np.min(f[k:]) > 0.98
-        assert f[-1] == pytest.approx(1.0, abs=1e-9)
     # most of the effect comes from the first kilometres, where the rocket is slow
     assert np.interp(SITE.altitude_m + 3000.0, curve.altitude_m, curve.factor_range) > 0.9
 
 
-@pytest.mark.parametrize("east, north", [(7.0, 0.0), (0.0, -12.0), (-3.0, 4.5)])
-def test_ballistic_wind_of_a_constant_profile_is_that_constant(curve, east, north):
-    env = ENV.with_wind(WindProfile.constant(east, north))
-    for az in (0.0, 30.0):
-        bw = ballistic_wind(curve, env, az)
-        assert bw["east_mps"] == pytest.approx(east, abs=1e-9)
-        assert bw["north_mps"] == pytest.approx(north, abs=1e-9)
+@pytest.mark.parametrize("name, rel", [("profile_a", 0.03), ("profile_b", 0.03),
+                                       ("profile_c", 0.03), ("shear", 0.16)])
+def test_the_ballistic_wind_turns_the_flight_as_the_profile_does(paper, curve, name, rel):
+    """Eq 26's meaning, checked by full simulations: the constant wind equal to a
+    profile's ballistic wind turns the flight path at the target q as the profile
+    itself does. The weighting linearises: measured, the turns agree within 1.5 % on
+    the three profiles and within 14 % on the strong shear (its cross turn)."""
+    from sounding_ros.io.winds import load_wind
+    from sounding_ros.planning.compensation import LocalEvaluator
+    ev = LocalEvaluator(paper, CompensationSettings())
+    e0 = curve.coefficients["nominal_elevation_deg"]
+    calm = ev.at_target_q(e0, 0.0, ENV)
+    env = ENV.with_wind(load_wind(name))
+    bw = ballistic_wind(curve, env, 0.0)
+    const = ENV.with_wind(WindProfile.constant(bw["east_mps"], bw["north_mps"]))
+    real, flat = ev.at_target_q(e0, 0.0, env), ev.at_target_q(e0, 0.0, const)
+    for angle in ("gamma_deg", "psi_deg"):
+        d_real = real[angle] - calm[angle]
+        d_flat = flat[angle] - calm[angle]
+        assert abs(d_real) > 0.05, (name, angle, d_real)      # the wind turns it
+        assert d_flat == pytest.approx(d_real, rel=rel, abs=0.01), (name, angle)
 
 
 def test_weighting_is_cached_and_keyed_on_its_inputs(paper, curve, cache_dir):

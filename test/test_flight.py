@@ -81,9 +81,10 @@ def test_terminal_velocity_of_a_dropped_sphere():
     res = simulate_from_state(b, level_state(0.0, -1.0, up0=3000.0), env, options=opts)
     rho = 1.225  # US76 at the impact point (0 m)
     v_t = math.sqrt(2 * 1.0 * g / (rho * 0.5 * b.reference_area_m2))
-    imp = res.event("impact")
-    assert -imp.state[5] == pytest.approx(v_t, rel=2e-3) or \
-        np.linalg.norm(res.velocity_enu_mps[-1]) == pytest.approx(v_t, rel=2e-3)
+    assert res.event("impact") is not None
+    v_end = res.velocity_enu_mps[-1]          # ENU, at the ground
+    assert -v_end[2] == pytest.approx(v_t, rel=2e-3)
+    assert abs(v_end[0]) < 1e-6 and abs(v_end[1]) < 1e-6
 
 
 def test_short_period_matches_linear_estimate():

@@ -41,6 +41,23 @@ def start_core(g, wind="profile_a", recorder=None, compensator=True, **wind_para
     return procs
 
 
+def recorded(g, counts: dict[str, int], timeout: float = 30.0):
+    """Wait until the recorder's ~/status says it holds at least ``counts[topic]``
+    messages of each topic (it lists "topic (n)" for every topic it has recorded)."""
+    import re
+    from sounding_ros.ros.qos import STATUS
+    Status = _types()[1]
+    q = g.probe.subscribe(Status, "/mission_recorder/status", STATUS)
+
+    def holds(m) -> bool:
+        for topic, n in counts.items():
+            found = re.search(re.escape(topic) + r" \((\d+)\)", m.message)
+            if not found or int(found.group(1)) < n:
+                return False
+        return True
+    return g.take(q, timeout=timeout, where=holds)
+
+
 def take_solution(g, timeout=180.0, where=None):
     from sounding_ros.ros.qos import LATCHED, LAUNCH_SOLUTION_TOPIC
     LaunchSolution = _types()[0]
@@ -71,8 +88,8 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
         assert len(body.sample_east_m) == disp.samples - disp.failed_samples
         assert [e.sigma for e in body.ellipses] == [1.0, 2.0, 3.0]
         assert body.ellipses[0].semi_major_m >= body.ellipses[0].semi_minor_m > 0.0
-    # give the recorder a moment to see the latest messages, then stop it cleanly
-    time.sleep(1.0)
+    # once the recorder holds the results, stop it cleanly
+    recorded(ros_graph, {"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1})
     rec = ros_graph.graph.processes[0]
     assert rec.stop() == 0
     assert (bag / "metadata.yaml").exists()
@@ -102,7 +119,7 @@ def test_replayed_wind_gives_the_same_solution(ros_graph, tmp_path):
     bag = tmp_path / "bag"
     start_core(ros_graph, wind="profile_c", recorder=bag)
     first = take_solution(ros_graph)
-    time.sleep(1.0)
+    recorded(ros_graph, {"/wind/profile": 1, "/mission/launch_solution": 1})
     codes = ros_graph.graph.stop_all()
     assert all(c == 0 for c in codes.values()), codes
     # a fresh graph in the same harness: replay the recorded wind
@@ -119,9 +136,11 @@ def test_replayed_wind_gives_the_same_solution(ros_graph, tmp_path):
 
 def test_late_compensator_receives_the_latched_profile(ros_graph):
     from sounding_ros.ros.qos import WIND_TOPIC
+    from sounding_ros.ros.qos import WIND
+    WindProfile = _types()[2]
     start_core(ros_graph, wind="profile_b", compensator=False)
-    ros_graph.probe.wait_for_publishers(WIND_TOPIC)
-    time.sleep(2.0)   # the profile was published long before the compensator exists
+    # the profile has been published (the probe has it) before the compensator exists
+    ros_graph.take(ros_graph.probe.subscribe(WindProfile, WIND_TOPIC, WIND), timeout=60)
     ros_graph.start("wind_compensator", name="wind_compensator")
     sol = take_solution(ros_graph)
     assert sol.success and abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
@@ -150,12 +169,16 @@ def test_bad_input_is_reported_and_nothing_dies(ros_graph, tmp_path):
     cases = [("NaN", profile([(1000.0, 1.0), (5000.0, float("nan"))]), "layer 1"),
              ("unsorted", profile([(5000.0, 1.0), (1000.0, 2.0)]), "altitudes must"),
              ("empty", profile([]), "no layers")]
-    for name, msg, text in cases:
+    recorded(ros_graph, {WIND_TOPIC: 1})
+    for k, (name, msg, text) in enumerate(cases):
         pub.publish(msg)
         # wait for this case's own report: the status topic also repeats the last one
         bad = ros_graph.take(statuses, timeout=20, where=lambda s, text=text: (
             s.level == Status.ERROR and "rejected" in s.message and text in s.message))
         assert text in bad.message, (name, bad.message)
+        # and for the recorder to hold it before the next one replaces it (the wind
+        # topic's writers keep only their last sample)
+        recorded(ros_graph, {WIND_TOPIC: 2 + k})
     # an impossible simulation request: answered with the reason
     req = SimulateTrajectory.Request(elevation_deg=-5.0, azimuth_deg=0.0)
     resp = probe.call(SimulateTrajectory, SIMULATE_SERVICE, req)
@@ -256,8 +279,7 @@ def test_recorder_closes_cleanly_on_sigterm(ros_graph, tmp_path):
                           params={"output": str(bag)})
     ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
                     params={"wind": "profile_c"})
-    rec.wait_for_log(r"recording /wind/profile", timeout=30)
-    time.sleep(0.5)
+    recorded(ros_graph, {"/wind/profile": 1})
     rec.signal(signal.SIGTERM)
     assert rec.popen.wait(20) == 0
     assert (bag / "metadata.yaml").exists()

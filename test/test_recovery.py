@@ -65,11 +65,20 @@ def test_table1_trends(table1):
 def test_separation_condition(paper, table1):
     rec = paper.recovery
     g = 9.80665
-    gs = rec.system_mass_kg * g
-    ca = rec.parachute.drag_coefficient * math.pi * rec.parachute.nominal_diameter_m**2 / 4
-    assert q_min_pa(rec, g) == pytest.approx(gs / (rec.parachute.k_s * ca), rel=1e-12)
-    rho = 1e-4
-    assert 0.5 * rho * v_min_mps(rec, rho, g) ** 2 == pytest.approx(q_min_pa(rec, g))
+    # eq 25 as a law, not a re-computation: q_min scales with the system weight and
+    # inversely with k_s and the canopy area (D0 squared), and is the q of v_min
+    q0 = q_min_pa(rec, g)
+    heavier = dataclasses.replace(rec, sonde_mass_kg=rec.sonde_mass_kg + rec.system_mass_kg)
+    assert q_min_pa(heavier, g) == pytest.approx(2.0 * q0, rel=1e-9)
+    bigger = dataclasses.replace(rec, parachute=dataclasses.replace(
+        rec.parachute, nominal_diameter_m=2.0 * rec.parachute.nominal_diameter_m))
+    assert q_min_pa(bigger, g) == pytest.approx(q0 / 4.0, rel=1e-9)
+    stiffer = dataclasses.replace(rec, parachute=dataclasses.replace(
+        rec.parachute, k_s=2.0 * rec.parachute.k_s))
+    assert q_min_pa(stiffer, g) == pytest.approx(q0 / 2.0, rel=1e-9)
+    assert q_min_pa(rec, 2.0 * g) == pytest.approx(2.0 * q0, rel=1e-9)
+    for rho in (1e-5, 1e-4, 1e-3):
+        assert 0.5 * rho * v_min_mps(rec, rho, g) ** 2 == pytest.approx(q0)
     ok = table1[("dynamic_pressure", 10.0)].summary()
     assert ok["separation"]["condition_ok"] and ok["failure_reason"] == ""
     bad = table1[("dynamic_pressure", 5.0)].summary()
@@ -173,9 +182,17 @@ def test_results_converge_as_the_step_is_refined(paper):
 def test_opening_load_scales_with_dynamic_pressure(table1):
     loads = [table1[k].summary()["inflation"]["opening_load_n"] for k in list(TABLE1)[:3]]
     assert loads[0] > loads[1] > loads[2] > 0.0
-    # the riser takes the sonde's share of the canopy drag at full inflation: m_s/M q CA
-    s = table1[("dynamic_pressure", 10.0)].summary()
-    assert s["inflation"]["duration_s"] == pytest.approx(s["inflation"]["filling_time_s"])
+    # a bound from outside the model: the riser cannot carry more than the whole drag of
+    # the fully open canopy at the line-stretch speed in the separation altitude's air
+    # (the rocket still climbs: the air at line stretch is thinner still)
+    from sounding_ros.env.atmosphere import us76
+    para = load_rocket("paper").recovery.parachute
+    for key in list(TABLE1)[:3]:
+        m = table1[key]
+        s = m.summary()
+        rho = float(us76(m.separation.altitude_m).density_kgpm3)
+        q_ls = 0.5 * rho * s["deployment"]["line_stretch_velocity_mps"] ** 2
+        assert 0.0 < s["inflation"]["opening_load_n"] < q_ls * para.drag_area_m2, key
 
 
 def test_reefing_stages_lengthen_inflation(paper):

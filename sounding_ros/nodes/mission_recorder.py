@@ -181,6 +181,7 @@ class MissionRecorder(Node):
             self._write_failed(exc)
             return
         self.create_timer(self.p["discovery_period_s"], self.discover)
+        self.create_timer(0.5, self._report_recording)   # the counts, when they change
         self.discover()
         if not self._failed:
             self.status.set("recording", f"recording to {self.bag_dir}")
@@ -250,15 +251,18 @@ class MissionRecorder(Node):
             self._report_recording()
 
     def _report_recording(self) -> None:
-        """~/status lists the topics that have messages in the file, so that a monitor
-        can wait until what it needs is recorded before it stops the recorder."""
-        if self._failed:
+        """~/status lists the topics that have messages in the file and how many, so that
+        a monitor can wait until what it needs is recorded before it stops the
+        recorder."""
+        if self._failed or self._closed or not self._channels:
             return
-        have = sorted(t for t, e in self._channels.items() if e["id"] is not None
-                      and e["count"])
+        have = sorted((t, e["count"]) for t, e in self._channels.items()
+                      if e["id"] is not None and e["count"])
+        if not have:
+            return
         self.status.requests_served = sum(e["count"] for e in self._channels.values())
         self.status.set("recording", f"recording to {self.bag_dir}; messages on: "
-                        + ", ".join(have))
+                        + ", ".join(f"{t} ({n})" for t, n in have))
 
     def _write_failed(self, exc: OSError) -> None:
         """A write failed (a full disk, a lost device): stop recording, leave what is on
