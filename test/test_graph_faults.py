@@ -77,7 +77,8 @@ def test_the_compensator_asks_again_when_the_simulator_is_busy(ros_graph,
 
 
 def _gone(name):
-    return lambda m: f"waiting for: {name}" in m.message and m.level >= 1
+    # "(gone N s)": lost after being seen, not the "(not seen yet)" of a node's start
+    return lambda m: f"waiting for: {name} (gone" in m.message and m.level >= 1
 
 
 def _back(name):
@@ -97,8 +98,8 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
                     params={"wind": "profile_a"})
     comp = ros_graph.start("wind_compensator", name="wind_compensator")
-    ros_graph.start("recovery_predictor", name="recovery_predictor",
-                    params={"samples": 5})
+    pred = ros_graph.start("recovery_predictor", name="recovery_predictor",
+                           params={"samples": 5})
     ros_graph.take(comp_status, timeout=240, where=lambda m: m.state == "solved"
                    and m.level == 0)
 
@@ -125,3 +126,7 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     print(f"{how}: simulator loss seen in {lost_s:.1f} s, compensator loss in "
           f"{pred_lost_s:.1f} s")
     assert lost_s < 5.0 and pred_lost_s < 5.0, (lost_s, pred_lost_s)
+    # the returns were seen by the nodes themselves (their logs say so)
+    assert "peer back: service /trajectory/simulate" in comp.log()
+    pred.wait_for_log(r"peer back: a publisher of /mission/launch_solution", timeout=10)
+    ros_graph.graph.processes[-1].wait_for_log(r"launch solution", timeout=60)
