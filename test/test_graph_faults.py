@@ -92,7 +92,10 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     and when it comes back; the predictor says so of the compensator."""
     from sounding_ros_interfaces.msg import Status
     from sounding_ros.ros.qos import STATUS
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sounding_ros.ros.qos import DIAGNOSTICS
     comp_status = ros_graph.probe.subscribe(Status, "/wind_compensator/status", STATUS)
+    diagnostics = ros_graph.probe.subscribe(DiagnosticArray, "/diagnostics", DIAGNOSTICS)
     pred_status = ros_graph.probe.subscribe(Status, "/recovery_predictor/status", STATUS)
     sim = ros_graph.start("trajectory_simulator", name="trajectory_simulator")
     ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
@@ -114,8 +117,22 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     stop(sim)
     ros_graph.take(comp_status, timeout=60, where=_gone("service /trajectory/simulate"))
     lost_s = time.monotonic() - t0
+
+    def diag(node, level, has):
+        def match(arr):
+            return any(st.name == node and st.level == level and any(
+                has in kv.key or has in kv.value for kv in st.values) for st in arr.status)
+        return match
+    # the standard tools see it too: WARN on /diagnostics, with what it waits for
+    arr = ros_graph.take(diagnostics, timeout=10, where=diag(
+        "/wind_compensator", DiagnosticStatus.WARN, "waiting for service /trajectory/simulate"))
+    st = next(x for x in arr.status if x.name == "/wind_compensator")
+    keys = {kv.key for kv in st.values}
+    assert {"state", "requests_served", "errors", "age of wind profile (s)"} <= keys, keys
     ros_graph.start("trajectory_simulator", name="trajectory_simulator_2")
     ros_graph.take(comp_status, timeout=120, where=_back("/trajectory/simulate"))
+    ros_graph.take(diagnostics, timeout=10, where=diag(
+        "/wind_compensator", DiagnosticStatus.OK, "age of wind profile"))
     t0 = time.monotonic()
     stop(comp)
     ros_graph.take(pred_status, timeout=60,

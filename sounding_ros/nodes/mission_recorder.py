@@ -247,6 +247,7 @@ class MissionRecorder(Node):
             self._write_failed(exc)
             return
         entry["count"] += 1
+        self.status.inputs["message"] = time.time()
         if entry["count"] == 1:          # a topic's first message: say it is recorded
             self._report_recording()
 

@@ -93,6 +93,7 @@ class RecoveryPredictor(Node):
         self._job: threading.Thread | None = None
 
     def _on_solution(self, sol: LaunchSolution) -> None:
+        self.status.received("launch solution")
         if not sol.success:
             self.status.error("bad_solution", f"launch solution not usable: {sol.message}")
             return

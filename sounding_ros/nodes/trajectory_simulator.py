@@ -141,6 +141,7 @@ class TrajectorySimulator(Node):
     def on_request(self, req: SimulateTrajectory.Request,
                    resp: SimulateTrajectory.Response) -> SimulateTrajectory.Response:
         t0 = time.perf_counter()
+        self.status.received("request")
         limit = self.p["threads"] + self.p["queue_depth"]
         with self._lock:
             admitted = self._in_flight < limit

@@ -216,6 +216,7 @@ class WindCompensator(Node):
 
     # -- callbacks ------------------------------------------------------------------------
     def _on_wind(self, msg: WindProfileMsg) -> None:
+        self.status.received("wind profile")
         try:
             profile = environment_from_msg(msg)
         except (WindError, ValueError) as exc:

@@ -133,6 +133,7 @@ class WindProfilePublisher(Node):
 
     def _publish(self, env: Environment, sounding: Sounding) -> None:
         self.pub.publish(environment_to_msg(env, sounding))
+        self.status.received("published profile")
         wind = env.wind
         self.status.requests_served += 1
         relocated = [n for n in env.notes if n.code in ("relocated", "no_station")]

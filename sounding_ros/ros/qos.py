@@ -44,3 +44,10 @@ LAUNCH_SOLUTION_TOPIC = "/mission/launch_solution"
 DISPERSION_TOPIC = "/recovery/landing_dispersion"
 SIMULATE_SERVICE = "/trajectory/simulate"
 STATUS_SUFFIX = "status"
+
+#: The standard diagnostics topic (absolute on purpose: one aggregator per domain reads
+#: every node's, whatever their namespaces); reliable, volatile, as diagnostic_updater.
+DIAGNOSTICS_TOPIC = "/diagnostics"
+DIAGNOSTICS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)

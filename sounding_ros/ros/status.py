@@ -1,5 +1,13 @@
-"""A node's status topic (``~/status``, sounding_ros_interfaces/msg/Status), and the
-peers it depends on.
+"""A node's health: ``~/status`` (sounding_ros_interfaces/msg/Status) and the standard
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray), and the peers it depends on.
+
+Both carry the same state, published when it changes and every period: the level
+(OK/WARN/ERROR/STALE, the same numbers in both messages), the state and message, the
+counters, the last error and when it happened, the age of each input the node lives on
+(the wind, the launch solution ...) and the peers it waits for. ``/diagnostics`` is what
+rqt_robot_monitor, diagnostic_aggregator and Foxglove's diagnostics panels read; its
+status is named after the node's fully qualified name, so two pads in two namespaces
+stay apart.
 
 A node states its peers (a service it calls, a topic it needs a publisher of) to a
 :class:`PeerWatch`. While one is missing, every status the node publishes says so (its
@@ -13,10 +21,11 @@ import math
 import time
 from collections.abc import Callable
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sounding_ros_interfaces.msg import Status
 
-from sounding_ros.ros.qos import STATUS
+from sounding_ros.ros.qos import DIAGNOSTICS, DIAGNOSTICS_TOPIC, STATUS
 
 LEVEL_NAMES = {Status.OK: "OK", Status.WARN: "WARN", Status.ERROR: "ERROR",
                Status.STALE: "STALE"}
@@ -35,6 +44,11 @@ class StatusReporter:
         self.requests_served = 0
         self.errors = 0
         self.missing: dict[str, float | None] = {}  # peer -> gone since (None: not seen yet)
+        self.inputs: dict[str, float] = {}      # input -> time.time() it last arrived
+        self.values: dict[str, str] = {}        # more key/values for /diagnostics
+        self.last_error = ""
+        self.last_error_time = math.nan
+        self._diag = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS)
         self._timer = node.create_timer(period_s, self.publish)
 
     def set(self, state: str, message: str = "", level: int = Status.OK,
@@ -43,6 +57,7 @@ class StatusReporter:
         self.state, self.message, self.level, self.progress = state, message, level, progress
         if level == Status.ERROR:
             self.errors += 1
+            self.last_error, self.last_error_time = f"{state}: {message}", time.time()
         if changed or not math.isnan(progress):
             self.publish()
 
@@ -51,30 +66,59 @@ class StatusReporter:
         self._node.get_logger().warning(f"{state}: {message}")
         self.set(state, message, Status.ERROR)
 
+    def received(self, name: str) -> None:
+        """An input arrived now (its age on /diagnostics restarts from 0)."""
+        self.inputs[name] = time.time()
+
     def publish(self) -> None:
         if not self._node.context.ok():
             return  # shutting down: a worker thread's last word goes nowhere
         msg = Status()
         msg.header.stamp = self._node.get_clock().now().to_msg()
         msg.node = self._node.get_fully_qualified_name()
-        msg.level = self.level
-        msg.state = self.state
-        msg.message = self.message
+        level, message = self.level, self.message
         if self.missing:
-            msg.level = max(int(self.level), int(Status.WARN))
+            level = max(int(level), int(Status.WARN))
             now = time.time()
-            msg.message = (self.message + ("; " if self.message else "") + "waiting for: "
-                           + ", ".join(f"{p} (not seen yet)" if t is None
-                                       else f"{p} (gone {now - t:.0f} s)"
-                                       for p, t in sorted(self.missing.items())))
+            message = (message + ("; " if message else "") + "waiting for: "
+                       + ", ".join(f"{p} (not seen yet)" if t is None
+                                   else f"{p} (gone {now - t:.0f} s)"
+                                   for p, t in sorted(self.missing.items())))
+        msg.level = level
+        msg.state = self.state
+        msg.message = message
         msg.progress = float(self.progress)
         msg.requests_served = self.requests_served
         msg.errors = self.errors
         try:
             self._pub.publish(msg)
+            self._diag.publish(self._diagnostics(msg))
         except Exception:  # noqa: BLE001 - the context may end between check and publish
             if self._node.context.ok():
                 raise
+
+    def _diagnostics(self, msg: Status) -> DiagnosticArray:
+        now = time.time()
+        values = [("state", msg.state), ("requests_served", str(msg.requests_served)),
+                  ("errors", str(msg.errors))]
+        if not math.isnan(msg.progress):
+            values.append(("progress", f"{msg.progress:.3f}"))
+        if self.last_error:
+            values += [("last_error", self.last_error),
+                       ("last_error_age_s", f"{now - self.last_error_time:.1f}")]
+        for name, t in sorted(self.inputs.items()):
+            values.append((f"age of {name} (s)", f"{now - t:.1f}"))
+        for peer, t in sorted(self.missing.items()):
+            values.append((f"waiting for {peer}",
+                           "not seen yet" if t is None else f"gone {now - t:.0f} s"))
+        values += sorted(self.values.items())
+        st = DiagnosticStatus(level=bytes([int(msg.level)]), name=msg.node,
+                              message=msg.message or msg.state,
+                              hardware_id="sounding_ros",
+                              values=[KeyValue(key=k, value=v) for k, v in values])
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = msg.header.stamp
+        return arr
 
 
 class PeerWatch:
