@@ -189,7 +189,7 @@ def test_bad_input_is_reported_and_nothing_dies(ros_graph, tmp_path):
     assert procs["rec"].stop() == 0
     from rosbags.highlevel import AnyReader
     with AnyReader([bag]) as reader:
-        n_wind = sum(c.msgcount for c in reader.connections if c.topic == WIND_TOPIC)
+        n_wind = sum(c.msgcount for c in reader.connections if c.topic == "/wind/profile")
     assert n_wind >= 4
 
 
@@ -316,3 +316,35 @@ def test_the_main_job_refuses_zero_samples():
                         "raise SystemExit(main())", "mission", "--samples", "0"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--samples" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_two_pads_in_two_namespaces_share_a_domain(ros_graph):
+    """Two graphs, /pad_a and /pad_b, in one domain: each flies its own wind to its own
+    solution. Both read the shipped params file (its /**/ keys reach namespaced nodes:
+    pad_a's publisher flies the file's profile_a, not its built-in default calm)."""
+    from sounding_ros.paths import config_dir
+    from sounding_ros.ros.qos import LATCHED
+    LaunchSolution = _types()[0]
+    pf = [config_dir() / "params" / "mission.yaml"]
+    for pad, wind in (("pad_a", None), ("pad_b", "profile_c")):
+        ros_graph.start("trajectory_simulator", name="trajectory_simulator",
+                        namespace=pad, params_files=pf)
+        ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                        namespace=pad, params_files=pf,
+                        params={"wind": wind} if wind else None)
+        ros_graph.start("wind_compensator", name="wind_compensator", namespace=pad,
+                        params_files=pf)
+    qa = ros_graph.probe.subscribe(LaunchSolution, "/pad_a/mission/launch_solution",
+                                   LATCHED)
+    qb = ros_graph.probe.subscribe(LaunchSolution, "/pad_b/mission/launch_solution",
+                                   LATCHED)
+    a, b = ros_graph.take(qa, timeout=240), ros_graph.take(qb, timeout=240)
+    assert a.success and b.success, (a.message, b.message)
+    assert "profile_a" in a.wind.provenance and "profile_c" in b.wind.provenance
+    assert abs(a.elevation_deg - b.elevation_deg) > 0.1
+    for sol in (a, b):
+        assert abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
+    names = dict(ros_graph.probe.node.get_topic_names_and_types())
+    assert "/mission/launch_solution" not in names and "/wind/profile" not in names
+    services = dict(ros_graph.probe.node.get_service_names_and_types())
+    assert {"/pad_a/trajectory/simulate", "/pad_b/trajectory/simulate"} <= set(services)

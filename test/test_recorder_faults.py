@@ -71,6 +71,10 @@ def test_a_kill_9_recording_is_read_and_repaired_by_our_own_tools(ros_graph, tmp
                           params={"output": str(bag), "chunk_size_bytes": 2048})
     ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
                     params={"wind": "profile_b"})
+    from sounding_ros.ros.qos import STATUS
+    # the wind is in the recorder before the flood: the flood's chunks push it to disk
+    rec_status = ros_graph.probe.subscribe(Status, "/mission_recorder/status", STATUS)
+    ros_graph.take(rec_status, timeout=30, where=lambda m: "/wind/profile (1)" in m.message)
     pub = ros_graph.probe.publisher(Status, "/flood", _flood_qos())
     ros_graph.probe.wait_for_subscribers("/flood", timeout=30)
     for i in range(400):

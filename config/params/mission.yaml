@@ -1,8 +1,9 @@
 # ROS 2 parameters of the mission graph (rcl params-file format), one block per node.
+# The keys are /**/<node>: they reach a node under any namespace (a pad's /pad_a).
 # Every node reads it: ros2 run sounding_ros <node> --ros-args --params-file
 # config/params/mission.yaml (the main job passes it to each node it starts). Floats are
 # written with a decimal point: rclpy rejects an integer for a declared double.
-wind_profile_publisher:
+/**/wind_profile_publisher:
   ros__parameters:
     wind: profile_a
     site_name: default-range
@@ -16,7 +17,7 @@ wind_profile_publisher:
     loop: false
     bag_topic: /wind/profile
 
-trajectory_simulator:
+/**/trajectory_simulator:
   ros__parameters:
     rocket: paper
     earth: wgs84
@@ -26,7 +27,7 @@ trajectory_simulator:
     max_history_points: 2000
     descent_model: point_mass
 
-wind_compensator:
+/**/wind_compensator:
   ros__parameters:
     target_q_pa: 10.0
     target_altitude_m: 66000.0
@@ -38,7 +39,7 @@ wind_compensator:
     retry_period_s: 2.0
     threads: 2
 
-recovery_predictor:
+/**/recovery_predictor:
   ros__parameters:
     rocket: paper
     earth: wgs84                    # the simulator's: every sample flies the same Earth
@@ -48,7 +49,7 @@ recovery_predictor:
     scheduler: ""                   # a Dask scheduler address, or local
     uncertainty: ""                 # empty: config/uncertainty.yaml
 
-mission_recorder:
+/**/mission_recorder:
   ros__parameters:
     output: mission_bag
     discovery_period_s: 0.5

@@ -226,6 +226,15 @@ def cmd_bag_repair(args) -> int:
     return 0
 
 
+def _namespace(text: str) -> str:
+    import re
+    ns = text.strip("/")
+    if ns and not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*", ns):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS namespace (letters, "
+                                         "digits and _ in /-separated tokens)")
+    return ns
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sounding", description=__doc__.split("\n")[0],
                                 epilog="sounding echo TOPIC TYPE [--count N]: print a "
@@ -306,6 +315,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ROS params file for the nodes (default: config/params/mission.yaml;"
                    " the options above override it)")
     m.add_argument("--timeout-s", type=float, default=600.0)
+    m.add_argument("--namespace", type=_namespace, default="",
+                   help="ROS namespace of the whole graph (a pad: pad_a); two graphs in "
+                   "two namespaces share a domain without mixing")
     m.set_defaults(func=cmd_mission)
     return p
 

@@ -114,6 +114,9 @@ def run_mission(args) -> int:
     from sounding_ros.paths import config_dir
     params_file = Path(args.params_file) if args.params_file else \
         config_dir() / "params" / "mission.yaml"
+    ns = args.namespace.strip("/")
+    if ns:
+        _say(f"namespace /{ns}: every topic and service of the graph is under it")
     t0 = time.monotonic()
     graph = ProcessGraph(out / "logs", env)
     pf = [params_file]
@@ -121,26 +124,26 @@ def run_mission(args) -> int:
     rc = 1
     sol = disp = None
     try:
-        rec = graph.start("mission_recorder", name="mission_recorder", params_files=pf,
+        rec = graph.start("mission_recorder", name="mission_recorder", params_files=pf, namespace=ns,
                           params={"output": str(out / "bag")})
-        graph.start("trajectory_simulator", name="trajectory_simulator", params_files=pf,
+        graph.start("trajectory_simulator", name="trajectory_simulator", params_files=pf, namespace=ns,
                     params={"rocket": args.rocket, "earth": args.earth})
-        graph.start("recovery_predictor", name="recovery_predictor", params_files=pf,
+        graph.start("recovery_predictor", name="recovery_predictor", params_files=pf, namespace=ns,
                     params={"rocket": args.rocket, "earth": args.earth,
                             "samples": args.samples,
                             "seed": args.seed})
-        graph.start("wind_compensator", name="wind_compensator", params_files=pf,
+        graph.start("wind_compensator", name="wind_compensator", params_files=pf, namespace=ns,
                     params={"target_q_pa": args.target_q_pa,
                             "target_altitude_m": args.target_altitude_m,
                             "nominal_azimuth_deg": args.azimuth_deg})
-        graph.start("wind_profile_publisher", name="wind_profile_publisher", params_files=pf,
+        graph.start("wind_profile_publisher", name="wind_profile_publisher", params_files=pf, namespace=ns,
                     params={"wind": args.wind, "site_name": site.name,
                             "sounding_heights": args.sounding_heights,
                             "site_latitude_deg": site.latitude_deg,
                             "site_longitude_deg": site.longitude_deg,
                             "site_altitude_m": site.altitude_m})
-        probe = GraphProbe(domain, name="mission_monitor")
-        rec_status = probe.subscribe(Status, "/mission_recorder/status", STATUS)
+        probe = GraphProbe(domain, name="mission_monitor", namespace=ns)
+        rec_status = probe.subscribe(Status, "mission_recorder/status", STATUS)
         solutions = probe.subscribe(LaunchSolution, LAUNCH_SOLUTION_TOPIC, LATCHED)
         dispersions = probe.subscribe(LandingDispersion, DISPERSION_TOPIC, LATCHED)
         _say(f"graph started; waiting for the launch solution ({args.wind})")

@@ -24,11 +24,13 @@ __all__ = ["GraphProbe"]
 
 class GraphProbe:
 
-    def __init__(self, domain_id: int, name: str = "graph_probe") -> None:
+    def __init__(self, domain_id: int, name: str = "graph_probe",
+                 namespace: str = "") -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = Node(name, context=self.context)
+        # relative names resolve in ``namespace``, as the graph's nodes do
+        self.node = Node(name, namespace=namespace or None, context=self.context)
         self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)

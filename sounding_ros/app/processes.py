@@ -188,18 +188,24 @@ class ProcessGraph:
               params_files: list[str | Path] = (), remap: Mapping[str, str] | None = None,
               args: list[str] = (), env: Mapping[str, str] | None = None,
               expected_returncodes: tuple[int, ...] = (0,),
-              netns: str | None = None) -> NodeProcess:
+              netns: str | None = None, namespace: str = "") -> NodeProcess:
         """Start ``executable`` as a node process.
 
-        ``name`` renames the node (``__node:=``) and names its log file; ``params`` are
-        written to a params file; ``netns`` runs it inside that network namespace.
+        ``name`` renames the node (``__node:=``) and names its log file; ``namespace``
+        puts it (and every relative name it uses) under that ROS namespace (``__ns:=``);
+        ``params`` are written to a params file; ``netns`` runs it inside that network
+        namespace.
         """
         label = name or executable
+        if namespace:
+            label = f"{namespace.strip('/').replace('/', '.')}.{label}"
         n = sum(1 for p in self.processes if p.name == label)
         tag = label if n == 0 else f"{label}-{n}"
         argv = [find_executable(executable), *args, "--ros-args"]
         if name:
             argv += ["-r", f"__node:={name}"]
+        if namespace:
+            argv += ["-r", f"__ns:=/{namespace.strip('/')}"]
         for f in params_files:
             argv += ["--params-file", str(f)]
         if params:

@@ -94,7 +94,7 @@ class TrajectorySimulator(Node):
         warnings = self.rocket.warnings()
         for w in warnings:
             self.get_logger().warning(w)
-        self.status.set("ready", f"serving {SIMULATE_SERVICE} for {self.rocket.name}"
+        self.status.set("ready", f"serving {self.srv.service_name} for {self.rocket.name}"
                         + "".join(f"; {w}" for w in warnings),
                         Status.WARN if warnings else Status.OK)
 

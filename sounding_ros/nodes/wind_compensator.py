@@ -94,7 +94,7 @@ class ServiceEvaluator:
             with self._lock:
                 self.busy_answers += 1
             if time.monotonic() + pause > deadline:
-                raise SimulatorUnavailable(f"{SIMULATE_SERVICE} stayed busy for "
+                raise SimulatorUnavailable(f"{self.client.service_name} stayed busy for "
                                            f"{self.timeout_s:g} s ({resp.message})")
             if self._stopping():
                 raise SimulatorUnavailable("shutting down")
@@ -112,7 +112,7 @@ class ServiceEvaluator:
                    ) -> SimulateTrajectory.Response:
         while not self.client.service_is_ready():
             if time.monotonic() > deadline or self._stopping():
-                raise SimulatorUnavailable(f"{SIMULATE_SERVICE} is not available")
+                raise SimulatorUnavailable(f"{self.client.service_name} is not available")
             time.sleep(0.05)
         done = threading.Event()
         future = self.client.call_async(req)
@@ -125,11 +125,11 @@ class ServiceEvaluator:
                 raise SimulatorUnavailable("shutting down")
             if time.monotonic() > deadline:
                 self.client.remove_pending_request(future)
-                raise SimulatorUnavailable(f"{SIMULATE_SERVICE} did not answer in "
+                raise SimulatorUnavailable(f"{self.client.service_name} did not answer in "
                                            f"{self.timeout_s:g} s")
         resp = future.result()
         if resp is None:
-            raise SimulatorUnavailable(f"{SIMULATE_SERVICE} call failed")
+            raise SimulatorUnavailable(f"{self.client.service_name} call failed")
         return resp
 
     def _request(self, elev: float, az: float, env: Environment | None, *,
@@ -203,7 +203,7 @@ class WindCompensator(Node):
         self.sub = self.create_subscription(WindProfileMsg, WIND_TOPIC, self._on_wind, WIND,
                                             event_callbacks=events, callback_group=group)
         self.peers = PeerWatch(self, self.status, {
-            f"service {self.client.srv_name}": self.client.service_is_ready,
+            f"service {self.client.service_name}": self.client.service_is_ready,
             f"a publisher of {self.sub.topic_name}":
                 lambda: self.count_publishers(self.sub.topic_name) > 0})
         self._cv = threading.Condition()

@@ -39,10 +39,13 @@ SERVICE_EVENTS = QoSProfile(depth=2000, history=HistoryPolicy.KEEP_LAST,
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-WIND_TOPIC = "/wind/profile"
-LAUNCH_SOLUTION_TOPIC = "/mission/launch_solution"
-DISPERSION_TOPIC = "/recovery/landing_dispersion"
-SIMULATE_SERVICE = "/trajectory/simulate"
+#: Topic and service names are relative: resolved in the node's namespace, so that
+#: ``--ros-args -r __ns:=/pad_a`` moves a whole graph (a second pad in the same domain
+#: runs under /pad_b). ``~/status`` is private to each node; /diagnostics stays absolute.
+WIND_TOPIC = "wind/profile"
+LAUNCH_SOLUTION_TOPIC = "mission/launch_solution"
+DISPERSION_TOPIC = "recovery/landing_dispersion"
+SIMULATE_SERVICE = "trajectory/simulate"
 STATUS_SUFFIX = "status"
 
 #: The standard diagnostics topic (absolute on purpose: one aggregator per domain reads
