@@ -348,3 +348,48 @@ def test_two_pads_in_two_namespaces_share_a_domain(ros_graph):
     assert "/mission/launch_solution" not in names and "/wind/profile" not in names
     services = dict(ros_graph.probe.node.get_service_names_and_types())
     assert {"/pad_a/trajectory/simulate", "/pad_b/trajectory/simulate"} <= set(services)
+
+
+def _set_params(g, node: str, **values):
+    """rcl_interfaces/srv/SetParameters on ``node``; the results (successful, reason)."""
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter as P
+    req = SetParameters.Request(parameters=[
+        Parameter(name=k, value=P(k, value=v).get_parameter_value())
+        for k, v in values.items()])
+    return g.probe.call(SetParameters, f"/{node}/set_parameters", req, timeout=60).results
+
+
+def test_parameters_set_at_run_time_take_effect_or_are_refused(ros_graph):
+    """A new wind source is published at once; a new target makes the compensator solve
+    again; a source that cannot be flown, an unknown objective and a read-only parameter
+    are refused with the reason, and nothing changes."""
+    from sounding_ros.ros.qos import LATCHED, WIND, WIND_TOPIC
+    LaunchSolution, _, WindProfile, _ = _types()
+    start_core(ros_graph, wind="profile_a")
+    winds = ros_graph.probe.subscribe(WindProfile, WIND_TOPIC, WIND)
+    sols = ros_graph.probe.subscribe(LaunchSolution, "/mission/launch_solution", LATCHED)
+    first = ros_graph.take(sols, timeout=240)
+    assert first.success and "profile_a" in first.wind.provenance
+    # the wind source
+    [r] = _set_params(ros_graph, "wind_profile_publisher", wind="no_such_wind")
+    assert not r.successful and "no_such_wind" in r.reason, r.reason
+    [r] = _set_params(ros_graph, "wind_profile_publisher", wind="profile_c")
+    assert r.successful, r.reason
+    ros_graph.take(winds, timeout=30, where=lambda m: "profile_c" in m.provenance)
+    second = ros_graph.take(sols, timeout=240, where=lambda m: "profile_c" in
+                            m.wind.provenance)
+    assert second.success and abs(second.altitude_at_target_q_after_m - TARGET_M) < 1.0
+    # the target
+    [r] = _set_params(ros_graph, "wind_compensator", objective="nonsense")
+    assert not r.successful and "objective" in r.reason and "nonsense" in r.reason
+    [r] = _set_params(ros_graph, "wind_compensator", target_altitude_m=66500.0)
+    assert r.successful, r.reason
+    third = ros_graph.take(sols, timeout=240, where=lambda m: abs(
+        m.target_altitude_m - 66500.0) < 1e-6)
+    assert third.success and abs(third.altitude_at_target_q_after_m - 66500.0) < 1.0
+    assert "profile_c" in third.wind.provenance
+    # read-only: refused by rclpy, with its reason
+    [r] = _set_params(ros_graph, "trajectory_simulator", rtol=1e-9)
+    assert not r.successful and "read-only" in r.reason, r.reason

@@ -34,7 +34,7 @@ from sounding_ros.env.environment import Environment
 from sounding_ros.planning.compensation import (CompensationSettings, compensate,
                                                 curve_environment)
 from sounding_ros.ros.convert import environment_from_msg, site_to_msg, wind_to_msg
-from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.params import Param, declare_parameters, watch_live
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import (
     LATCHED,
@@ -48,15 +48,16 @@ from sounding_ros.ros.status import PeerWatch, StatusReporter
 from sounding_ros.env.wind import WindError, WindProfile
 
 PARAMS = [
-    Param("target_q_pa", 10.0, "Separation dynamic pressure, Pa.", (0.01, 1e5)),
+    Param("target_q_pa", 10.0, "Separation dynamic pressure, Pa.", (0.01, 1e5), live=True),
     Param("target_altitude_m", 66000.0, "Altitude at which it should be reached, m.",
-          (1000.0, 300000.0)),
-    Param("objective", "separation_altitude", "separation_altitude (paper eq 28) or impact."),
-    Param("impact_body", "motor", "For the impact objective: motor or sonde."),
+          (1000.0, 300000.0), live=True),
+    Param("objective", "separation_altitude", "separation_altitude (paper eq 28) or impact.",
+          live=True),
+    Param("impact_body", "motor", "For the impact objective: motor or sonde.", live=True),
     Param("nominal_elevation_deg", 0.0, "No-wind elevation to start from, deg (0: the one "
-          "that meets the target in calm air).", (0.0, 90.0)),
+          "that meets the target in calm air).", (0.0, 90.0), live=True),
     Param("nominal_azimuth_deg", 0.0, "Launch azimuth, deg clockwise from north.",
-          (-360.0, 360.0)),
+          (-360.0, 360.0), live=True),
     Param("service_timeout_s", 60.0, "How long one evaluation may take, s.", (1.0, 3600.0)),
     Param("retry_period_s", 2.0, "Retry period while the simulator is unavailable, s.",
           (0.1, 600.0)),
@@ -185,14 +186,10 @@ class WindCompensator(Node):
     def __init__(self) -> None:
         super().__init__("wind_compensator")
         self.p = declare_parameters(self, PARAMS)
-        if self.p["objective"] not in ("separation_altitude", "impact"):
-            raise ValueError(f"parameter objective = {self.p['objective']!r}: must be "
-                             "separation_altitude or impact")
-        self.settings = CompensationSettings(
-            target_q_pa=self.p["target_q_pa"], target_altitude_m=self.p["target_altitude_m"],
-            objective=self.p["objective"], impact_body=self.p["impact_body"],
-            nominal_elevation_deg=self.p["nominal_elevation_deg"] or None,
-            nominal_azimuth_deg=self.p["nominal_azimuth_deg"], threads=self.p["threads"])
+        reason = self._check_settings({})
+        if reason:
+            raise ValueError(reason)
+        self.settings = self._settings(self.p)
         self.status = StatusReporter(self)
         self.status.set("waiting", "waiting for a wind profile")
         group = ReentrantCallbackGroup()
@@ -208,11 +205,47 @@ class WindCompensator(Node):
                 lambda: self.count_publishers(self.sub.topic_name) > 0})
         self._cv = threading.Condition()
         self._pending: tuple[Environment, WindProfileMsg] | None = None
+        self._last: tuple[Environment, WindProfileMsg] | None = None
         self._last_key: bytes | None = None
         self._stale = False
         self._running = True
         self._worker = threading.Thread(target=self._work, name="compensation", daemon=True)
         self._worker.start()
+        # the target, objective and nominal setting may change at run time: checked when
+        # set (refused with the reason), then the last wind is solved again
+        watch_live(self, PARAMS, self._on_new_settings, self._check_settings)
+
+    # -- parameters -----------------------------------------------------------------------
+    def _settings(self, p: dict) -> CompensationSettings:
+        return CompensationSettings(
+            target_q_pa=p["target_q_pa"], target_altitude_m=p["target_altitude_m"],
+            objective=p["objective"], impact_body=p["impact_body"],
+            nominal_elevation_deg=p["nominal_elevation_deg"] or None,
+            nominal_azimuth_deg=p["nominal_azimuth_deg"], threads=p["threads"])
+
+    def _check_settings(self, changes: dict) -> str | None:
+        p = dict(self.p, **changes)
+        if p["objective"] not in ("separation_altitude", "impact"):
+            return (f"parameter objective = {p['objective']!r}: must be "
+                    "separation_altitude or impact")
+        if p["impact_body"] not in ("motor", "sonde"):
+            return f"parameter impact_body = {p['impact_body']!r}: must be motor or sonde"
+        try:
+            self._settings(p)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def _on_new_settings(self, changes: dict) -> None:
+        """A new target (or objective, nominal setting): solve again for the last wind."""
+        self.p.update(changes)
+        self.settings = self._settings(self.p)
+        what = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items()))
+        self.get_logger().info(f"new settings ({what}): solving again")
+        with self._cv:
+            if self._last is not None and self._pending is None:
+                self._pending = self._last
+            self._cv.notify()
 
     # -- callbacks ------------------------------------------------------------------------
     def _on_wind(self, msg: WindProfileMsg) -> None:
@@ -227,6 +260,7 @@ class WindCompensator(Node):
             if key == self._last_key and self._pending is None:
                 return  # the same profile again (a late re-delivery): nothing to do
             self._pending = (profile, msg)
+            self._last = (profile, msg)
             self._last_key = key
             self._cv.notify()
 

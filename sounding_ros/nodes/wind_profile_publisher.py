@@ -29,7 +29,7 @@ from sounding_ros_interfaces.msg import Status, WindProfile as WindProfileMsg
 from sounding_ros.env.environment import HEIGHTS, Environment
 from sounding_ros.env.sounding import Sounding
 from sounding_ros.ros.convert import environment_to_msg
-from sounding_ros.ros.params import Param, declare_parameters
+from sounding_ros.ros.params import Param, declare_parameters, watch_live
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import WIND, WIND_TOPIC
 from sounding_ros.ros.status import StatusReporter
@@ -40,7 +40,9 @@ from sounding_ros.io.winds import load_sounding, resolve_wind_path
 PARAMS = [
     Param("wind", "calm", "Wind source: a profile file (.yaml, .csv), a radiosonde file "
           "(Wyoming, SPC, IGRA2), a bag (rosbag2 folder/.mcap/.db3, ROS 1 .bag) or a "
-          "built-in name (calm, profile_a, profile_b, profile_c, shear)."),
+          "built-in name (calm, profile_a, profile_b, profile_c, shear). Live: a new "
+          "source is loaded and checked when set (refused with the reason if it cannot "
+          "be flown) and published at once.", live=True),
     Param("site_name", "default-range", "Launch site name."),
     Param("site_latitude_deg", 40.0, "Launcher WGS-84 latitude, deg.", (-90.0, 90.0)),
     Param("site_longitude_deg", 100.0, "Launcher WGS-84 longitude, deg.", (-180.0, 180.0)),
@@ -75,6 +77,14 @@ class WindProfilePublisher(Node):
         self.pub = self.create_publisher(WindProfileMsg, WIND_TOPIC, WIND)
         self._seen: tuple | None = None
         self._replay: list | None = None
+        self._replay_timer = None
+        self._watch_timer = None
+        self._open_source()
+        watch_live(self, PARAMS, self._on_new_source, self._check_source)
+
+    def _open_source(self) -> None:
+        """Start serving ``self.p["wind"]``: replay a bag, or load, publish and watch a
+        file (or a built-in)."""
         try:
             path = resolve_wind_path(self.p["wind"])
         except WindError as exc:
@@ -84,8 +94,36 @@ class WindProfilePublisher(Node):
             self._start_replay(path)
         else:
             self.load_and_publish()
-            if self.p["watch_period_s"] > 0.0:
-                self.create_timer(self.p["watch_period_s"], self.load_and_publish)
+            if self.p["watch_period_s"] > 0.0 and self._watch_timer is None:
+                self._watch_timer = self.create_timer(self.p["watch_period_s"],
+                                                      self.load_and_publish)
+
+    def _check_source(self, changes: dict) -> str | None:
+        """A new ``wind`` is refused unless it loads and flies from this site."""
+        src = changes.get("wind")
+        if src is None:
+            return None
+        try:
+            path = resolve_wind_path(src)
+            if _is_bag(path):
+                from sounding_ros.io.bags import read_wind_bag
+                if not read_wind_bag(path, topic=self.p["bag_topic"] or None):
+                    return f"wind = {src!r}: the bag holds no wind profile"
+            else:
+                self._environment(load_sounding(src))
+        except (WindError, OSError, ValueError) as exc:
+            return f"wind = {src!r} refused, the current source stays: {exc}"
+        return None
+
+    def _on_new_source(self, changes: dict) -> None:
+        self.p["wind"] = changes["wind"]
+        self.get_logger().info(f"wind source changed to {self.p['wind']}")
+        if self._replay_timer is not None:
+            self._replay_timer.cancel()
+            self._replay_timer = None
+        self._replay = None
+        self._seen = None
+        self._open_source()
 
     # -- files --------------------------------------------------------------------------
     def _fingerprint(self) -> tuple | None:

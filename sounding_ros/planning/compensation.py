@@ -392,12 +392,22 @@ def _nominal_elevation(ev, s: CompensationSettings, calm: Environment) -> float:
                          f"{s.target_q_pa:g} Pa is out of reach: a vertical launch reaches "
                          f"it at {hi + s.target_altitude_m:.0f} m")
     lo_e = 90.0
+    lowest = (90.0, hi)           # the lowest altitude at the target q found so far
     for lo_e in (80.0, 70.0, 60.0, 45.0, 30.0):
-        if g(lo_e) < 0.0:
+        g_lo = g(lo_e)
+        if g_lo < 0.0:
             break
+        if math.isnan(g_lo):      # q never falls to the target on the way up
+            raise ValueError(
+                f"target altitude {s.target_altitude_m:.0f} m at q = {s.target_q_pa:g} Pa "
+                f"is out of reach: the lowest found is {lowest[1] + s.target_altitude_m:.0f}"
+                f" m (at {lowest[0]:g} deg); at {lo_e:g} deg q does not fall to "
+                f"{s.target_q_pa:g} Pa before apogee")
+        lowest = (lo_e, g_lo)
     else:
-        raise ValueError("no launcher elevation above 30 deg brings the target altitude "
-                         "low enough")
+        raise ValueError(f"target altitude {s.target_altitude_m:.0f} m at q = "
+                         f"{s.target_q_pa:g} Pa is out of reach: even at 30 deg it is "
+                         f"reached at {lowest[1] + s.target_altitude_m:.0f} m")
     return float(brentq(g, lo_e, 90.0, xtol=1e-6))
 
 

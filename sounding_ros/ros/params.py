@@ -3,7 +3,10 @@
 Each entry becomes a declared parameter with a descriptor (description, type, range),
 so that ``ros2 param describe`` explains it. A node reads its parameters once, when it
 starts, so every parameter is **read-only** at run time (a set is refused with rclpy's
-reason) unless its entry says ``live`` (the node reads it each time it uses it). A
+reason) unless its entry says ``live``: then :func:`watch_live` checks each set (type,
+range, the node's own check) and refuses a bad one with the reason, and the node acts
+on an accepted one (the publisher publishes the new wind, the compensator solves again
+for the new target). A
 float parameter also takes an integer (``-p site_altitude_m:=1000``); a value of the
 wrong type or out of range ends the start with a ConfigError that names the parameter
 and the value, never a traceback.
@@ -15,13 +18,16 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from collections.abc import Callable
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from sounding_ros.config import ConfigError
 
-__all__ = ["Param", "declare_parameters"]
+__all__ = ["Param", "declare_parameters", "watch_live"]
 
 
 @dataclass(frozen=True)
@@ -78,3 +84,37 @@ def _checked(node: Node, p: Param, value: Any) -> Any:
             raise ConfigError("must be finite", source=node.get_name(), field=p.name,
                               value=value)
     return value
+
+
+def watch_live(node: Node, table: list[Param], apply: Callable[[dict[str, Any]], None],
+               check: Callable[[dict[str, Any]], str | None] | None = None) -> None:
+    """Act on sets of the table's ``live`` parameters.
+
+    A set is checked first -- type and range as at start, then ``check(changes)``, which
+    returns the reason to refuse it or None -- and refused with that reason (the caller
+    of ``set_parameters`` gets it, the node's values stay). An accepted set calls
+    ``apply(changes)`` once the new values are in place."""
+    live = {p.name: p for p in table if p.live}
+
+    def changes_of(params) -> dict[str, Any]:
+        return {prm.name: _checked(node, live[prm.name], prm.value)
+                for prm in params if prm.name in live}
+
+    def on_set(params) -> SetParametersResult:
+        try:
+            changes = changes_of(params)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        if changes and check is not None:
+            reason = check(changes)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def post_set(params) -> None:
+        changes = changes_of(params)
+        if changes:
+            apply(changes)
+
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(post_set)
