@@ -118,21 +118,24 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     ros_graph.take(comp_status, timeout=60, where=_gone("service /trajectory/simulate"))
     lost_s = time.monotonic() - t0
 
-    def diag(node, level, has):
+    def diag(node, level, key, value=""):
         def match(arr):
             return any(st.name == node and st.level == level and any(
-                has in kv.key or has in kv.value for kv in st.values) for st in arr.status)
+                kv.key == key and kv.value.startswith(value) for kv in st.values)
+                for st in arr.status)
         return match
-    # the standard tools see it too: WARN on /diagnostics, with what it waits for
+    # the standard tools see it too: WARN on /diagnostics, with what it waits for (the
+    # queue also holds the node's start, when it had seen nothing yet: "gone" only)
     arr = ros_graph.take(diagnostics, timeout=10, where=diag(
-        "/wind_compensator", DiagnosticStatus.WARN, "waiting for service /trajectory/simulate"))
+        "/wind_compensator", DiagnosticStatus.WARN,
+        "waiting for service /trajectory/simulate", "gone"))
     st = next(x for x in arr.status if x.name == "/wind_compensator")
     keys = {kv.key for kv in st.values}
     assert {"state", "requests_served", "errors", "age of wind profile (s)"} <= keys, keys
     ros_graph.start("trajectory_simulator", name="trajectory_simulator_2")
     ros_graph.take(comp_status, timeout=120, where=_back("/trajectory/simulate"))
     ros_graph.take(diagnostics, timeout=10, where=diag(
-        "/wind_compensator", DiagnosticStatus.OK, "age of wind profile"))
+        "/wind_compensator", DiagnosticStatus.OK, "age of wind profile (s)"))
     t0 = time.monotonic()
     stop(comp)
     ros_graph.take(pred_status, timeout=60,
