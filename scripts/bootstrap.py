@@ -13,7 +13,9 @@ under ``build/stamps`` holds the hash of what the step consumed):
 4. compile the interfaces in ``msg/`` and ``srv/`` with rosidl (the ament_cmake package in
    ``interfaces/``) and install them into the venv;
 5. install this ament_python package itself in editable mode (console scripts in
-   ``.venv/bin``).
+   ``.venv/bin``);
+6. compile every numba kernel once (``python -m sounding_ros.app.warmup``), so that the
+   first command after set-up starts at once instead of compiling for a minute.
 
 Only the standard library is used: this runs on the machine's bare Python.
 """
@@ -41,9 +43,26 @@ def log(msg: str) -> None:
     print(f"[bootstrap] {msg}", flush=True)
 
 
-def run(cmd: list[str], **kw) -> None:
-    log("$ " + " ".join(str(c) for c in cmd))
-    subprocess.run(cmd, check=True, **kw)
+SETUP_LOG = BUILD / "setup.log"
+
+
+def run(cmd: list[str], what: str = "", **kw) -> None:
+    """Run a step's command: one line here, its whole output in build/setup.log (the
+    last lines are shown if it fails)."""
+    log(what or "$ " + " ".join(str(c) for c in cmd))
+    BUILD.mkdir(parents=True, exist_ok=True)
+    with open(SETUP_LOG, "a") as out:
+        out.write("$ " + " ".join(str(c) for c in cmd) + "\n")
+        out.flush()
+        kw.setdefault("stdout", out)
+        kw.setdefault("stderr", subprocess.STDOUT)
+        try:
+            subprocess.run(cmd, check=True, **kw)
+        except subprocess.CalledProcessError as exc:
+            out.flush()
+            tail = SETUP_LOG.read_text(errors="replace").splitlines()[-30:]
+            sys.exit(f"bootstrap: {what or cmd[0]} failed (exit {exc.returncode}); last "
+                     f"lines of {SETUP_LOG}:\n" + "\n".join(tail))
 
 
 def digest(paths: list[Path], extra: str = "") -> str:
@@ -77,7 +96,7 @@ def venv_site_packages() -> Path:
 def step_venv() -> None:
     if VENV_PY.exists():
         return
-    run([sys.executable, "-m", "venv", str(VENV)])
+    run([sys.executable, "-m", "venv", str(VENV)], "creating the virtual environment .venv")
 
 
 def step_requirements() -> None:
@@ -87,7 +106,8 @@ def step_requirements() -> None:
         return
     pip = [str(VENV_PY), "-m", "pip", "install", "--disable-pip-version-check",
            "--no-input", "-q"]
-    run(pip + ["-r", str(reqs[0]), "-r", str(reqs[1])])
+    run(pip + ["-r", str(reqs[0]), "-r", str(reqs[1])],
+        f"installing the ROS 2 Jazzy wheels and the Python dependencies (log: {SETUP_LOG})")
     mark("requirements", key)
     # New wheels bring new exported CMake files: the rewrite must run again.
     (STAMPS / "cmake-paths").unlink(missing_ok=True)
@@ -126,6 +146,7 @@ def step_interfaces() -> None:
                PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
     env.pop("PYTHONPATH", None)
     t0 = time.monotonic()
+    log(f"compiling the interfaces with rosidl (log: {build / 'build.log'})")
     with open(build / "build.log", "w") as out:
         try:
             for cmd in (
@@ -135,7 +156,8 @@ def step_interfaces() -> None:
                 ["cmake", "--build", ".", "--parallel", str(os.cpu_count() or 2)],
                 ["cmake", "--install", "."],
             ):
-                log("$ " + " ".join(cmd))
+                out.write("$ " + " ".join(cmd) + "\n")
+                out.flush()
                 subprocess.run(cmd, cwd=build, env=env, check=True, stdout=out,
                                stderr=subprocess.STDOUT)
         except subprocess.CalledProcessError:
@@ -152,8 +174,29 @@ def step_package() -> None:
     if up_to_date("package", key):
         return
     run([str(VENV_PY), "-m", "pip", "install", "--disable-pip-version-check",
-         "--no-input", "-q", "--no-deps", "--no-build-isolation", "-e", str(ROOT)])
+         "--no-input", "-q", "--no-deps", "--no-build-isolation", "-e", str(ROOT)],
+        "installing sounding_ros in editable mode (console scripts in .venv/bin)")
     mark("package", key)
+
+
+def step_warmup() -> None:
+    sources = sorted((ROOT / "sounding_ros").rglob("*.py"))
+    key = digest(sources + [ROOT / "requirements.txt"])
+    if up_to_date("warmup", key):
+        return
+    t0 = time.monotonic()
+    log("compiling the kernels (once; the numba cache keeps them)")
+    with open(BUILD / "warmup.log", "w") as out:
+        try:
+            subprocess.run([str(VENV_PY), "-m", "sounding_ros.app.warmup"], check=True,
+                           stdout=out, stderr=subprocess.STDOUT, cwd=ROOT)
+        except subprocess.CalledProcessError:
+            out.flush()
+            tail = (BUILD / "warmup.log").read_text().splitlines()[-30:]
+            sys.exit("bootstrap: compiling the kernels failed; last lines of "
+                     f"{BUILD / 'warmup.log'}:\n" + "\n".join(tail))
+    log(f"compiled the kernels in {time.monotonic() - t0:.1f} s")
+    mark("warmup", key)
 
 
 #: Debian packages the test suite needs: tcpdump (the DDS leak guard) and chromium (the
@@ -170,9 +213,9 @@ def step_system_packages() -> None:
             "that use them will fail and say so")
         return
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    run(["apt-get", "update", "-qq"], env=env, stdout=subprocess.DEVNULL)
-    run(["apt-get", "install", "-y", "-qq", "--no-install-recommends", *missing], env=env,
-        stdout=subprocess.DEVNULL)
+    run(["apt-get", "update", "-qq"], "apt-get update", env=env)
+    run(["apt-get", "install", "-y", "-qq", "--no-install-recommends", *missing],
+        f"apt-get install {' '.join(missing)} (for the test suite)", env=env)
 
 
 def main() -> int:
@@ -184,6 +227,7 @@ def main() -> int:
     step_cmake_paths()
     step_interfaces()
     step_package()
+    step_warmup()
     log(f"environment ready in {time.monotonic() - t0:.1f} s ({VENV})")
     return 0
 
