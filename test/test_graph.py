@@ -75,6 +75,12 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
     ros_graph.start("recovery_predictor", name="recovery_predictor",
                     params={"samples": 24, "workers": 2})
     dispersions = ros_graph.probe.subscribe(LandingDispersion, DISPERSION_TOPIC, LATCHED)
+    from sensor_msgs.msg import NavSatFix
+    from visualization_msgs.msg import Marker, MarkerArray
+    fixes = ros_graph.probe.subscribe(NavSatFix, "/recovery/sonde/mean_fix", LATCHED)
+    nominal_fixes = ros_graph.probe.subscribe(NavSatFix, "/recovery/motor/nominal_fix",
+                                              LATCHED)
+    markers = ros_graph.probe.subscribe(MarkerArray, "/recovery/markers", LATCHED)
     sol = take_solution(ros_graph)
     assert sol.success, sol.message
     assert abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
@@ -88,8 +94,33 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
         assert len(body.sample_east_m) == disp.samples - disp.failed_samples
         assert [e.sigma for e in body.ellipses] == [1.0, 2.0, 3.0]
         assert body.ellipses[0].semi_major_m >= body.ellipses[0].semi_minor_m > 0.0
+    # the map and 3D tools' view of the same: fixes and markers
+    fix = ros_graph.take(fixes, timeout=30)
+    assert fix.latitude == pytest.approx(disp.sonde.mean.latitude_deg, abs=1e-9)
+    assert fix.longitude == pytest.approx(disp.sonde.mean.longitude_deg, abs=1e-9)
+    assert fix.position_covariance_type == NavSatFix.COVARIANCE_TYPE_KNOWN
+    assert fix.position_covariance[0] == pytest.approx(disp.sonde.covariance_m2[0])
+    nominal = ros_graph.take(nominal_fixes, timeout=30)
+    assert nominal.latitude == pytest.approx(sol.trajectory.motor_landing.latitude_deg)
+    arr = ros_graph.take(markers, timeout=30)
+    by_ns = {}
+    for m in arr.markers[1:]:
+        by_ns.setdefault(m.ns, []).append(m)
+        assert m.header.frame_id == "launcher_enu"
+    assert len(by_ns["sonde/ellipses"]) == 3 and len(by_ns["motor/ellipses"]) == 3
+    assert len(by_ns["sonde/samples"][0].points) == len(disp.sonde.sample_east_m)
+    # the spent motor coasts on to the apogee after separation (z is up from the launcher)
+    top = max(p.z for p in by_ns["motor/trajectory"][0].points)
+    assert top == pytest.approx(sol.trajectory.apogee_altitude_m - 1000.0, rel=0.01)
+    # it lands on the ground: in the launcher's tangent plane, the Earth's curvature
+    # puts it d^2 / 2R below (sphere of the mean radius; d ~ 190 km: about 2.7 km)
+    end = by_ns["sonde/trajectory"][0].points[-1]
+    d2 = end.x ** 2 + end.y ** 2
+    assert end.z == pytest.approx(-d2 / (2 * 6_371_000.0), rel=0.02)
+    assert by_ns["safety_area"][0].type == Marker.LINE_STRIP
     # once the recorder holds the results, stop it cleanly
-    recorded(ros_graph, {"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1})
+    recorded(ros_graph, {"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1,
+                         "/recovery/markers": 1, "/recovery/sonde/mean_fix": 1})
     rec = ros_graph.graph.processes[0]
     assert rec.stop() == 0
     assert (bag / "metadata.yaml").exists()
@@ -98,7 +129,9 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
         for t in ("/wind/profile", "/mission/launch_solution", "/rosout",
                   "/recovery/landing_dispersion", "/recovery_predictor/status",
                   "/trajectory/simulate/_service_event", "/wind_compensator/status",
-                  "/trajectory_simulator/status", "/wind_profile_publisher/status"):
+                  "/trajectory_simulator/status", "/wind_profile_publisher/status",
+                  "/recovery/markers", "/recovery/sonde/mean_fix",
+                  "/recovery/motor/nominal_fix", "/diagnostics"):
             assert t in topics, t
             assert topics[t].msgdef, t            # every channel has its schema
         conn = topics["/mission/launch_solution"]

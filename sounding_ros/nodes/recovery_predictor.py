@@ -5,7 +5,13 @@ dispersion of the full phase model (``sounding_ros.planning.dispersion``) at the
 launcher setting in the solution's wind, and publishes
 ``/recovery/landing_dispersion`` (latched) for the sonde and the spent motor: mean,
 covariance, 1/2/3-sigma ellipses, CEP50/90, the probability of landing outside the
-range-safety area and the sample points. Progress goes out on ``~/status``; a newer
+range-safety area and the sample points. For map and 3D tools (Foxglove's Map and 3D
+panels, RViz) it also publishes, latched, ``recovery/<body>/nominal_fix`` and
+``recovery/<body>/mean_fix`` (sensor_msgs/NavSatFix; the mean's with the dispersion's
+ENU covariance) and ``recovery/markers`` (visualization_msgs/MarkerArray in the fixed
+frame ``launcher_enu``: trajectories, ellipses, samples, safety area, launcher; see
+``sounding_ros.ros.geo``). Names are relative to the node's namespace. Progress goes
+out on ``~/status``; a newer
 solution cancels the run in progress and starts over. The samples run on all cores, or
 on a Dask cluster when ``scheduler`` names one.
 """
@@ -16,17 +22,22 @@ import math
 import sys
 import threading
 
+import numpy as np
 from rclpy.node import Node
+from sensor_msgs.msg import NavSatFix
+from visualization_msgs.msg import MarkerArray
 from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
                                          LandingDispersion, LandingPoint, LaunchSolution,
                                          Status)
 
 from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
+from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.ros.convert import site_to_msg, environment_from_msg
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
+from sounding_ros.ros.geo import dispersion_markers, landing_fix
 from sounding_ros.ros.status import PeerWatch, StatusReporter
 from sounding_ros.env.wind import WindError
 
@@ -83,6 +94,11 @@ class RecoveryPredictor(Node):
         self.status = StatusReporter(self)
         self.status.set("waiting", "waiting for a launch solution")
         self.pub = self.create_publisher(LandingDispersion, DISPERSION_TOPIC, LATCHED)
+        # the same, for map and 3D tools: fixes per body, markers in the launcher's ENU
+        self.fix_pubs = {(body, kind): self.create_publisher(
+            NavSatFix, f"recovery/{body}/{kind}_fix", LATCHED)
+            for body in ("sonde", "motor") for kind in ("nominal", "mean")}
+        self.marker_pub = self.create_publisher(MarkerArray, "recovery/markers", LATCHED)
         sub = self.create_subscription(LaunchSolution, LAUNCH_SOLUTION_TOPIC,
                                        self._on_solution, LATCHED)
         self.peers = PeerWatch(self, self.status, {
@@ -158,6 +174,7 @@ class RecoveryPredictor(Node):
         if not self.context.ok():
             return
         self.pub.publish(out)
+        self._publish_geo(out.header.stamp, sol, env, s)
         self.status.requests_served += 1
         self.status.set("published", f"{out.samples} samples ({out.failed_samples} failed) "
                         f"in {out.wall_time_s:.1f} s; sonde CEP90 {out.sonde.cep90_m:.0f} m",
@@ -165,6 +182,32 @@ class RecoveryPredictor(Node):
         self.get_logger().info(
             f"dispersion: {out.samples} samples in {out.wall_time_s:.1f} s, sonde CEP50 "
             f"{out.sonde.cep50_m:.0f} m, motor CEP50 {out.motor.cep50_m:.0f} m")
+
+    def _publish_geo(self, stamp, sol, env, s: dict) -> None:
+        """NavSatFix of the nominal and mean landing of each body, and the markers (the
+        nominal mission flown once more here for its tracks: ~0.1 s)."""
+        h = env.site.altitude_m
+        nominal = {"sonde": sol.trajectory.sonde_landing, "motor": sol.trajectory.motor_landing}
+        for body in ("sonde", "motor"):
+            st = s.get(body) or {}
+            p = nominal[body]
+            self.fix_pubs[(body, "nominal")].publish(landing_fix(
+                stamp, p.latitude_deg, p.longitude_deg, h, frame_id=f"{body}_landing"))
+            self.fix_pubs[(body, "mean")].publish(landing_fix(
+                stamp, _f(st.get("mean_lat_deg")), _f(st.get("mean_lon_deg")), h,
+                st.get("covariance_m2"), frame_id=f"{body}_landing"))
+        tracks = {}
+        try:
+            m = simulate_mission(self.rocket, env, elevation_deg=sol.elevation_deg,
+                                 azimuth_deg=sol.azimuth_deg)
+            asc = np.column_stack([m.ascent.east_m, m.ascent.north_m, m.ascent.up_m])
+            for body, track in (("motor", m.motor), ("sonde", m.sonde)):
+                if track is not None:
+                    tracks[body] = np.vstack([asc, track.position_enu_m])
+        except (ValueError, RuntimeError) as exc:
+            self.get_logger().warning(f"markers without trajectories: {exc}")
+        self.marker_pub.publish(dispersion_markers(stamp, env.site, s, tracks,
+                                                   self.model.safety_area))
 
     def destroy_node(self) -> None:
         with self._lock:
