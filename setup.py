@@ -18,10 +18,11 @@ def data_files() -> list[tuple[str, list[str]]]:
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/msg", tree("msg/*.msg")),
         (f"share/{package_name}/srv", tree("srv/*.srv")),
+        (f"share/{package_name}/launch", tree("launch/*.launch.py")),
     ]
     by_dir: dict[str, list[str]] = {}
     for f in tree("config/**/*"):
-        if f.endswith((".yaml", ".yml", ".csv", ".eng", ".txt")):
+        if f.endswith((".yaml", ".yml", ".csv", ".eng", ".txt", ".xml")):
             d = f.rsplit("/", 1)[0]
             by_dir.setdefault(f"share/{package_name}/{d}", []).append(f)
     files.extend(sorted(by_dir.items()))
