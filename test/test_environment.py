@@ -233,3 +233,24 @@ def test_the_fingerprint_follows_every_part_of_the_environment():
     prints = {base.fingerprint()} | {v.fingerprint() for v in variants}
     assert len(prints) == 1 + len(variants)
     assert Environment(site=SITE, wind=_jet()).fingerprint() == base.fingerprint()
+
+
+def test_a_wind_csv_with_heights_above_ground_is_flown_from_the_site(tmp_path):
+    """altitude_agl_m (with a commented header): the site's height is added, and said."""
+    from sounding_ros.env.wind import WindError
+    from sounding_ros.io.winds import load_environment, load_wind
+    f = tmp_path / "lidar.csv"
+    f.write_text("# range lidar, 15 Dec 2026 12Z\n# heights above the pad\n"
+                 "altitude_agl_m,east_mps,north_mps\n10,1.0,2.0\n500,3.0,4.0\n")
+    site = LaunchSite(40.0, 100.0, 1234.0)
+    env = load_environment(f, site)
+    np.testing.assert_allclose(env.wind.altitude_m, [1244.0, 1734.0])
+    np.testing.assert_allclose(env.wind_enu(1244.0)[:2], [1.0, 2.0])
+    notes = {n.code: n.message for n in env.notes_all()}
+    assert "1234 m added" in notes["heights_agl"]
+    with pytest.raises(WindError, match="above the ground"):
+        load_wind(f)
+    both = tmp_path / "both.csv"
+    both.write_text("altitude_m,altitude_agl_m,east_mps,north_mps\n1,1,1,1\n")
+    with pytest.raises(WindError, match="both altitude_m and altitude_agl_m"):
+        load_environment(both, site)

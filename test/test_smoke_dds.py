@@ -174,7 +174,8 @@ def test_parameters_take_integers_for_floats_refuse_bad_values_and_are_read_only
     assert msg.site.altitude_m == 1234.0
     client = AsyncParameterClient(probe.node, "wind_profile_publisher")
     assert client.wait_for_services(timeout_sec=20.0)
-    future = client.set_parameters([Parameter("wind", value="profile_b")])
+    # the site is read only at start (the wind is live: see test_graph.py)
+    future = client.set_parameters([Parameter("site_altitude_m", value=2000.0)])
     deadline = _time.monotonic() + 20.0
     while not future.done() and _time.monotonic() < deadline:
         _time.sleep(0.05)

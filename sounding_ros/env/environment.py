@@ -178,6 +178,12 @@ class Environment:
             raise ValueError(f"heights = {heights!r}: must be one of {HEIGHTS}")
         above_top = above_top or AboveTop()
         notes: list[Note] = [Note("dropped_rows", r) for r in sounding.remarks]
+        if sounding.above_ground:
+            sounding = replace(sounding, wind=sounding.wind.shifted(site.altitude_m),
+                               above_ground=False)
+            notes.append(Note("heights_agl", (
+                f"wind heights are above the ground ({sounding.wind.provenance}): the "
+                f"launch site's {site.altitude_m:.0f} m added")))
         st = sounding.station
         dh = 0.0
         if st is None:

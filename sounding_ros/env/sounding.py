@@ -35,6 +35,9 @@ class Sounding:
     density_kgpm3: np.ndarray | None = None
     station: Station | None = None
     remarks: tuple[str, ...] = ()     # what the reader dropped or doubted, for the record
+    #: the layers' heights are above the launch site's ground, not sea level (a wind CSV
+    #: with ``altitude_agl_m``): the site's height is added where it is flown
+    above_ground: bool = False
 
     def __post_init__(self) -> None:
         n = self.wind.n_layers

@@ -11,6 +11,7 @@ where it is flown from, is the :class:`~sounding_ros.env.environment.Environment
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 import math
 from datetime import datetime, timezone
 from pathlib import Path
@@ -148,12 +149,16 @@ def _load_csv_profile(path: Path) -> Sounding:
         raise WindError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") \
             from None
     reader = csv.DictReader(lines)
-    unknown = [k for k in (reader.fieldnames or []) if k.strip() not in _LAYER_KEYS]
+    found = [k.strip() for k in (reader.fieldnames or [])]
+    unknown = [k for k in found if k not in _LAYER_KEYS and k != "altitude_agl_m"]
     if unknown:
-        found = [k.strip() for k in (reader.fieldnames or [])]
         raise WindError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))} among "
                         f"{', '.join(found)}; the columns of a wind CSV are "
-                        f"{', '.join(_LAYER_KEYS)}")
+                        f"{', '.join(_LAYER_KEYS)} (or altitude_agl_m instead of "
+                        "altitude_m: heights above the launch site's ground)")
+    above_ground = "altitude_agl_m" in found
+    if above_ground and "altitude_m" in found:
+        raise WindError(f"{path}: both altitude_m and altitude_agl_m columns; give one")
     rows = []
     for i, rec in enumerate(reader):
         row = {}
@@ -169,17 +174,19 @@ def _load_csv_profile(path: Path) -> Sounding:
             v = v.strip()
             if v == "":
                 continue
+            key = "altitude_m" if k.strip() == "altitude_agl_m" else k.strip()
             try:
-                row[k.strip()] = float(v)
+                row[key] = float(v)
             except ValueError:
                 raise WindError(f"{path}: data row {i + 1}, column {k}: {v!r} is not a "
                                 "number") from None
         rows.append(row)
     cols = _layers_from_rows(rows, str(path))
     try:
-        return _sounding(cols, None, source="file", provenance=str(path))
+        snd = _sounding(cols, None, source="file", provenance=str(path))
     except WindError as exc:
         raise WindError(f"{path}: {exc}") from None
+    return replace(snd, above_ground=True) if above_ground else snd
 
 
 def load_sounding(name_or_path: str | Path) -> Sounding:
@@ -221,8 +228,15 @@ def load_sounding(name_or_path: str | Path) -> Sounding:
 
 
 def load_wind(name_or_path: str | Path) -> WindProfile:
-    """The wind of :func:`load_sounding` (wind only: no site, no atmosphere)."""
-    return load_sounding(name_or_path).wind
+    """The wind of :func:`load_sounding` (wind only: no site, no atmosphere). A profile
+    whose heights are above the ground needs the site: it is refused here (use
+    :func:`load_environment`)."""
+    snd = load_sounding(name_or_path)
+    if snd.above_ground:
+        raise WindError(f"{snd.wind.provenance}: its heights are above the ground "
+                        "(altitude_agl_m): it can only be flown from a site "
+                        "(load_environment)")
+    return snd.wind
 
 
 def load_environment(name_or_path: str | Path, site: LaunchSite, *, heights: str = "msl",
