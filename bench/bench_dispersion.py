@@ -72,7 +72,7 @@ def convergence(res: D.DispersionResult, sizes) -> list[dict]:
             st = D.landing_statistics(e, nn)
             ell = st["ellipses"][2]
             a, b = ell["semi_major_m"], ell["semi_minor_m"]
-            d = {"semi_major_m": a, "semi_minor_m": b, "angle_deg": ell["angle_deg"],
+            d = {"semi_major_m": a, "semi_minor_m": b, "azimuth_deg": ell["azimuth_deg"],
                  "cep90_m": st["cep90_m"],
                  "expected_rel_se": 1.0 / math.sqrt(2.0 * max(int(sel.sum()), 1))}
             if body in prev:
@@ -163,7 +163,7 @@ def main() -> int:
             ch = "" if "change_major_pct" not in d else \
                 f" ({d['change_major_pct']:+.1f} %, {d['change_minor_pct']:+.1f} %)"
             parts.append(f"{body} {d['semi_major_m'] / 1000:.2f} x "
-                         f"{d['semi_minor_m'] / 1000:.2f} km at {d['angle_deg']:.1f} deg{ch}")
+                         f"{d['semi_minor_m'] / 1000:.2f} km at azimuth {d['azimuth_deg']:.1f} deg{ch}")
         print(f"  N = {row['n']:>5} ({row['successful']} ok, expected rel. s.e. "
               f"{100 * row['sonde']['expected_rel_se']:.1f} %): " + "; ".join(parts))
 

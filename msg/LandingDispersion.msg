@@ -7,6 +7,9 @@ float64 azimuth_deg
 
 uint32 samples                  # samples requested
 uint32 failed_samples           # samples whose simulation failed (kept out of the stats)
+string[] failure_kinds          # why they failed: one entry per kind (e.g. inflation_condition)
+uint32[] failure_counts         # how many samples failed so (parallel to failure_kinds)
+string[] failure_examples       # one sample's reason for each kind
 uint64 seed                     # random seed: the same seed gives the same samples
 string descent_model            # "two_body" or "point_mass"
 float64 wall_time_s

@@ -160,13 +160,15 @@ def test_wind_perturbation_correlation():
 
 def test_ellipse_of_known_covariance():
     e = D.ellipse_from_covariance([[4.0, 0.0], [0.0, 1.0]], 2.0)
-    assert (e["semi_major_m"], e["semi_minor_m"], e["angle_deg"]) == pytest.approx(
-        (4.0, 2.0, 0.0))
+    # azimuths clockwise from north: an east-west major axis points at 90 deg
+    assert (e["semi_major_m"], e["semi_minor_m"], e["azimuth_deg"]) == pytest.approx(
+        (4.0, 2.0, 90.0))
     assert e["probability"] == pytest.approx(1 - math.exp(-2.0))
-    assert D.ellipse_from_covariance([[1.0, 0.0], [0.0, 9.0]], 1.0)["angle_deg"] == \
-        pytest.approx(90.0)
-    assert D.ellipse_from_covariance([[2.0, -1.0], [-1.0, 2.0]], 1.0)["angle_deg"] == \
-        pytest.approx(-45.0)
+    assert D.ellipse_from_covariance([[1.0, 0.0], [0.0, 9.0]], 1.0)["azimuth_deg"] == \
+        pytest.approx(0.0)
+    # east and north anti-correlated: the major axis runs north-west to south-east
+    assert D.ellipse_from_covariance([[2.0, -1.0], [-1.0, 2.0]], 1.0)["azimuth_deg"] == \
+        pytest.approx(135.0)
 
 
 def test_gaussian_sample_statistics():
@@ -185,7 +187,8 @@ def test_gaussian_sample_statistics():
         assert ell["sigma"] == k
         assert ell["semi_major_m"] == pytest.approx(k * a, rel=0.02)
         assert ell["semi_minor_m"] == pytest.approx(k * b, rel=0.02)
-        assert ell["angle_deg"] == pytest.approx(30.0, abs=1.0)
+        # drawn 30 deg from east towards north: azimuth 60 deg
+        assert ell["azimuth_deg"] == pytest.approx(60.0, abs=1.0)
         # the Mahalanobis-k ellipse holds 1 - exp(-k^2/2) of the points
         d = pts - [st["mean_east_m"], st["mean_north_m"]]
         m2 = np.einsum("ni,ij,nj->n", d, np.linalg.inv(st["covariance_m2"]), d)
@@ -294,7 +297,7 @@ def test_summary_keys_and_json(serial, env):
         assert [e["sigma"] for e in b["ellipses"]] == [1.0, 2.0, 3.0]
         for e in b["ellipses"]:
             assert set(e) == {"sigma", "probability", "semi_major_m", "semi_minor_m",
-                              "angle_deg"}
+                              "azimuth_deg"}
     for k in ("separation_altitude", "apogee_altitude"):
         assert {"mean_m", "std_m"} <= set(s[k])
     ok = serial.ok
@@ -487,3 +490,23 @@ def test_summary_with_samples(serial):
         assert len(s[body]["sample_east_m"]) == n_ok == len(s[body]["sample_index"])
         assert s[body]["mean_time_s"] > 0
     assert "sample_east_m" not in serial.summary()["sonde"]
+
+
+def test_the_ellipse_drawn_points_along_its_azimuth():
+    """The ring drawn for the report and the markers: its farthest point from the centre
+    lies along the stated azimuth (clockwise from north), for any orientation."""
+    from sounding_ros.report.html import _ellipse_ring
+    for th_deg in (0.0, 30.0, 75.0, 120.0):       # drawn from east towards north
+        th = math.radians(th_deg)
+        rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+        cov = rot @ np.diag([9.0, 1.0]) @ rot.T
+        e = D.ellipse_from_covariance(cov, 1.0)
+        assert e["azimuth_deg"] == pytest.approx((90.0 - th_deg) % 180.0, abs=1e-9)
+        for ring in (D.ellipse_points((10.0, 20.0), cov, 1.0, n=720),
+                     _ellipse_ring((10.0, 20.0), e["semi_major_m"], e["semi_minor_m"],
+                                   e["azimuth_deg"], n=721)):
+            d = ring - [10.0, 20.0]
+            far = d[np.argmax(np.hypot(d[:, 0], d[:, 1]))]
+            az = math.degrees(math.atan2(far[0], far[1])) % 180.0
+            assert az == pytest.approx(e["azimuth_deg"], abs=0.6)
+            assert np.hypot(*far) == pytest.approx(3.0, rel=1e-4)

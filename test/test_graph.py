@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -94,6 +96,17 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
         assert len(body.sample_east_m) == disp.samples - disp.failed_samples
         assert [e.sigma for e in body.ellipses] == [1.0, 2.0, 3.0]
         assert body.ellipses[0].semi_major_m >= body.ellipses[0].semi_minor_m > 0.0
+    # the README shows this very output: its launch solution and flight stay current
+    from sounding_ros.app.mission import format_solution
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    shown = readme[readme.index("```\nLAUNCH SOLUTION") + 4:
+                   readme.index("\n\nLANDING DISPERSION  (200")].splitlines()
+    printed = format_solution(sol).splitlines()[:len(shown)]
+
+    def untimed(line):   # the time taken, and the simulations (fewer with a warm cache)
+        line = re.sub(r"\d+ simulations", "<n> simulations", line)
+        return re.sub(r", [0-9.]+ s$", ", <t> s", line)
+    assert [untimed(x) for x in printed] == [untimed(x) for x in shown]
     # the map and 3D tools' view of the same: fixes and markers
     fix = ros_graph.take(fixes, timeout=30)
     assert fix.latitude == pytest.approx(disp.sonde.mean.latitude_deg, abs=1e-9)

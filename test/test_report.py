@@ -70,13 +70,13 @@ def _fake_dispersion(summary: dict, n: int = 250, seed: int = 20240601) -> dict:
         mean = pts.mean(axis=0)
         c = np.cov(pts.T)
         w, v = np.linalg.eigh(c)
-        angle = (math.degrees(math.atan2(v[1, 1], v[0, 1])) + 90.0) % 180.0 - 90.0
+        azimuth = math.degrees(math.atan2(v[0, 1], v[1, 1])) % 180.0
         r = np.hypot(*(pts - mean).T)
         out[body] = {
             "mean_east_m": float(mean[0]), "mean_north_m": float(mean[1]),
             "covariance_m2": c.tolist(),
             "ellipses": [{"sigma": k, "semi_major_m": k * math.sqrt(w[1]),
-                          "semi_minor_m": k * math.sqrt(w[0]), "angle_deg": angle}
+                          "semi_minor_m": k * math.sqrt(w[0]), "azimuth_deg": azimuth}
                          for k in (1.0, 2.0, 3.0)],
             "cep50_m": float(np.quantile(r, 0.5)), "cep90_m": float(np.quantile(r, 0.9)),
             "probability_outside_safety_area": float(1.0 - _inside(pts, ring).mean())}

@@ -114,3 +114,27 @@ def test_weighting_cache_key_sees_in_memory_changes():
     keys = {curve_key(r, ENV, s) for r in (paper, heavier, draggier)}
     assert len(keys) == 3
     assert curve_key(load_rocket("paper"), ENV, s) == curve_key(paper, ENV, s)
+
+
+def test_wind_direction_from_and_speed():
+    """Meteorological convention: a wind blowing towards the east comes FROM 270 deg."""
+    from sounding_ros.env.wind import speed_and_direction_from
+    cases = [((5.0, 0.0), (5.0, 270.0)), ((0.0, 5.0), (5.0, 180.0)),
+             ((-5.0, 0.0), (5.0, 90.0)), ((0.0, -5.0), (5.0, 0.0)),
+             ((3.0, 4.0), (5.0, 216.8699)), ((0.0, 0.0), (0.0, 0.0))]
+    for (e, n), (speed, dfrom) in cases:
+        s, d = speed_and_direction_from(e, n)
+        assert s == pytest.approx(speed) and d == pytest.approx(dfrom, abs=1e-4), (e, n)
+    # and back: the shipped profiles give speed/direction-from, the reader turns them
+    # into east/north; the round trip returns them
+    from sounding_ros.io.winds import load_sounding
+    import yaml
+    from sounding_ros.paths import config_dir
+    raw = yaml.safe_load((config_dir() / "winds" / "profile_a.yaml").read_text())
+    wind = load_sounding("profile_a").wind
+    s, d = speed_and_direction_from(wind.east_mps, wind.north_mps)
+    for layer, si, di in zip(raw["layers"], s, d):
+        assert si == pytest.approx(layer["speed_mps"], abs=1e-9)
+        if layer["speed_mps"] > 0:
+            assert (di - layer["direction_from_deg"] + 180) % 360 - 180 == \
+                pytest.approx(0.0, abs=1e-6)

@@ -184,8 +184,12 @@ def cmd_compensate(args) -> int:
         nominal_azimuth_deg=args.azimuth_deg)
     res = compensate(rocket, env, settings, use_cache=not args.no_cache,
                      pattern_search_only=args.pattern_search_only)
+    from sounding_ros.env.wind import speed_and_direction_from
+    speed, dfrom = speed_and_direction_from(res.ballistic_wind_east_mps,
+                                            res.ballistic_wind_north_mps)
     print(f"wind {wind.provenance}: ballistic wind {res.ballistic_wind_range_mps:+.2f} m/s "
-          f"downrange, {res.ballistic_wind_cross_mps:+.2f} m/s cross")
+          f"downrange, {res.ballistic_wind_cross_mps:+.2f} m/s cross (from {dfrom:05.1f} "
+          f"deg at {speed:.1f} m/s; azimuths clockwise from north)")
     print(f"  nominal     elevation {res.nominal_elevation_deg:.4f} deg  azimuth "
           f"{res.nominal_azimuth_deg:.3f} deg  (q = {res.target_q_pa:g} Pa at "
           f"{res.altitude_at_target_q_before_m:,.1f} m in this wind)")

@@ -76,6 +76,12 @@ def format_dispersion(s: dict) -> str:
              f"seed {s['seed']}, {s['wall_time_s']:.1f} s on {s['workers']} worker(s)"
              f"{' at ' + s['scheduler'] if s['scheduler'] else ''}, descent model "
              f"{s['descent_model']}"]
+    examples: dict[str, str] = {}
+    for f in s.get("failures") or []:
+        examples.setdefault(f["kind"], f["reason"])
+    for kind, n in sorted((s.get("failures_by_kind") or {}).items()):
+        lines.append(f"  failed  {n} x {kind}"
+                     + (f": e.g. {examples[kind]}" if examples.get(kind) else ""))
     for body in BODIES:
         b = s[body]
         if not b["count"]:
@@ -87,8 +93,8 @@ def format_dispersion(s: dict) -> str:
             f"  {body:<5} mean east {b['mean_east_m']:,.0f} m north {b['mean_north_m']:,.0f} m "
             f"({b['mean_lat_deg']:.5f}, {b['mean_lon_deg']:.5f})  CEP50 {b['cep50_m']:,.0f} m"
             f"  CEP90 {b['cep90_m']:,.0f} m  3-sigma ellipse "
-            f"{_n(e3['semi_major_m'])} x {_n(e3['semi_minor_m'])} m at "
-            f"{_n(e3['angle_deg'], '.1f')} deg"
+            f"{_n(e3['semi_major_m'])} x {_n(e3['semi_minor_m'])} m, major axis at "
+            f"azimuth {_n(e3['azimuth_deg'], '.1f')} deg"
             + ("" if p is None else f"  P(outside safety area) {p:.4f}"))
     for key in ("separation_altitude", "apogee_altitude"):
         v = s[key]

@@ -40,10 +40,16 @@ def _p(point) -> str:
 
 
 def format_solution(sol, disp=None) -> str:
-    """The launch solution (and dispersion) messages as the range engineer reads them."""
+    """The launch solution (and dispersion) messages as the range engineer reads them.
+    Every azimuth, heading and ellipse orientation is in degrees clockwise from north;
+    winds also as the direction they blow from and their speed."""
+    from sounding_ros.env.wind import speed_and_direction_from
     t = sol.trajectory
+    bw_speed, bw_from = speed_and_direction_from(sol.ballistic_wind_east_mps,
+                                                 sol.ballistic_wind_north_mps)
     lines = [
-        "LAUNCH SOLUTION" + ("" if sol.success else f"  (NOT CONVERGED: {sol.message})"),
+        "LAUNCH SOLUTION" + ("" if sol.success else f"  (NOT CONVERGED: {sol.message})")
+        + "   (azimuths in deg clockwise from north)",
         f"  launcher      elevation {sol.elevation_deg:8.4f} deg   azimuth "
         f"{sol.azimuth_deg % 360.0:8.3f} deg",
         f"  preliminary   elevation {sol.preliminary_elevation_deg:8.4f} deg   azimuth "
@@ -51,7 +57,8 @@ def format_solution(sol, disp=None) -> str:
         f"  nominal       elevation {sol.nominal_elevation_deg:8.4f} deg   azimuth "
         f"{sol.nominal_azimuth_deg % 360.0:8.3f} deg   (no wind)",
         f"  ballistic wind  east {sol.ballistic_wind_east_mps:+.2f} m/s  north "
-        f"{sol.ballistic_wind_north_mps:+.2f} m/s",
+        f"{sol.ballistic_wind_north_mps:+.2f} m/s  (from {bw_from:05.1f} deg at "
+        f"{bw_speed:.1f} m/s)",
         f"  separation at q = {sol.target_dynamic_pressure_pa:g} Pa: "
         f"{sol.altitude_at_target_q_before_m:,.1f} m uncompensated -> "
         f"{sol.altitude_at_target_q_after_m:,.1f} m compensated (target "
@@ -78,6 +85,9 @@ def format_solution(sol, disp=None) -> str:
         lines += ["", f"LANDING DISPERSION  ({disp.samples} samples, {disp.failed_samples} "
                   f"failed, seed {disp.seed}, {disp.descent_model} descent, "
                   f"{disp.wall_time_s:.1f} s)"]
+        for kind, n, example in zip(disp.failure_kinds, disp.failure_counts,
+                                    disp.failure_examples):
+            lines.append(f"  failed  {n} x {kind}" + (f": e.g. {example}" if example else ""))
         for b in (disp.sonde, disp.motor):
             lines.append(f"  {b.body:<6} mean east {b.mean.east_m / 1000:,.2f} km north "
                          f"{b.mean.north_m / 1000:,.2f} km  CEP50 {b.cep50_m:,.0f} m  CEP90 "
@@ -85,8 +95,8 @@ def format_solution(sol, disp=None) -> str:
                          f"{b.probability_outside_safety_area:.3f}")
             for e in b.ellipses:
                 lines.append(f"         {e.sigma:.0f}-sigma ellipse {e.semi_major_m:,.0f} x "
-                             f"{e.semi_minor_m:,.0f} m, major axis {e.angle_deg:.1f} deg "
-                             "from east")
+                             f"{e.semi_minor_m:,.0f} m, major axis at azimuth "
+                             f"{e.azimuth_deg:.1f} deg")
     return "\n".join(lines)
 
 

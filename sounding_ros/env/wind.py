@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["WindProfile", "WindError", "SOURCES", "MAX_HORIZONTAL_WIND_MPS",
+__all__ = ["WindProfile", "WindError", "SOURCES", "speed_and_direction_from",
+           "MAX_HORIZONTAL_WIND_MPS",
            "MAX_VERTICAL_WIND_MPS"]
 
 #: Names of ``WindProfile.source``, in the order of the message's SOURCE_* constants.
@@ -38,6 +39,18 @@ MAX_VERTICAL_WIND_MPS = 50.0
 #: above 200 km (the atmosphere tables end at 150 km).
 MIN_ALTITUDE_M = -500.0
 MAX_ALTITUDE_M = 200_000.0
+
+
+def speed_and_direction_from(east_mps, north_mps):
+    """Speed (m/s) and the direction the wind blows FROM (deg clockwise from north, in
+    [0, 360)), as soundings and range crews give it, of the air's velocity east/north
+    (the direction it blows towards). Calm air has direction 0."""
+    e, n = np.asarray(east_mps, float), np.asarray(north_mps, float)
+    speed = np.hypot(e, n)
+    direction = np.where(speed > 0.0, np.degrees(np.arctan2(-e, -n)) % 360.0, 0.0)
+    if speed.ndim == 0:
+        return float(speed), float(direction)
+    return speed, direction
 
 
 class WindError(ValueError):

@@ -72,7 +72,7 @@ def body_msg(name: str, st: dict, samples: dict | None) -> BodyDispersion:
                                     probability=_f(e.get("probability")),
                                     semi_major_m=_f(e.get("semi_major_m")),
                                     semi_minor_m=_f(e.get("semi_minor_m")),
-                                    angle_deg=_f(e.get("angle_deg")))
+                                    azimuth_deg=_f(e.get("azimuth_deg")))
                   for e in st.get("ellipses", [])]
     m.cep50_m = _f(st.get("cep50_m"))
     m.cep90_m = _f(st.get("cep90_m"))
@@ -162,6 +162,13 @@ class RecoveryPredictor(Node):
         out.azimuth_deg = float(sol.azimuth_deg)
         out.samples = int(s["samples"])
         out.failed_samples = int(s["failed_samples"])
+        examples: dict[str, str] = {}
+        for f in s.get("failures") or []:
+            examples.setdefault(f["kind"], f["reason"])
+        for kind, count in sorted((s.get("failures_by_kind") or {}).items()):
+            out.failure_kinds.append(str(kind))
+            out.failure_counts.append(int(count))
+            out.failure_examples.append(examples.get(kind, "")[:300])
         out.seed = int(s["seed"])
         out.descent_model = str(s["descent_model"])
         out.wall_time_s = float(s["wall_time_s"])

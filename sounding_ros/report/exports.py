@@ -131,7 +131,7 @@ def to_geojson(res: DispersionResult) -> dict:
                                          "probability": e["probability"],
                                          "semi_major_m": e["semi_major_m"],
                                          "semi_minor_m": e["semi_minor_m"],
-                                         "angle_deg": e["angle_deg"]}})
+                                         "azimuth_deg": e["azimuth_deg"]}})
     ring = _safety_ring(res)
     if ring is not None:
         area = res.model.safety_area
@@ -266,7 +266,7 @@ def to_kml(res: DispersionResult) -> ET.ElementTree:
                      f"{body}_ellipse_{k:g}", ring,
                      {"kind": "ellipse", "body": body, "sigma": k,
                       "probability": e["probability"], "semi_major_m": e["semi_major_m"],
-                      "semi_minor_m": e["semi_minor_m"], "angle_deg": e["angle_deg"]})
+                      "semi_minor_m": e["semi_minor_m"], "azimuth_deg": e["azimuth_deg"]})
     ring = _safety_ring(res)
     if ring is not None:
         f3 = _sub(doc, "Folder")

@@ -736,11 +736,12 @@ def _fig_compensation(run: _Run, path: Path) -> bool:
 
 
 def _ellipse_ring(mean: tuple[float, float], a: float, b: float,
-                  angle_deg: float, n: int = 181) -> np.ndarray:
+                  azimuth_deg: float, n: int = 181) -> np.ndarray:
+    """(east, north) ring; the major axis ``a`` at ``azimuth_deg`` clockwise from north."""
     t = np.linspace(0.0, 2.0 * math.pi, n)
-    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
-    x, y = a * np.cos(t), b * np.sin(t)
-    return np.column_stack([mean[0] + c * x - s * y, mean[1] + s * x + c * y])
+    se, ce = math.sin(math.radians(azimuth_deg)), math.cos(math.radians(azimuth_deg))
+    x, y = a * np.cos(t), b * np.sin(t)          # along the major, the minor axis
+    return np.column_stack([mean[0] + se * x + ce * y, mean[1] + ce * x - se * y])
 
 
 def _landing_layers(disp: dict, mission: dict):
@@ -763,7 +764,7 @@ def _landing_layers(disp: dict, mission: dict):
                 mean = (me, mn)
                 for el in st.get("ellipses") or []:
                     a, b = _num(el.get("semi_major_m")), _num(el.get("semi_minor_m"))
-                    ang = _num(el.get("angle_deg")) or 0.0
+                    ang = _num(el.get("azimuth_deg")) or 0.0
                     if a is not None and b is not None:
                         rings.append((_num(el.get("sigma")), _ellipse_ring(mean, a, b,
                                                                            ang)))
@@ -1167,14 +1168,14 @@ def _dispersion_html(run: _Run) -> str:
             erows.append([body, _f(el.get("sigma"), "g"),
                           _f(el.get("semi_major_m"), ",.1f"),
                           _f(el.get("semi_minor_m"), ",.1f"),
-                          _f(el.get("angle_deg"), ".2f")])
+                          _f(el.get("azimuth_deg"), ".2f")])
     parts.append(_table(["Body", "Mean east (m)", "Mean north (m)", "Mean latitude (deg)",
                          "Mean longitude (deg)", "Sigma east (m)", "Sigma north (m)",
                          "Correlation (-)", "CEP50 (m)", "CEP90 (m)",
                          "P(outside safety area) (%)"], rows, table_id="dispersion-stats"))
     if erows:
         parts.append(_table(["Body", "Ellipse (sigma)", "Semi-major axis (m)",
-                             "Semi-minor axis (m)", "Angle from east towards north (deg)"],
+                             "Semi-minor axis (m)", "Major axis azimuth (deg, clockwise from north)"],
                             erows, table_id="dispersion-ellipses"))
     parts.append("</section>")
     return "".join(parts)

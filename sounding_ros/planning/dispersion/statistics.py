@@ -18,24 +18,23 @@ BODIES = ("sonde", "motor")
 
 def ellipse_from_covariance(cov, sigma: float) -> dict:
     """The k-sigma ellipse of a 2x2 (east, north) covariance: semi-axes k sqrt(lambda),
-    the major axis's angle from east towards north in (-90, 90] deg, and the probability
-    a 2-D Gaussian puts inside it, 1 - exp(-k^2/2)."""
+    the major axis's azimuth (degrees clockwise from north, in [0, 180): the convention
+    of every azimuth in this package), and the probability a 2-D Gaussian puts inside
+    it, 1 - exp(-k^2/2)."""
     c = np.asarray(cov, dtype=float)
     if c.shape != (2, 2) or not np.all(np.isfinite(c)):
         return {"sigma": float(sigma), "probability": _prob(sigma), "semi_major_m": None,
-                "semi_minor_m": None, "angle_deg": None}
+                "semi_minor_m": None, "azimuth_deg": None}
     c = 0.5 * (c + c.T)
     lam, vec = np.linalg.eigh(c)
     lam = np.clip(lam, 0.0, None)
     major = vec[:, 1]
-    ang = math.degrees(math.atan2(major[1], major[0]))
-    if ang <= -90.0:
-        ang += 180.0
-    elif ang > 90.0:
-        ang -= 180.0
+    az = math.degrees(math.atan2(major[0], major[1])) % 180.0   # from north, clockwise
+    if az >= 180.0 - 1e-12:
+        az = 0.0
     return {"sigma": float(sigma), "probability": _prob(sigma),
             "semi_major_m": float(sigma * math.sqrt(lam[1])),
-            "semi_minor_m": float(sigma * math.sqrt(lam[0])), "angle_deg": ang}
+            "semi_minor_m": float(sigma * math.sqrt(lam[0])), "azimuth_deg": az}
 
 
 def _prob(k: float) -> float:
@@ -48,8 +47,8 @@ def ellipse_points(mean, cov, sigma: float, n: int = 72) -> np.ndarray:
     if e["semi_major_m"] is None:
         return np.zeros((0, 2))
     a, b = e["semi_major_m"], e["semi_minor_m"]
-    th = math.radians(e["angle_deg"])
-    u = np.array([math.cos(th), math.sin(th)])
+    az = math.radians(e["azimuth_deg"])
+    u = np.array([math.sin(az), math.cos(az)])     # the major axis, (east, north)
     v = np.array([-u[1], u[0]])                  # +90 deg: counter-clockwise ring
     t = np.linspace(0.0, 2.0 * math.pi, n + 1)
     pts = np.asarray(mean, float)[None, :] + (a * np.cos(t))[:, None] * u \
