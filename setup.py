@@ -18,6 +18,7 @@ def data_files() -> list[tuple[str, list[str]]]:
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/msg", tree("msg/*.msg")),
         (f"share/{package_name}/srv", tree("srv/*.srv")),
+        (f"share/{package_name}/action", tree("action/*.action")),
         (f"share/{package_name}/launch", tree("launch/*.launch.py")),
     ]
     by_dir: dict[str, list[str]] = {}

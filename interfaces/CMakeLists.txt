@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.8)
 project(sounding_ros_interfaces)
 
-# The interface definitions live at the top of the repository (msg/, srv/), beside the
+# The interface definitions live at the top of the repository (msg/, srv/, action/), beside the
 # ament_python package sounding_ros that uses them; this ament_cmake package compiles
 # them with rosidl. Files outside this folder are named as "<base>:<relative path>".
 find_package(ament_cmake REQUIRED)
@@ -11,10 +11,12 @@ find_package(std_msgs REQUIRED)
 get_filename_component(_defs "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
 file(GLOB _msgs RELATIVE "${_defs}" "${_defs}/msg/*.msg")
 file(GLOB _srvs RELATIVE "${_defs}" "${_defs}/srv/*.srv")
+file(GLOB _actions RELATIVE "${_defs}" "${_defs}/action/*.action")
 list(SORT _msgs)
 list(SORT _srvs)
+list(SORT _actions)
 set(_interfaces "")
-foreach(_f ${_msgs} ${_srvs})
+foreach(_f ${_msgs} ${_srvs} ${_actions})
   list(APPEND _interfaces "${_defs}:${_f}")
 endforeach()
 

@@ -133,7 +133,7 @@ def step_cmake_paths() -> None:
 
 
 def step_interfaces() -> None:
-    sources = [ROOT / "msg", ROOT / "srv", ROOT / "interfaces"]
+    sources = [ROOT / "msg", ROOT / "srv", ROOT / "action", ROOT / "interfaces"]
     key = digest(sources + [ROOT / "requirements-build.txt"])
     if up_to_date("interfaces", key):
         return

@@ -150,3 +150,67 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     assert "peer back: service /trajectory/simulate" in comp.log()
     pred.wait_for_log(r"peer back: a publisher of /mission/launch_solution", timeout=10)
     ros_graph.graph.processes[-1].wait_for_log(r"launch solution", timeout=60)
+
+
+def _wait_future(future, timeout: float):
+    done = threading.Event()
+    future.add_done_callback(lambda _f: done.set())
+    assert done.wait(timeout), f"no answer in {timeout} s"
+    return future.result()
+
+
+def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
+        ros_graph, tmp_path):
+    from action_msgs.msg import GoalStatus
+    from rclpy.action import ActionClient
+    from sounding_ros_interfaces.action import Compensate
+    from sounding_ros_interfaces.msg import LaunchSolution
+    from sounding_ros.ros.qos import LATCHED
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator")
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_a"})
+    # an empty weighting cache: each goal computes the factors (seconds), so a cancel
+    # lands in the middle of one
+    ros_graph.start("wind_compensator", name="wind_compensator",
+                    env={"SOUNDING_CACHE_DIR": str(tmp_path / "cache")})
+    sols = ros_graph.probe.subscribe(LaunchSolution, "/mission/launch_solution", LATCHED)
+    ros_graph.take(sols, timeout=240)            # the wind's own solution, first
+    client = ActionClient(ros_graph.probe.node, Compensate, "/mission/compensate")
+    assert client.wait_for_server(timeout_sec=30)
+    feedback = []
+    goal = Compensate.Goal(target_altitude_m=66500.0)
+    handle = _wait_future(client.send_goal_async(
+        goal, feedback_callback=lambda fb: feedback.append(fb.feedback)), 30)
+    assert handle.accepted
+    res = _wait_future(handle.get_result_async(), 240)
+    assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.solution.message
+    sol = res.result.solution
+    assert sol.success and abs(sol.altitude_at_target_q_after_m - 66500.0) < 1.0
+    phases = [f.phase for f in feedback]
+    assert {"weighting", "preliminary", "pattern search", "final flight"} <= set(phases)
+    counts = [f.simulations for f in feedback]
+    assert counts == sorted(counts) and counts[-1] >= sol.simulations - 1
+    # the latched topic keeps the latest result for late joiners
+    late = ros_graph.probe.subscribe(LaunchSolution, "/mission/launch_solution", LATCHED)
+    assert ros_graph.take(late, timeout=10).target_altitude_m == pytest.approx(66500.0)
+    # cancelled in the middle: the goal ends CANCELED, nothing is published for it
+    fresh = Compensate.Goal(target_altitude_m=66300.0, target_q_pa=12.0)
+    started = threading.Event()
+    handle = _wait_future(client.send_goal_async(
+        fresh, feedback_callback=lambda fb: started.set()), 30)
+    assert started.wait(60)
+    _wait_future(handle.cancel_goal_async(), 30)
+    res = _wait_future(handle.get_result_async(), 120)
+    assert res.status == GoalStatus.STATUS_CANCELED, res.status
+    assert not res.result.solution.success and "cancel" in res.result.solution.message
+    # a goal with a damaged wind is aborted with the reason
+    from sounding_ros_interfaces.msg import WindLayer
+    bad = Compensate.Goal()
+    bad.wind.header.frame_id = "enu"
+    bad.wind.layers = [WindLayer(altitude_m=float("nan"))]
+    handle = _wait_future(client.send_goal_async(bad), 30)
+    res = _wait_future(handle.get_result_async(), 60)
+    assert res.status == GoalStatus.STATUS_ABORTED
+    assert "bad goal" in res.result.solution.message, res.result.solution.message
+    client.destroy()
+    ros_graph.expect_errors("wind_compensator", r"compensate goal ended")

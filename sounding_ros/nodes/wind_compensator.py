@@ -13,6 +13,12 @@ solution stays latched); a simulator that is down or dies mid-computation is rep
 liveliness lapses (a cut range link) the status turns STALE, and OK again when it
 returns. The computation runs in a worker thread, so the node keeps serving its
 callbacks (and the service responses it waits for) meanwhile.
+
+The same computation on request: the action ``mission/compensate``
+(sounding_ros_interfaces/action/Compensate) takes a target (zero: the parameters) and a
+wind (empty: the last one received), sends feedback after each step (phase, iteration,
+simulations, the setting flown last and its miss), can be cancelled at any simulation,
+and ends with the solution, which is also published latched on the topic.
 """
 
 from __future__ import annotations
@@ -26,7 +32,9 @@ import numpy as np
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
+from sounding_ros_interfaces.action import Compensate
 from sounding_ros_interfaces.msg import LaunchSolution, Status, WindProfile as WindProfileMsg
 from sounding_ros_interfaces.srv import SimulateTrajectory
 
@@ -69,6 +77,10 @@ class SimulatorUnavailable(RuntimeError):
     pass
 
 
+class Cancelled(RuntimeError):
+    """The goal this computation serves was cancelled."""
+
+
 class ServiceEvaluator:
     """The compensation's evaluator, running each simulation on the service."""
 
@@ -79,6 +91,8 @@ class ServiceEvaluator:
         self.busy_answers = 0
         self._lock = threading.Lock()
         self._rocket_id: str | None = None
+        self.cancelled = lambda: False      # a goal's cancel request ends the work
+        self.on_simulation = None           # called with the count after each one
         self.env: Environment | None = None        # the solution's environment ...
         self.msg: WindProfileMsg | None = None     # ... as received (T, p, rho and all)
 
@@ -104,9 +118,14 @@ class ServiceEvaluator:
         with self._lock:
             self.count += 1
             self._rocket_id = resp.rocket_id or self._rocket_id
+            n = self.count
+        if self.on_simulation is not None:
+            self.on_simulation(n)
         return resp
 
     def _stopping(self) -> bool:
+        if self.cancelled():
+            raise Cancelled("cancelled")
         return not rclpy.ok(context=self.node.context) or not self.node.running
 
     def _call_once(self, req: SimulateTrajectory.Request, deadline: float
@@ -211,6 +230,10 @@ class WindCompensator(Node):
         self._running = True
         self._worker = threading.Thread(target=self._work, name="compensation", daemon=True)
         self._worker.start()
+        self._action = ActionServer(
+            self, Compensate, "mission/compensate", execute_callback=self._execute,
+            goal_callback=lambda goal: GoalResponse.ACCEPT,
+            cancel_callback=lambda goal: CancelResponse.ACCEPT, callback_group=group)
         # the target, objective and nominal setting may change at run time: checked when
         # set (refused with the reason), then the last wind is solved again
         watch_live(self, PARAMS, self._on_new_settings, self._check_settings)
@@ -303,13 +326,33 @@ class WindCompensator(Node):
                 self.get_logger().error(f"compensation failed: {exc!r}")
                 self.status.set("failed", f"compensation failed: {exc!r}", Status.ERROR)
 
-    def _solve(self, env: Environment, msg: WindProfileMsg) -> None:
+    def _solve(self, env: Environment, msg: WindProfileMsg,
+               settings: CompensationSettings | None = None, progress=None,
+               cancelled=None) -> LaunchSolution:
+        """Solve, publish the solution (latched) and return it."""
         wind = env.wind
+        settings = settings or self.settings
         self.status.set("computing", f"compensating {wind.n_layers}-layer wind from "
                         f"{wind.provenance}", Status.OK)
-        ev = ServiceEvaluator(self, self.client, self.settings, self.p["service_timeout_s"])
+        ev = ServiceEvaluator(self, self.client, settings, self.p["service_timeout_s"])
         ev.env, ev.msg = env, msg
-        res = compensate(None, env, self.settings, evaluator=ev)
+        if cancelled is not None:
+            ev.cancelled = cancelled
+        state = {"phase": "weighting", "iteration": 0, "elevation_deg": math.nan,
+                 "azimuth_deg": math.nan, "residual_m": math.nan}
+
+        def tell(n: int | None = None) -> None:
+            if progress is not None:
+                progress(dict(state, simulations=ev.count if n is None else n))
+
+        def step(phase, it, elev, az, miss) -> None:
+            state.update(phase=phase, iteration=it, elevation_deg=elev, azimuth_deg=az,
+                         residual_m=miss)
+            tell()
+        ev.on_simulation = tell
+        res = compensate(None, env, settings, evaluator=ev, progress=step)
+        state.update(phase="final flight")
+        tell()
         flight = ev.mission(res.elevation_deg, res.azimuth_deg, env)
         out = LaunchSolution()
         out.header.stamp = self.get_clock().now().to_msg()
@@ -330,6 +373,8 @@ class WindCompensator(Node):
         out.simulations = int(ev.count)
         out.trajectory = flight.summary
         out.wind = msg
+        if cancelled is not None and cancelled():
+            raise Cancelled("cancelled")
         self.pub.publish(out)
         self.status.requests_served += 1
         state = Status.STALE if self._stale else Status.OK
@@ -345,6 +390,58 @@ class WindCompensator(Node):
             f"{ev.count} simulations in {res.wall_time_s:.2f} s"
             + (f"; the simulator answered busy {ev.busy_answers} times, each asked again"
                if ev.busy_answers else "") + ")")
+        return out
+
+    # -- the action: mission/compensate ------------------------------------------------------
+    def _execute(self, goal_handle) -> Compensate.Result:
+        """A compensation on request, with feedback after each step and cancel."""
+        goal = goal_handle.request
+        result = Compensate.Result()
+
+        def refuse(reason: str, cancelled: bool = False) -> Compensate.Result:
+            result.solution.success = False
+            result.solution.message = reason
+            (goal_handle.canceled if cancelled else goal_handle.abort)()
+            self.get_logger().warning(f"compensate goal ended: {reason}")
+            return result
+        try:
+            if goal.wind.layers:
+                env, msg = environment_from_msg(goal.wind), goal.wind
+            else:
+                with self._cv:
+                    last = self._last
+                if last is None:
+                    return refuse("no wind: the goal gives none and no profile has been "
+                                  "received on wind/profile yet")
+                env, msg = last
+            changes = {k: v for k, v in (("target_q_pa", goal.target_q_pa),
+                                         ("target_altitude_m", goal.target_altitude_m))
+                       if v}
+            reason = self._check_settings(changes)
+            if reason:
+                return refuse(reason)
+            settings = self._settings(dict(self.p, **changes))
+        except (WindError, ValueError) as exc:
+            return refuse(f"bad goal: {exc}")
+
+        def feedback(st: dict) -> None:
+            goal_handle.publish_feedback(Compensate.Feedback(
+                phase=st["phase"], iteration=int(st["iteration"]),
+                simulations=int(st["simulations"]),
+                elevation_deg=float(st["elevation_deg"]),
+                azimuth_deg=float(st["azimuth_deg"]) % 360.0
+                if math.isfinite(st["azimuth_deg"]) else math.nan,
+                residual_m=float(st["residual_m"])))
+        try:
+            result.solution = self._solve(env, msg, settings, feedback,
+                                          lambda: goal_handle.is_cancel_requested)
+        except Cancelled:
+            self.status.set("cancelled", "a compensate goal was cancelled", Status.OK)
+            return refuse("cancelled on request", cancelled=True)
+        except (SimulatorUnavailable, ValueError) as exc:
+            return refuse(str(exc))
+        (goal_handle.succeed if result.solution.success else goal_handle.abort)()
+        return result
 
     @property
     def running(self) -> bool:

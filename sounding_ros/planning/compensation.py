@@ -452,7 +452,7 @@ ELEVATION_BOUNDS_DEG = (10.0, 90.0)
 
 
 def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
-                    slope: float | None = None):
+                    slope: float | None = None, progress=None):
     """Poll x +- l e_k; move and expand on success, contract by beta on failure.
 
     The first mesh is ``initial_mesh_deg``, or, given the objective's slope (m/deg),
@@ -498,6 +498,8 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
             else:
                 mesh *= s.contraction
             trace.append((*x, fx))
+            if progress is not None:
+                progress(it, x, fx)
     return x, fx, it, converged, trace
 
 
@@ -529,12 +531,16 @@ def _verdict(search_ended: bool, iterations: int, residual: float,
 
 def compensate(rocket: Rocket | None, env: Environment,
                settings: CompensationSettings | None = None, *, use_cache: bool = True,
-               pattern_search_only: bool = False, evaluator=None) -> CompensationResult:
+               pattern_search_only: bool = False, evaluator=None,
+               progress=None) -> CompensationResult:
     """The launcher setting that compensates the wind of ``env`` (the combined method).
 
     ``pattern_search_only`` skips the wind weighting and starts the pattern search from
     the uncompensated nominal setting (the comparison of the paper's method).
     ``evaluator`` runs the simulations elsewhere (default: in this process).
+    ``progress(phase, iteration, elevation_deg, azimuth_deg, residual_m)`` is called
+    after each step (phases: weighting, preliminary, pattern search); an exception it
+    or the evaluator raises ends the compensation (a cancelled goal).
     """
     t0 = time.perf_counter()
     s = settings or CompensationSettings()
@@ -542,11 +548,16 @@ def compensate(rocket: Rocket | None, env: Environment,
     ev = evaluator or LocalEvaluator(rocket, s)
     count0 = ev.count
     curve = None
+
+    def say(phase: str, it: int, elev: float, az: float, miss: float) -> None:
+        if progress is not None:
+            progress(phase, it, float(elev), float(az), float(miss))
     if pattern_search_only:
         e0 = s.nominal_elevation_deg if s.nominal_elevation_deg is not None else 85.0
     else:
         curve = weighting_curve(rocket, env, s, use_cache=use_cache, evaluator=ev)
         e0 = curve.coefficients["nominal_elevation_deg"]
+        say("weighting", 0, e0, a0, math.nan)
     before = ev.at_target_q(e0, a0, env)
     bw = {"east_mps": math.nan, "north_mps": math.nan, "range_mps": math.nan,
           "cross_mps": math.nan}
@@ -573,6 +584,7 @@ def compensate(rocket: Rocket | None, env: Environment,
             de = -float(shift @ rng) / float(de_dir @ rng) if abs(de_dir @ rng) > 1e-9 else 0.0
             da = -math.degrees(float(shift @ cross) / radius) if radius > 1.0 else 0.0
         prelim = (min(90.0, e0 + de), a0 + da)
+    say("preliminary", 0, prelim[0], prelim[1], math.nan)
 
     if s.objective == "separation_altitude":
         az_fixed = prelim[1]
@@ -581,8 +593,9 @@ def compensate(rocket: Rocket | None, env: Environment,
             r = ev.at_target_q(min(90.0, float(x[0])), az_fixed, env)
             return abs(r["altitude_m"] - s.target_altitude_m)
         slope = None if curve is None else curve.coefficients["dh_delev_m_per_deg"]
-        x, fx, it, conv, trace = _pattern_search(f, np.array([prelim[0]]), s, s.threads,
-                                                 slope)
+        x, fx, it, conv, trace = _pattern_search(
+            f, np.array([prelim[0]]), s, s.threads, slope,
+            lambda i, x, fx: say("pattern search", i, x[0], az_fixed, fx))
         elev, az = float(x[0]), az_fixed
         trace = [(t[0], az_fixed, t[1]) for t in trace]
     else:
@@ -592,7 +605,9 @@ def compensate(rocket: Rocket | None, env: Environment,
         def f(x):
             p = ev.impact(min(90.0, float(x[0])), float(x[1]), env)
             return float(np.linalg.norm(p - target))
-        x, fx, it, conv, trace = _pattern_search(f, np.array(prelim), s, s.threads)
+        x, fx, it, conv, trace = _pattern_search(
+            f, np.array(prelim), s, s.threads, None,
+            lambda i, x, fx: say("pattern search", i, x[0], x[1], fx))
         elev, az = float(x[0]), float(x[1])
     after = ev.at_target_q(elev, az, env)
     residual = (abs(after["altitude_m"] - s.target_altitude_m)
