@@ -214,3 +214,53 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     assert "bad goal" in res.result.solution.message, res.result.solution.message
     client.destroy()
     ros_graph.expect_errors("wind_compensator", r"compensate goal ended")
+
+
+def test_the_disperse_action_reports_samples_and_eta_and_can_be_cancelled(ros_graph):
+    from action_msgs.msg import GoalStatus
+    from rclpy.action import ActionClient
+    from sounding_ros_interfaces.action import Disperse
+    from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution
+    from sounding_ros.ros.qos import LATCHED
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator")
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_a"})
+    ros_graph.start("wind_compensator", name="wind_compensator")
+    ros_graph.start("recovery_predictor", name="recovery_predictor",
+                    params={"samples": 8, "workers": 1})
+    sols = ros_graph.probe.subscribe(LaunchSolution, "/mission/launch_solution", LATCHED)
+    disps = ros_graph.probe.subscribe(LandingDispersion, "/recovery/landing_dispersion",
+                                      LATCHED)
+    ros_graph.take(sols, timeout=240)
+    ros_graph.take(disps, timeout=240)          # the solution's own dispersion, first
+    client = ActionClient(ros_graph.probe.node, Disperse, "/recovery/disperse")
+    assert client.wait_for_server(timeout_sec=30)
+    feedback = []
+    handle = _wait_future(client.send_goal_async(
+        Disperse.Goal(samples=30, seed=7),
+        feedback_callback=lambda fb: feedback.append(fb.feedback)), 30)
+    res = _wait_future(handle.get_result_async(), 240)
+    assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.message
+    d = res.result.dispersion
+    assert d.samples == 30 and d.seed == 7
+    assert feedback and feedback[-1].samples_done == 30
+    done = [f.samples_done for f in feedback]
+    assert done == sorted(done) and all(f.samples_total == 30 for f in feedback)
+    assert all(f.eta_s >= 0.0 for f in feedback if f.samples_done)
+    late = ros_graph.probe.subscribe(LandingDispersion, "/recovery/landing_dispersion",
+                                     LATCHED)
+    assert ros_graph.take(late, timeout=10).seed == 7      # latched for late joiners
+    # a long one, cancelled once it has started
+    started = threading.Event()
+    handle = _wait_future(client.send_goal_async(
+        Disperse.Goal(samples=2000, seed=9), feedback_callback=lambda fb: started.set()),
+        30)
+    assert started.wait(120)
+    _wait_future(handle.cancel_goal_async(), 30)
+    res = _wait_future(handle.get_result_async(), 120)
+    assert res.status == GoalStatus.STATUS_CANCELED, (res.status, res.result.message)
+    handle = _wait_future(client.send_goal_async(Disperse.Goal(samples=50_000)), 30)
+    res = _wait_future(handle.get_result_async(), 30)
+    assert res.status == GoalStatus.STATUS_ABORTED and "50000" in res.result.message
+    client.destroy()
+    ros_graph.expect_errors("recovery_predictor", r"disperse goal ended")

@@ -21,11 +21,15 @@ from __future__ import annotations
 import math
 import sys
 import threading
+import time
 
 import numpy as np
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import NavSatFix
 from visualization_msgs.msg import MarkerArray
+from sounding_ros_interfaces.action import Disperse
 from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
                                          LandingDispersion, LandingPoint, LaunchSolution,
                                          Status)
@@ -107,6 +111,12 @@ class RecoveryPredictor(Node):
         self._lock = threading.Lock()
         self._cancel: threading.Event | None = None
         self._job: threading.Thread | None = None
+        self._last: LaunchSolution | None = None
+        self._action = ActionServer(
+            self, Disperse, "recovery/disperse", execute_callback=self._execute,
+            goal_callback=lambda goal: GoalResponse.ACCEPT,
+            cancel_callback=lambda goal: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup())
 
     def _on_solution(self, sol: LaunchSolution) -> None:
         self.status.received("launch solution")
@@ -118,6 +128,7 @@ class RecoveryPredictor(Node):
         except (WindError, ValueError) as exc:
             self.status.error("bad_solution", f"launch solution's wind rejected: {exc}")
             return
+        self._last = sol
         with self._lock:
             if self._cancel is not None:
                 self._cancel.set()          # a newer solution supersedes the running one
@@ -127,8 +138,12 @@ class RecoveryPredictor(Node):
             self._job = job
         job.start()
 
-    def _run(self, sol: LaunchSolution, env, cancel: threading.Event) -> None:
-        n = self.p["samples"]
+    def _run(self, sol: LaunchSolution, env, cancel: threading.Event, samples: int = 0,
+             seed: int = 0, feedback=None) -> LandingDispersion | None:
+        """Fly the samples, publish the dispersion (latched) and return it; None when
+        cancelled or failed (said on ~/status)."""
+        n = samples or self.p["samples"]
+        t_start = time.monotonic()
         self.status.set("computing", f"{n} samples at elevation {sol.elevation_deg:.4f} deg",
                         Status.OK, progress=0.0)
 
@@ -136,10 +151,13 @@ class RecoveryPredictor(Node):
             if not cancel.is_set():
                 self.status.set("computing", f"{done}/{total} samples", Status.OK,
                                 progress=done / total)
+                if feedback is not None:
+                    feedback(done, total, time.monotonic() - t_start)
         try:
             res = run_dispersion(self.rocket, env, elevation_deg=sol.elevation_deg,
                                  azimuth_deg=sol.azimuth_deg, model=self.model, samples=n,
-                                 seed=self.p["seed"], workers=self.p["workers"] or None,
+                                 seed=seed or self.p["seed"],
+                                 workers=self.p["workers"] or None,
                                  scheduler=self.p["scheduler"] or None, progress=progress,
                                  cancel=cancel)
         except Exception as exc:  # noqa: BLE001 - report, keep serving
@@ -147,12 +165,12 @@ class RecoveryPredictor(Node):
                 return  # the node is shutting down: nothing to report to
             self.get_logger().error(f"dispersion failed: {exc!r}")
             self.status.set("failed", f"dispersion failed: {exc!r}", Status.ERROR)
-            return
+            return None
         if res.cancelled or cancel.is_set():
             if self.context.ok():
-                self.status.set("cancelled", "superseded by a newer launch solution "
-                                "or shut down")
-            return
+                self.status.set("cancelled", "superseded by a newer launch solution, "
+                                "cancelled or shut down")
+            return None
         s = res.summary(include_samples=True)
         out = LandingDispersion()
         out.header.stamp = self.get_clock().now().to_msg()
@@ -179,7 +197,7 @@ class RecoveryPredictor(Node):
         out.apogee_altitude_mean_m = _f(s["apogee_altitude"].get("mean_m"))
         out.apogee_altitude_std_m = _f(s["apogee_altitude"].get("std_m"))
         if not self.context.ok():
-            return
+            return None
         self.pub.publish(out)
         self._publish_geo(out.header.stamp, sol, env, s)
         self.status.requests_served += 1
@@ -189,6 +207,57 @@ class RecoveryPredictor(Node):
         self.get_logger().info(
             f"dispersion: {out.samples} samples in {out.wall_time_s:.1f} s, sonde CEP50 "
             f"{out.sonde.cep50_m:.0f} m, motor CEP50 {out.motor.cep50_m:.0f} m")
+        return out
+
+    # -- the action: recovery/disperse -------------------------------------------------------
+    def _execute(self, goal_handle) -> Disperse.Result:
+        goal = goal_handle.request
+        result = Disperse.Result()
+
+        def refuse(reason: str, cancelled: bool = False) -> Disperse.Result:
+            result.message = reason
+            (goal_handle.canceled if cancelled else goal_handle.abort)()
+            self.get_logger().warning(f"disperse goal ended: {reason}")
+            return result
+        sol = goal.solution if goal.solution.wind.layers else self._last
+        if sol is None:
+            return refuse("no launch solution: the goal gives none and none has been "
+                          "received on mission/launch_solution yet")
+        if not (0 <= goal.samples <= 20_000):
+            return refuse(f"samples = {goal.samples}: must be within [1, 20,000] (0: the "
+                          "parameter)")
+        try:
+            env = environment_from_msg(sol.wind, earth=self.p["earth"])
+        except (WindError, ValueError) as exc:
+            return refuse(f"bad goal: the solution's wind: {exc}")
+        cancel = threading.Event()
+
+        def feedback(done: int, total: int, elapsed: float) -> None:
+            if goal_handle.is_cancel_requested:
+                cancel.set()
+                return
+            eta = elapsed / done * (total - done) if done else math.nan
+            goal_handle.publish_feedback(Disperse.Feedback(
+                samples_done=done, samples_total=total, elapsed_s=elapsed, eta_s=eta))
+        watcher_done = threading.Event()
+
+        def watch_cancel() -> None:   # a cancel between two progress reports
+            while not watcher_done.wait(0.1):
+                if goal_handle.is_cancel_requested:
+                    cancel.set()
+                    return
+        threading.Thread(target=watch_cancel, daemon=True).start()
+        try:
+            out = self._run(sol, env, cancel, goal.samples, goal.seed, feedback)
+        finally:
+            watcher_done.set()
+        if out is None:
+            if cancel.is_set():
+                return refuse("cancelled on request", cancelled=True)
+            return refuse(f"the dispersion failed: {self.status.message}")
+        result.dispersion = out
+        goal_handle.succeed()
+        return result
 
     def _publish_geo(self, stamp, sol, env, s: dict) -> None:
         """NavSatFix of the nominal and mean landing of each body, and the markers (the
@@ -226,7 +295,7 @@ class RecoveryPredictor(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(RecoveryPredictor, "recovery_predictor", args=args, threads=2)
+    return run_node(RecoveryPredictor, "recovery_predictor", args=args, threads=3)
 
 
 if __name__ == "__main__":
