@@ -166,6 +166,12 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     from sounding_ros_interfaces.action import Compensate
     from sounding_ros_interfaces.msg import LaunchSolution
     from sounding_ros.ros.qos import LATCHED
+    from sounding_ros_interfaces.msg import Status
+    from sounding_ros.ros.qos import STATUS
+    rec_status = ros_graph.probe.subscribe(Status, "/mission_recorder/status", STATUS)
+    bag = tmp_path / "bag"
+    rec = ros_graph.start("mission_recorder", name="mission_recorder",
+                          params={"output": str(bag)})
     ros_graph.start("trajectory_simulator", name="trajectory_simulator")
     ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
                     params={"wind": "profile_a"})
@@ -214,6 +220,19 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     assert "bad goal" in res.result.solution.message, res.result.solution.message
     client.destroy()
     ros_graph.expect_errors("wind_compensator", r"compensate goal ended")
+    # the recording holds the action's feedback and status topics, with their schemas
+    ros_graph.take(rec_status, timeout=30, where=lambda m: all(
+        t in m.message for t in ("/mission/compensate/_action/feedback (",
+                                 "/mission/compensate/_action/status (")))
+    assert rec.stop() == 0
+    from sounding_ros.io.recording import read_recording
+    got = read_recording(next(bag.glob("*.mcap")))
+    chans = {c.topic: c for c in got.channels.values()}
+    fb = chans["/mission/compensate/_action/feedback"]
+    schema = got.schemas[fb.schema_id]
+    assert schema.name == "sounding_ros_interfaces/action/Compensate_FeedbackMessage"
+    assert b"residual_m" in bytes(schema.data) and b"goal_id" in bytes(schema.data)
+    assert sum(1 for m in got.messages if m.channel_id == fb.id) >= len(feedback)
 
 
 def test_the_disperse_action_reports_samples_and_eta_and_can_be_cancelled(ros_graph):

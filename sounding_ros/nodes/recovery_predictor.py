@@ -10,7 +10,9 @@ panels, RViz) it also publishes, latched, ``recovery/<body>/nominal_fix`` and
 ``recovery/<body>/mean_fix`` (sensor_msgs/NavSatFix; the mean's with the dispersion's
 ENU covariance) and ``recovery/markers`` (visualization_msgs/MarkerArray in the fixed
 frame ``launcher_enu``: trajectories, ellipses, samples, safety area, launcher; see
-``sounding_ros.ros.geo``). Names are relative to the node's namespace. Progress goes
+``sounding_ros.ros.geo``). Names are relative to the node's namespace. The action
+``recovery/disperse`` does the same on request (a solution, samples, seed), with
+feedback of the samples done and the ETA, and can be cancelled. Progress goes
 out on ``~/status``; a newer
 solution cancels the run in progress and starts over. The samples run on all cores, or
 on a Dask cluster when ``scheduler`` names one.

@@ -72,8 +72,12 @@ def interface_packages() -> dict[str, frozenset[str]]:
     return found
 
 
-_TYPE_NAME = re.compile(r"^([a-z][a-z0-9_]*)/(msg|srv)/([A-Z][A-Za-z0-9_]*)$")
+_TYPE_NAME = re.compile(r"^([a-z][a-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9_]*)$")
 _SRV_PARTS = ("_Request", "_Response", "_Event")
+#: the parts of an action a topic carries (feedback) or that nest in it, and where
+#: rclpy keeps their classes on the action type
+_ACTION_PARTS = {"_FeedbackMessage": ("Impl", "FeedbackMessage"),
+                 "_Feedback": ("Feedback",), "_Goal": ("Goal",), "_Result": ("Result",)}
 
 
 def message_class(type_name: str):
@@ -87,11 +91,16 @@ def message_class(type_name: str):
     if m is None:
         raise SchemaError(f"type name {type_name!r} is not pkg/msg/Name or pkg/srv/Name")
     pkg, kind, name = m.groups()
-    base = name
+    base, path = name, None
     if kind == "srv":
         for suffix in _SRV_PARTS:
             if name.endswith(suffix):
                 base = name[: -len(suffix)]
+                break
+    elif kind == "action":
+        for suffix, attrs in _ACTION_PARTS.items():
+            if name.endswith(suffix):
+                base, path = name[: -len(suffix)], attrs
                 break
     packages = interface_packages()
     if pkg not in packages:
@@ -99,7 +108,14 @@ def message_class(type_name: str):
     if f"{kind}/{base}" not in packages[pkg]:
         raise SchemaError(f"{type_name}: package {pkg} declares no {kind}/{base}")
     try:
-        cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+        module = importlib.import_module(f"{pkg}.{kind}")
+        cls = getattr(module, name, None)
+        if cls is None and path is not None:       # an action's part
+            cls = getattr(module, base)
+            for attr in path:
+                cls = getattr(cls, attr)
+        if cls is None:
+            raise AttributeError(f"module {pkg}.{kind} has no {name}")
     except (ImportError, AttributeError) as exc:
         raise SchemaError(f"{type_name}: declared by {pkg} but its Python type support "
                           f"is not importable: {exc}") from None
@@ -127,6 +143,24 @@ def _definition(pkg: str, kind: str, name: str) -> str:
             return path.read_text()
         except OSError as exc:
             raise SchemaError(f"no message definition {path}") from exc
+    if kind == "action":
+        for suffix in ("_FeedbackMessage", "_Feedback", "_Goal", "_Result"):
+            if name.endswith(suffix):
+                base = name[: -len(suffix)]
+                if suffix == "_FeedbackMessage":
+                    return (f"unique_identifier_msgs/UUID goal_id\n"
+                            f"{base}_Feedback feedback\n")
+                path = _share(pkg) / "action" / f"{base}.action"
+                try:
+                    text = path.read_text()
+                except OSError as exc:
+                    raise SchemaError(f"no action definition {path}") from exc
+                parts = re.split(r"^---\s*$", text, flags=re.M)
+                if len(parts) != 3:
+                    raise SchemaError(f"{path}: not goal --- result --- feedback")
+                i = {"_Goal": 0, "_Result": 1, "_Feedback": 2}[suffix]
+                return parts[i].strip("\n") + "\n"
+        raise SchemaError(f"{pkg}/{kind}/{name}: not a part of an action a topic carries")
     for suffix in ("_Request", "_Response", "_Event"):
         if name.endswith(suffix):
             base = name[: -len(suffix)]
@@ -164,6 +198,8 @@ def _field_types(text: str, pkg: str, kind: str) -> list[tuple[str, str, str]]:
                 out.append((segs[0], segs[1], segs[2]))
         elif kind == "srv" and t.endswith(("_Request", "_Response")):
             out.append((pkg, "srv", t))     # the parts of a service event
+        elif kind == "action" and t.endswith(("_Feedback", "_Goal", "_Result")):
+            out.append((pkg, "action", t))  # the parts of an action's feedback
         else:
             out.append((pkg, "msg", t))     # messages of the same package
     return out
