@@ -510,3 +510,27 @@ def test_the_ellipse_drawn_points_along_its_azimuth():
             az = math.degrees(math.atan2(far[0], far[1])) % 180.0
             assert az == pytest.approx(e["azimuth_deg"], abs=0.6)
             assert np.hypot(*far) == pytest.approx(3.0, rel=1e-4)
+
+
+def test_the_dispersion_command_flies_the_compensated_setting_unless_told(tmp_path):
+    """Without --elevation-deg/--azimuth-deg it disperses what the graph would fly (the
+    compensated setting, said), not a fixed 85 deg."""
+    import json
+    import subprocess
+    import sys
+    from sounding_ros.env.site import LaunchSite
+    from sounding_ros.io.winds import load_environment
+    from sounding_ros.planning.compensation import CompensationSettings, compensate
+    from sounding_ros.vehicle.rocket import load_rocket
+    out = tmp_path / "d.json"
+    r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
+                        "raise SystemExit(main())", "dispersion", "--samples", "4",
+                        "--wind", "profile_b", "--workers", "1", "--json", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "NOTE launcher setting: the compensated one" in r.stdout
+    env = load_environment("profile_b", LaunchSite.default())
+    want = compensate(load_rocket("paper"), env, CompensationSettings())
+    s = json.loads(out.read_text())
+    assert s["elevation_deg"] == pytest.approx(want.elevation_deg, abs=1e-9)
+    assert s["azimuth_deg"] == pytest.approx(want.azimuth_deg, abs=1e-9)

@@ -28,8 +28,12 @@ def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
     d.add_argument("--rocket", default="paper",
                    help="rocket YAML file or built-in name (default: paper)")
     add_environment_options(d)
-    d.add_argument("--elevation-deg", type=float, default=85.0)
-    d.add_argument("--azimuth-deg", type=float, default=0.0)
+    d.add_argument("--elevation-deg", type=float, default=None,
+                   help="launcher elevation (default: the compensated setting for this "
+                   "wind, as the graph would fly it; 85 for a rocket without recovery)")
+    d.add_argument("--azimuth-deg", type=float, default=None,
+                   help="launcher azimuth, deg clockwise from north (default: the "
+                   "compensated one)")
     d.add_argument("--rtol", type=float, default=SAMPLE_FLIGHT.rtol,
                    help="ascent rtol of the samples (default 1e-5)")
     d.add_argument("--uncertainty", default=None,
@@ -112,6 +116,26 @@ def _n(v, fmt: str = ",.0f") -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
+def _setting(args, rocket, env) -> tuple[float, float]:
+    """The launcher setting to disperse: the options, else the compensated one (what the
+    graph flies), said as a NOTE; a failed compensation is an error, not a guess."""
+    if args.elevation_deg is not None or args.azimuth_deg is not None:
+        return (85.0 if args.elevation_deg is None else args.elevation_deg,
+                0.0 if args.azimuth_deg is None else args.azimuth_deg)
+    if rocket.recovery is None:      # nothing separates: refused by the dispersion itself
+        return 85.0, 0.0
+    from sounding_ros.planning.compensation import CompensationSettings, compensate
+    res = compensate(rocket, env, CompensationSettings())
+    if not res.converged:
+        raise ValueError(f"no compensated setting to disperse ({res.message}); give "
+                         "--elevation-deg and --azimuth-deg")
+    print(f"NOTE launcher setting: the compensated one, elevation {res.elevation_deg:.4f} "
+          f"deg, azimuth {res.azimuth_deg:.3f} deg (q = {res.target_q_pa:g} Pa at "
+          f"{res.target_altitude_m:,.0f} m, residual {res.residual_m:.2f} m); give "
+          "--elevation-deg and --azimuth-deg to fly another")
+    return res.elevation_deg, res.azimuth_deg
+
+
 def cmd_dispersion(args) -> int:
     """``sounding dispersion``: 0 on success, 1 when no sample succeeded, 130 when
     cancelled by Ctrl-C (the partial results are still written)."""
@@ -119,6 +143,7 @@ def cmd_dispersion(args) -> int:
 
     rocket = vehicle(args.rocket)
     env = environment(args)
+    elevation, azimuth = _setting(args, rocket, env)
     model = UncertaintyModel.from_yaml(args.uncertainty or UNCERTAINTY_YAML)
     options = MissionOptions(flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol),
                              close_approach_window_s=0.0, descent_model="point_mass")
@@ -134,8 +159,8 @@ def cmd_dispersion(args) -> int:
                   "abort)", file=sys.stderr)
         old = signal.signal(signal.SIGINT, _on_sigint)
     try:
-        res = run_dispersion(rocket, env, elevation_deg=args.elevation_deg,
-                             azimuth_deg=args.azimuth_deg, model=model,
+        res = run_dispersion(rocket, env, elevation_deg=elevation,
+                             azimuth_deg=azimuth, model=model,
                              samples=args.samples, seed=args.seed, workers=args.workers,
                              scheduler=args.scheduler, progress=line, cancel=cancel,
                              options=options, chunk_size=args.chunk_size)
