@@ -19,6 +19,7 @@ from sounding_ros.env.environment import AboveTop, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindProfile
 from sounding_ros.io.winds import load_environment
+from sounding_ros.sim.mission import simulate_mission
 
 SITE = LaunchSite.default()
 ENV = Environment(site=SITE)   # US 1976, calm, WGS-84
@@ -144,3 +145,33 @@ def test_an_unreachable_altitude_is_refused_or_failed(paper, curve):
     reason; a nearly reachable one that the search misses is reported as failed."""
     with pytest.raises(ValueError, match="out of reach"):
         compensate(paper, ENV, CompensationSettings(target_altitude_m=90_000.0))
+
+
+@pytest.mark.parametrize("rocket, wind", [("paper", "profile_b"), ("paper", "shear"),
+                                          ("calisto", "profile_a")])
+def test_impact_compensation_by_newton_lands_where_calm_air_would(rocket, wind):
+    """The impact objective as a 2-D root: a full mission flown at the returned setting
+    in the wind lands the motor where the nominal setting lands it in calm air (within
+    the acceptable miss), in a few simulations (the pattern search took 273 on
+    profile B)."""
+    from sounding_ros.sim.ascent import FlightOptions, simulate
+    r = load_rocket(rocket)
+    env = load_environment(wind, SITE)
+    s = CompensationSettings(objective="impact")
+    res = compensate(r, env, s)
+    assert res.converged, res.message
+    searched = res.simulations - res.weighting_simulations
+    assert res.method == "newton-broyden" and searched <= 20, searched
+
+    def motor_landing(e, elev, az):
+        if r.recovery is None:
+            f = simulate(r, e, elevation_deg=elev, azimuth_deg=az,
+                         options=FlightOptions(stop="impact"))
+            return np.array([f.east_m[-1], f.north_m[-1]])
+        m = simulate_mission(r, e, elevation_deg=elev, azimuth_deg=az)
+        p = m.landing("motor")
+        return np.array([p.east_m, p.north_m])
+    calm = motor_landing(ENV, 85.0, 0.0)
+    there = motor_landing(env, res.elevation_deg, res.azimuth_deg)
+    assert np.linalg.norm(there - calm) < 5.0, (there, calm)
+    assert np.linalg.norm(motor_landing(env, 85.0, 0.0) - calm) > 100.0   # wind matters

@@ -199,7 +199,8 @@ def cmd_compensate(args) -> int:
     print(f"  {label} elevation {res.elevation_deg:.4f} deg  azimuth "
           f"{res.azimuth_deg:.3f} deg  (q = {res.target_q_pa:g} Pa at "
           f"{res.altitude_at_target_q_after_m:,.1f} m; residual {res.residual_m:.2f} m)")
-    print(f"  {res.iterations} pattern-search iterations, {res.simulations} simulations "
+    label = "pattern-search" if res.method == "pattern search" else res.method
+    print(f"  {res.iterations} {label} iterations, {res.simulations} simulations "
           f"({res.weighting_simulations} for the weighting factors"
           f"{', cached' if res.weighting_from_cache else ''}), {res.wall_time_s:.2f} s")
     for note in res.notes:

@@ -62,7 +62,7 @@ __all__ = ["CompensationSettings", "WeightingCurve", "CompensationResult",
            "CACHE_VERSION"]
 
 OBJECTIVES = ("separation_altitude", "impact")
-CACHE_VERSION = "4"   # 4: keyed by the rocket's and the environment's content
+CACHE_VERSION = "5"   # 5: the motor's impact is the mission's tumbling motor; 4: content keys
 
 #: Default layer tops for the weighting curve, m above the launcher.
 DEFAULT_LAYERS_M = tuple([250.0, 500.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 5000.0,
@@ -171,6 +171,7 @@ class CompensationResult:
     message: str = ""
     trace: list = field(default_factory=list)    # (elevation, azimuth, objective)
     notes: tuple[str, ...] = ()                  # what the method assumed
+    method: str = "pattern search"              # or "newton-broyden" (impact), or both
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -219,13 +220,19 @@ class LocalEvaluator:
     def impact(self, elev: float, az: float, env: Environment) -> np.ndarray:
         """ENU (east, north) of the chosen body's landing point."""
         self._counted()
-        if self.s.impact_body == "sonde":
+        if self.rocket.recovery is not None:
+            # the bodies of the mission (the spent motor tumbles down after separation),
+            # as the graph's simulator and the dispersion fly them -- not the whole
+            # rocket flown ballistically to the ground, which lands elsewhere (964 m on
+            # the shear profile)
             m = simulate_mission(self.rocket, env, elevation_deg=elev, azimuth_deg=az,
                                  options=MissionOptions(
                                      flight=FlightOptions(rtol=self.s.rtol,
                                                           q_crossings_pa=()),
                                      close_approach_window_s=0.0))
-            p = m.sonde.position_enu_m[-1] if m.sonde is not None else (math.nan,) * 3
+            track = m.sonde if self.s.impact_body == "sonde" else m.motor
+            p = (track.position_enu_m[-1] if track is not None and track.landed
+                 else (math.nan,) * 3)
         else:
             res = simulate(self.rocket, env, elevation_deg=elev, azimuth_deg=az,
                            options=FlightOptions(rtol=self.s.rtol, q_crossings_pa=()))
@@ -503,6 +510,52 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
     return x, fx, it, converged, trace
 
 
+def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
+             max_evals: int = 16, progress=None, f0: np.ndarray | None = None):
+    """Roots of the 2-D landing-point error F(elevation, azimuth) (m, east/north) by
+    Newton steps with Broyden's rank-one updates of the Jacobian (m/deg), started from
+    the wind-weighting preliminary and its Jacobian. A step that does not reduce |F| is
+    halved (three times at most); then the search gives up. Returns (x, |F|, evals,
+    converged, trace); converged when |F| <= ``error_tolerance_m``."""
+    x = np.array(x0, float)
+    fx = F(x) if f0 is None else np.asarray(f0, float)
+    n = 1
+    best = float(np.linalg.norm(fx))
+    trace = [(*x, best)]
+    J = np.array(J0, float)
+    while best > s.error_tolerance_m and n < max_evals:
+        try:
+            dx = np.linalg.solve(J, -fx)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(dx)):
+            break
+        big = float(np.max(np.abs(dx)))
+        if big > 5.0:                   # a step beyond the linear region: shorten it
+            dx *= 5.0 / big
+        for _ in range(4):
+            xn = x + dx
+            xn[0] = min(max(xn[0], ELEVATION_BOUNDS_DEG[0]), ELEVATION_BOUNDS_DEG[1])
+            fn = F(xn)
+            n += 1
+            if np.all(np.isfinite(fn)) and np.linalg.norm(fn) < best:
+                break
+            dx *= 0.5
+            if n >= max_evals:
+                break
+        else:
+            break
+        if not (np.all(np.isfinite(fn)) and np.linalg.norm(fn) < best):
+            break
+        step = xn - x
+        J = J + np.outer((fn - fx) - J @ step, step) / float(step @ step)
+        x, fx, best = xn, fn, float(np.linalg.norm(fn))
+        trace.append((*x, best))
+        if progress is not None:
+            progress(len(trace) - 1, x, best)
+    return x, best, n, best <= s.error_tolerance_m, trace
+
+
 def _notes(env: Environment, curve: WeightingCurve | None) -> tuple[str, ...]:
     if curve is not None and math.isfinite(env.atmosphere.top_m):
         return ("the weighting factors (the preliminary setting) are the rocket's in US "
@@ -584,8 +637,21 @@ def compensate(rocket: Rocket | None, env: Environment,
             de = -float(shift @ rng) / float(de_dir @ rng) if abs(de_dir @ rng) > 1e-9 else 0.0
             da = -math.degrees(float(shift @ cross) / radius) if radius > 1.0 else 0.0
         prelim = (min(90.0, e0 + de), a0 + da)
+    extra_notes: list[str] = []
+    if not all(map(math.isfinite, prelim)):
+        if s.objective == "separation_altitude":
+            raise ValueError(f"the wind weighting gives no preliminary setting: q = "
+                             f"{s.target_q_pa:g} Pa is never reached on the way up")
+        # the weighting factors are flight-path angles at the target q: undefined for a
+        # rocket that never falls to it on the way up (Calisto at 10 Pa); the impact
+        # search needs them only for its start
+        prelim = (e0, a0)
+        extra_notes.append(f"no wind-weighting preliminary (q = {s.target_q_pa:g} Pa is "
+                           "never reached on the way up): the search starts from the "
+                           f"nominal setting {e0:g} deg, azimuth {a0:g} deg")
     say("preliminary", 0, prelim[0], prelim[1], math.nan)
 
+    method = "pattern search"
     if s.objective == "separation_altitude":
         az_fixed = prelim[1]
 
@@ -602,12 +668,39 @@ def compensate(rocket: Rocket | None, env: Environment,
         target = (np.array(curve.coefficients["impact_nominal_en_m"]) if curve is not None
                   else ev.impact(e0, a0, curve_environment(env)))
 
+        def F(x):
+            return ev.impact(min(90.0, float(x[0])), float(x[1]), env) - target
+
         def f(x):
-            p = ev.impact(min(90.0, float(x[0])), float(x[1]), env)
-            return float(np.linalg.norm(p - target))
-        x, fx, it, conv, trace = _pattern_search(
-            f, np.array(prelim), s, s.threads, None,
-            lambda i, x, fx: say("pattern search", i, x[0], x[1], fx))
+            return float(np.linalg.norm(F(x)))
+        conv = False
+        method = "pattern search"
+        if curve is not None:
+            # 2-D root finding on the landing point: Newton with Broyden updates from
+            # the preliminary, the Jacobian from finite differences there (in wind the
+            # landing point does not just turn with the launcher: measured on profile B,
+            # 5 deg less azimuth moved the motor 1.7 km east where a rotation says 2.9 km
+            # west), reused and updated by every step
+            x0 = np.array(prelim, float)
+            f0 = F(x0)
+            steps = (0.25, 2.0)                   # deg: elevation, azimuth
+            cols = []
+            for k, h in enumerate(steps):
+                xk = x0.copy()
+                xk[k] += -h if (k == 0 and xk[0] + h > ELEVATION_BOUNDS_DEG[1]) else h
+                cols.append((F(xk) - f0) / (xk[k] - x0[k]))
+            J0 = np.column_stack(cols)
+            x, fx, it, conv, trace = _broyden(
+                F, x0, J0, s, f0=f0,
+                progress=lambda i, x, fx: say("newton", i, x[0], x[1], fx))
+            method = "newton-broyden" if conv else "newton-broyden, then pattern search"
+        if not conv:   # no root found (or no weighting curve): the pattern search
+            start = np.array(prelim) if curve is None else x
+            x, fx, it2, conv, trace2 = _pattern_search(
+                f, start, s, s.threads, None,
+                lambda i, x, fx: say("pattern search", i, x[0], x[1], fx))
+            trace = (trace if curve is not None else []) + trace2
+            it = it2 + (it if curve is not None else 0)
         elev, az = float(x[0]), float(x[1])
     after = ev.at_target_q(elev, az, env)
     residual = (abs(after["altitude_m"] - s.target_altitude_m)
@@ -626,4 +719,5 @@ def compensate(rocket: Rocket | None, env: Environment,
         wall_time_s=time.perf_counter() - t0,
         weighting_simulations=0 if curve is None else curve.simulations,
         weighting_from_cache=bool(curve is not None and curve.from_cache), converged=conv,
-        message=msg, trace=trace, notes=_notes(env, curve))
+        message=msg, trace=trace, notes=_notes(env, curve) + tuple(extra_notes),
+        method=method)
