@@ -439,3 +439,50 @@ def test_parameters_set_at_run_time_take_effect_or_are_refused(ros_graph):
     # read-only: refused by rclpy, with its reason
     [r] = _set_params(ros_graph, "trajectory_simulator", rtol=1e-9)
     assert not r.successful and "read-only" in r.reason, r.reason
+
+
+def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
+    """landing.geojson and landing.kml beside the report, from the published results: the
+    samples' latitude and longitude agree with pyproj's conversion of their east/north
+    on the ground (an independent geodesy), the KML holds the same placemarks."""
+    import json
+    import xml.etree.ElementTree as ET
+    import pyproj
+    from harness import next_domain_id
+    from sounding_ros.app.processes import local_dds_env
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
+                        "raise SystemExit(main())", "mission", "--samples", "12",
+                        "--out", str(out), "--timeout-s", "300"], capture_output=True,
+                       text=True, timeout=400, env=local_dds_env(next_domain_id()))
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert "maps " in r.stdout
+    gj = json.loads((out / "landing.geojson").read_text())
+    feats = gj["features"]
+    kinds = {}
+    for f in feats:
+        kinds.setdefault((f["properties"]["kind"], f["properties"].get("body")), []).append(f)
+    ok = gj["properties"]["samples"] - gj["properties"]["failed_samples"]
+    for body in ("sonde", "motor"):
+        assert len(kinds[("sample", body)]) == ok
+        assert len(kinds[("ellipse", body)]) == 3
+        assert len(kinds[("mean", body)]) == 1 and len(kinds[("nominal", body)]) == 1
+    assert len(kinds[("safety_area", None)]) == 1
+    site = gj["properties"]["site"]
+    to_geo = pyproj.Transformer.from_pipeline(
+        f"+proj=pipeline +step +inv +proj=topocentric +ellps=WGS84 "
+        f"+lat_0={site['lat_deg']} +lon_0={site['lon_deg']} +h_0={site['altitude_m']} "
+        f"+step +inv +proj=cart +ellps=WGS84")
+    for f in kinds[("sample", "sonde")]:
+        e, n = f["properties"]["east_m"], f["properties"]["north_m"]
+        lon, lat = f["geometry"]["coordinates"]
+        # on the ground: the ENU point that lies at the launcher's height, found by
+        # dropping the tangent-plane point down to that height (two pyproj passes)
+        up = 0.0
+        for _ in range(3):
+            glon, glat, h = to_geo.transform(e, n, up)
+            up -= h - site["altitude_m"]
+        assert (glon, glat) == pytest.approx((lon, lat), abs=2e-5)
+    kml = ET.parse(out / "landing.kml")
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    assert len(kml.findall(".//k:Placemark", ns)) == len(feats)

@@ -186,6 +186,9 @@ def run_mission(args) -> int:
                                    environment_from_msg(sol.wind, earth=args.earth))
             if report:
                 _say(f"report {report}")
+            maps = _write_maps(out, sol, disp, params_file)
+            _say("maps " + ", ".join(str(p) for p in maps) + " (Google Earth, QGIS, "
+                 "geojson.io: samples, means, nominal landings, ellipses, safety area)")
         except OSError as exc:
             _say(f"cannot write {exc.filename or out}: {exc.strerror or exc}; the results "
                  "above are complete, the files in the output folder are not")
@@ -245,6 +248,29 @@ def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str,
             return probe.take(q, timeout=min(_WATCH_PERIOD_S, left), where=where)
         except TimeoutError:
             continue
+
+
+def _write_maps(out: Path, sol, disp, params_file: Path) -> list[Path]:
+    """landing.geojson and landing.kml of the graph's results, next to the report; the
+    safety area is the predictor's (its ``uncertainty`` parameter in the params file,
+    else the shipped model's)."""
+    import yaml
+    from sounding_ros.planning.dispersion import UncertaintyModel
+    from sounding_ros.report.exports import LandingMap, write_geojson, write_kml
+    from sounding_ros.ros.convert import site_from_msg
+    model_file = ""
+    try:
+        params = yaml.safe_load(Path(params_file).read_text()) or {}
+        for key, block in params.items():
+            if str(key).endswith("recovery_predictor"):
+                model_file = (block.get("ros__parameters") or {}).get("uncertainty") or ""
+    except (OSError, yaml.YAMLError, AttributeError):
+        pass
+    model = UncertaintyModel.from_yaml(model_file) if model_file else \
+        UncertaintyModel.default()
+    m = LandingMap.of_summaries(site_from_msg(disp.site), _msg_dict(sol), _msg_dict(disp),
+                                model.safety_area)
+    return [write_geojson(m, out / "landing.geojson"), write_kml(m, out / "landing.kml")]
 
 
 def _msg_dict(msg) -> dict:

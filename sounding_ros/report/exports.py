@@ -25,6 +25,7 @@ import csv
 import json
 import math
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,19 +33,103 @@ import numpy as np
 from sounding_ros.files import atomic_output, write_text_atomic
 from sounding_ros.planning.dispersion import (BODIES, OUTPUTS, SIGMAS, DispersionResult,
                                               ellipse_points)
+from sounding_ros.env.earth import site_frame
+from sounding_ros.env.site import LaunchSite
 from sounding_ros.planning.geometry import _ground_geodetic
 
 __all__ = ["to_geojson", "write_geojson", "to_kml", "write_kml", "write_csv",
-           "write_exports", "KML_NS"]
+           "write_exports", "KML_NS", "LandingMap", "BodyLandings"]
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 _COLOURS = {"sonde": "ff2f8fff", "motor": "ff3030e0"}     # KML aabbggrr
 _ELLIPSE_ALPHA = {1.0: "c0", 2.0: "90", 3.0: "60"}
 
 
-def _ring_lonlat(res: DispersionResult, pts: np.ndarray) -> list[list[float]]:
-    lat, lon = _ground_geodetic(res.site_frame(), pts[:, 0], pts[:, 1],
-                                res.ground_altitude_m)
+@dataclass(frozen=True)
+class BodyLandings:
+    """One body's landing points: samples (index, east, north, lat, lon), statistics
+    (``landing_statistics``' keys) and the nominal landing (east/north/lat/lon or None)."""
+    index: np.ndarray
+    east_m: np.ndarray
+    north_m: np.ndarray
+    lat_deg: np.ndarray
+    lon_deg: np.ndarray
+    stats: dict
+    nominal: dict | None
+
+
+@dataclass(frozen=True)
+class LandingMap:
+    """What the map exports draw: the landings of every body, the safety area and the
+    run's facts. From a dispersion run (:meth:`of_result`) or from the graph's published
+    results (:meth:`of_summaries`: the solution and the dispersion as plain dicts)."""
+    site: LaunchSite
+    ground_altitude_m: float
+    bodies: dict
+    safety_area: object | None
+    seed: int
+    samples: int
+    failed: int
+    cancelled: bool
+    descent_model: str
+    wind: str
+
+    @classmethod
+    def of_result(cls, res: DispersionResult) -> LandingMap:
+        stats = res.statistics()
+        ok = np.flatnonzero(res.ok)
+        bodies = {}
+        for body in BODIES:
+            o = res.outputs
+            bodies[body] = BodyLandings(
+                ok, o[f"{body}_east_m"][ok], o[f"{body}_north_m"][ok],
+                o[f"{body}_lat_deg"][ok], o[f"{body}_lon_deg"][ok], stats[body],
+                res.nominal.get(f"{body}_landing") or None)
+        return cls(res.site, res.ground_altitude_m, bodies, res.model.safety_area,
+                   res.seed, res.samples, res.failed, res.cancelled, res.descent_model,
+                   res.wind_provenance)
+
+    @classmethod
+    def of_summaries(cls, site: LaunchSite, solution: dict, dispersion: dict,
+                     safety_area=None) -> LandingMap:
+        """``solution``/``dispersion``: a LaunchSolution and a LandingDispersion as
+        dicts (field names of the messages); sample lat/lon come from their ENU points
+        on the ground at the launcher's height, as the dispersion computes them."""
+        sf = site_frame(site.latitude_deg, site.longitude_deg, site.altitude_m)
+        bodies = {}
+        for body in BODIES:
+            b = dispersion[body]
+            e = np.asarray(b["sample_east_m"], float)
+            n = np.asarray(b["sample_north_m"], float)
+            lat, lon = _ground_geodetic(sf, e, n, site.altitude_m) if e.size else (e, n)
+            cov = b["covariance_m2"]
+            stats = {"count": len(e), "mean_east_m": b["mean"]["east_m"],
+                     "mean_north_m": b["mean"]["north_m"],
+                     "mean_lat_deg": b["mean"]["latitude_deg"],
+                     "mean_lon_deg": b["mean"]["longitude_deg"],
+                     "covariance_m2": [[cov[0], cov[1]], [cov[2], cov[3]]],
+                     "ellipses": b["ellipses"], "cep50_m": b["cep50_m"],
+                     "cep90_m": b["cep90_m"],
+                     "probability_outside_safety_area":
+                         b["probability_outside_safety_area"]}
+            land = solution["trajectory"][f"{body}_landing"]
+            nominal = {"east_m": land["east_m"], "north_m": land["north_m"],
+                       "lat_deg": land["latitude_deg"], "lon_deg": land["longitude_deg"]}
+            bodies[body] = BodyLandings(np.arange(len(e)), e, n, np.asarray(lat),
+                                        np.asarray(lon), stats, nominal)
+        return cls(site, site.altitude_m, bodies, safety_area, int(dispersion["seed"]),
+                   int(dispersion["samples"]), int(dispersion["failed_samples"]), False,
+                   str(dispersion["descent_model"]),
+                   str(solution.get("wind", {}).get("provenance", "")))
+
+
+def _map(x) -> LandingMap:
+    return x if isinstance(x, LandingMap) else LandingMap.of_result(x)
+
+
+def _ring_lonlat(m: LandingMap, pts: np.ndarray) -> list[list[float]]:
+    sf = site_frame(m.site.latitude_deg, m.site.longitude_deg, m.site.altitude_m)
+    lat, lon = _ground_geodetic(sf, pts[:, 0], pts[:, 1], m.ground_altitude_m)
     ring = [[float(a), float(b)] for a, b in zip(lon, lat)]
     if ring and ring[0] != ring[-1]:
         ring.append(list(ring[0]))
@@ -55,25 +140,25 @@ def _signed_area(ring) -> float:
     return 0.5 * sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(ring, ring[1:]))
 
 
-def _ellipses(res: DispersionResult, body: str):
+def _ellipses(m: LandingMap, body: str):
     """(sigma, ellipse dict, lon/lat ring) of a body's ellipses."""
-    st = res.statistics()[body]
-    if st["count"] < 2:
+    st = m.bodies[body].stats
+    if not st.get("count") or st["count"] < 2 or st.get("mean_east_m") is None:
         return []
     mean = [st["mean_east_m"], st["mean_north_m"]]
     out = []
     for k, e in zip(SIGMAS, st["ellipses"]):
         pts = ellipse_points(mean, st["covariance_m2"], k)
         if len(pts):
-            out.append((k, e, _ring_lonlat(res, pts)))
+            out.append((k, e, _ring_lonlat(m, pts)))
     return out
 
 
-def _safety_ring(res: DispersionResult) -> list[list[float]] | None:
-    area = res.model.safety_area
+def _safety_ring(m: LandingMap) -> list[list[float]] | None:
+    area = m.safety_area
     if area is None:
         return None
-    ring = [[float(lon), float(lat)] for lon, lat in area.lonlat(res.site)]
+    ring = [[float(lon), float(lat)] for lon, lat in area.lonlat(m.site)]
     ring.append(list(ring[0]))
     if _signed_area(ring) < 0.0:        # RFC 7946: exterior rings counter-clockwise
         ring.reverse()
@@ -89,25 +174,23 @@ def _num(v):
 
 # -- GeoJSON --------------------------------------------------------------------------
 
-def to_geojson(res: DispersionResult) -> dict:
-    """A GeoJSON FeatureCollection (RFC 7946) of the run."""
+def to_geojson(run) -> dict:
+    """A GeoJSON FeatureCollection (RFC 7946) of a run (a DispersionResult or a
+    :class:`LandingMap`)."""
+    m = _map(run)
     feats = []
-    ok = np.flatnonzero(res.ok)
     for body in BODIES:
-        lat = res.outputs[f"{body}_lat_deg"]
-        lon = res.outputs[f"{body}_lon_deg"]
-        for i in ok:
+        b = m.bodies[body]
+        for i, e, n, lat, lon in zip(b.index, b.east_m, b.north_m, b.lat_deg, b.lon_deg):
             feats.append({"type": "Feature",
                           "geometry": {"type": "Point",
-                                       "coordinates": [float(lon[i]), float(lat[i])]},
+                                       "coordinates": [float(lon), float(lat)]},
                           "properties": {"kind": "sample", "body": body, "index": int(i),
-                                         "east_m": float(res.outputs[f"{body}_east_m"][i]),
-                                         "north_m": float(
-                                             res.outputs[f"{body}_north_m"][i])}})
-    stats = res.statistics()
+                                         "east_m": float(e), "north_m": float(n)}})
     for body in BODIES:
-        st = stats[body]
-        if st["count"]:
+        b = m.bodies[body]
+        st = b.stats
+        if st.get("count") and st.get("mean_lat_deg") is not None:
             feats.append({"type": "Feature",
                           "geometry": {"type": "Point", "coordinates": [
                               st["mean_lon_deg"], st["mean_lat_deg"]]},
@@ -117,14 +200,14 @@ def to_geojson(res: DispersionResult) -> dict:
                                          "samples": st["count"],
                                          "cep50_m": _num(st["cep50_m"]),
                                          "cep90_m": _num(st["cep90_m"])}})
-        nom = res.nominal.get(f"{body}_landing") or {}
-        if nom.get("lat_deg") is not None:
+        nom = b.nominal or {}
+        if nom.get("lat_deg") is not None and _num(nom["lat_deg"]) is not None:
             feats.append({"type": "Feature",
                           "geometry": {"type": "Point",
                                        "coordinates": [nom["lon_deg"], nom["lat_deg"]]},
                           "properties": {"kind": "nominal", "body": body,
                                          "east_m": nom["east_m"], "north_m": nom["north_m"]}})
-        for k, e, ring in _ellipses(res, body):
+        for k, e, ring in _ellipses(m, body):
             feats.append({"type": "Feature",
                           "geometry": {"type": "Polygon", "coordinates": [ring]},
                           "properties": {"kind": "ellipse", "body": body, "sigma": k,
@@ -132,30 +215,32 @@ def to_geojson(res: DispersionResult) -> dict:
                                          "semi_major_m": e["semi_major_m"],
                                          "semi_minor_m": e["semi_minor_m"],
                                          "azimuth_deg": e["azimuth_deg"]}})
-    ring = _safety_ring(res)
+    ring = _safety_ring(m)
     if ring is not None:
-        area = res.model.safety_area
+        area = m.safety_area
         feats.append({"type": "Feature",
                       "geometry": {"type": "Polygon", "coordinates": [ring]},
                       "properties": {"kind": "safety_area", "name": area.name,
                                      "frame": area.frame,
                                      "probability_outside": {
-                                         b: _num(stats[b]["probability_outside_safety_area"])
+                                         b: _num(m.bodies[b].stats.get(
+                                             "probability_outside_safety_area"))
                                          for b in BODIES}}})
+    ok = len(m.bodies[BODIES[0]].index)
     return {"type": "FeatureCollection",
-            "properties": {"seed": res.seed, "samples": res.samples,
-                           "successful_samples": int(ok.size),
-                           "failed_samples": res.failed, "cancelled": res.cancelled,
-                           "descent_model": res.descent_model,
-                           "site": {"lat_deg": res.site.latitude_deg,
-                                    "lon_deg": res.site.longitude_deg,
-                                    "altitude_m": res.site.altitude_m}},
+            "properties": {"seed": m.seed, "samples": m.samples,
+                           "successful_samples": int(ok),
+                           "failed_samples": m.failed, "cancelled": m.cancelled,
+                           "descent_model": m.descent_model,
+                           "site": {"lat_deg": m.site.latitude_deg,
+                                    "lon_deg": m.site.longitude_deg,
+                                    "altitude_m": m.site.altitude_m}},
             "features": feats}
 
 
-def write_geojson(res: DispersionResult, path: str | Path) -> Path:
+def write_geojson(run, path: str | Path) -> Path:
     path = Path(path)
-    write_text_atomic(path, json.dumps(to_geojson(res)) + "\n")
+    write_text_atomic(path, json.dumps(to_geojson(run)) + "\n")
     return path
 
 
@@ -221,16 +306,18 @@ def _polygon(folder, name: str, style: str, ring, data: dict) -> None:
     _sub(lr, "coordinates", _coords(ring))
 
 
-def to_kml(res: DispersionResult) -> ET.ElementTree:
-    """A KML 2.2 document of the run (the same content as :func:`to_geojson`)."""
+def to_kml(run) -> ET.ElementTree:
+    """A KML 2.2 document of a run (the same content as :func:`to_geojson`)."""
+    m = _map(run)
     ET.register_namespace("", KML_NS)
     root = ET.Element(f"{{{KML_NS}}}kml")
     doc = _sub(root, "Document")
-    _sub(doc, "name", f"landing dispersion, seed {res.seed}, {int(res.ok.sum())} samples")
+    ok = len(m.bodies[BODIES[0]].index)
+    _sub(doc, "name", f"landing dispersion, seed {m.seed}, {ok} samples")
     _sub(doc, "description",
-         f"{res.samples} samples ({res.failed} failed{', cancelled' if res.cancelled else ''})"
-         f", descent model {res.descent_model}, site {res.site.latitude_deg:.5f}, "
-         f"{res.site.longitude_deg:.5f}, wind {res.wind_provenance}")
+         f"{m.samples} samples ({m.failed} failed{', cancelled' if m.cancelled else ''})"
+         f", descent model {m.descent_model}, site {m.site.latitude_deg:.5f}, "
+         f"{m.site.longitude_deg:.5f}, wind {m.wind}")
     for body in BODIES:
         c = _COLOURS[body]
         _style(doc, f"{body}_sample", icon_colour=c, scale=0.5)
@@ -240,49 +327,47 @@ def to_kml(res: DispersionResult) -> ET.ElementTree:
             _style(doc, f"{body}_ellipse_{k:g}", line=_ELLIPSE_ALPHA[k] + c[2:],
                    poly="00000000")
     _style(doc, "safety_area", line="ff00ff00", poly="2000ff00")
-    stats = res.statistics()
-    ok = np.flatnonzero(res.ok)
     for body in BODIES:
+        b = m.bodies[body]
         folder = _sub(doc, "Folder")
         _sub(folder, "name", f"{body}: landing points")
-        lat = res.outputs[f"{body}_lat_deg"]
-        lon = res.outputs[f"{body}_lon_deg"]
-        for i in ok:
-            _point(folder, f"{body} {i}", f"{body}_sample", float(lon[i]), float(lat[i]),
+        for i, lat, lon in zip(b.index, b.lat_deg, b.lon_deg):
+            _point(folder, f"{body} {int(i)}", f"{body}_sample", float(lon), float(lat),
                    {"kind": "sample", "body": body, "index": int(i)})
-        st = stats[body]
+        st = b.stats
         f2 = _sub(doc, "Folder")
         _sub(f2, "name", f"{body}: mean, nominal and ellipses")
-        if st["count"]:
+        if st.get("count") and st.get("mean_lat_deg") is not None:
             _point(f2, f"{body} mean", f"{body}_mean", st["mean_lon_deg"], st["mean_lat_deg"],
                    {"kind": "mean", "body": body, "samples": st["count"],
                     "cep50_m": _num(st["cep50_m"]), "cep90_m": _num(st["cep90_m"])})
-        nom = res.nominal.get(f"{body}_landing") or {}
-        if nom.get("lat_deg") is not None:
+        nom = b.nominal or {}
+        if nom.get("lat_deg") is not None and _num(nom["lat_deg"]) is not None:
             _point(f2, f"{body} nominal", f"{body}_nominal", nom["lon_deg"], nom["lat_deg"],
                    {"kind": "nominal", "body": body})
-        for k, e, ring in _ellipses(res, body):
+        for k, e, ring in _ellipses(m, body):
             _polygon(f2, f"{body} {k:g}-sigma ellipse ({100 * e['probability']:.1f} %)",
                      f"{body}_ellipse_{k:g}", ring,
                      {"kind": "ellipse", "body": body, "sigma": k,
                       "probability": e["probability"], "semi_major_m": e["semi_major_m"],
                       "semi_minor_m": e["semi_minor_m"], "azimuth_deg": e["azimuth_deg"]})
-    ring = _safety_ring(res)
+    ring = _safety_ring(m)
     if ring is not None:
         f3 = _sub(doc, "Folder")
         _sub(f3, "name", "range safety")
-        _polygon(f3, res.model.safety_area.name, "safety_area", ring,
+        _polygon(f3, m.safety_area.name, "safety_area", ring,
                  {"kind": "safety_area", **{f"probability_outside_{b}": _num(
-                     stats[b]["probability_outside_safety_area"]) for b in BODIES}})
+                     m.bodies[b].stats.get("probability_outside_safety_area"))
+                     for b in BODIES}})
     tree = ET.ElementTree(root)
     ET.indent(tree, space=" ")
     return tree
 
 
-def write_kml(res: DispersionResult, path: str | Path) -> Path:
+def write_kml(run, path: str | Path) -> Path:
     path = Path(path)
     with atomic_output(path, "wb") as fh:
-        to_kml(res).write(fh, encoding="UTF-8", xml_declaration=True)
+        to_kml(run).write(fh, encoding="UTF-8", xml_declaration=True)
     return path
 
 
