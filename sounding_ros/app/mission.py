@@ -286,10 +286,28 @@ def _write_report(out: Path, args, sol, disp, env):
         return None
     from sounding_ros.vehicle.rocket import load_rocket
     d = _msg_dict(disp)
+    from sounding_ros.env.earth import geodetic_to_enu, site_frame
+    from sounding_ros.planning.dispersion import UncertaintyModel
     dispersion = {"samples": d["samples"], "failed_samples": d["failed_samples"],
                   "seed": d["seed"], "wall_time_s": d["wall_time_s"],
                   "descent_model": d["descent_model"],
+                  "failures_by_kind": dict(zip(d["failure_kinds"], d["failure_counts"])),
                   "samples_en": {}}
+    # the safety area the predictor measured P(outside) against (the shipped model's
+    # unless the params file names another), in the launcher's ENU metres
+    area = UncertaintyModel.default().safety_area
+    if area is not None:
+        if area.frame == "geodetic":
+            site = env.site
+            lat = [v[0] for v in area.vertices]
+            lon = [v[1] for v in area.vertices]
+            e, n, _ = geodetic_to_enu(site_frame(site.latitude_deg, site.longitude_deg,
+                                                 site.altitude_m), lat, lon,
+                                      site.altitude_m)
+            dispersion["safety_polygon_en"] = [[float(a), float(b)] for a, b in zip(e, n)]
+        else:
+            dispersion["safety_polygon_en"] = [list(map(float, v)) for v in area.vertices]
+        dispersion["safety_area_name"] = area.name
     for body in ("sonde", "motor"):
         b = d[body]
         cov = b["covariance_m2"]
@@ -297,6 +315,8 @@ def _write_report(out: Path, args, sol, disp, env):
             "mean_east_m": b["mean"]["east_m"], "mean_north_m": b["mean"]["north_m"],
             "covariance_m2": [[cov[0], cov[1]], [cov[2], cov[3]]],
             "ellipses": b["ellipses"], "cep50_m": b["cep50_m"], "cep90_m": b["cep90_m"],
+            "mean_lat_deg": b["mean"]["latitude_deg"],
+            "mean_lon_deg": b["mean"]["longitude_deg"],
             "probability_outside_safety_area": b["probability_outside_safety_area"]}
         dispersion["samples_en"][body] = [[e, n] for e, n in zip(b["sample_east_m"],
                                                                   b["sample_north_m"])]

@@ -1144,7 +1144,10 @@ def _dispersion_html(run: _Run) -> str:
           ["Sample points in the file (count)",
            sum(len(v) for v in (d.get("samples_en") or {}).values()
                if isinstance(v, list))],
+          ["Safety area (-)", d.get("safety_area_name") or "none given"],
           ["Safety polygon vertices (count)", len(d.get("safety_polygon_en") or [])]]
+    for kind, n in sorted((d.get("failures_by_kind") or {}).items()):
+        kv.append([f"Failed: {kind} (count)", n])
     parts.append(_table(["Quantity (unit)", "Value"], kv, table_id="dispersion-run"))
     rows, erows = [], []
     for body in ("sonde", "motor"):
