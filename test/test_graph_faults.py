@@ -283,3 +283,62 @@ def test_the_disperse_action_reports_samples_and_eta_and_can_be_cancelled(ros_gr
     assert res.status == GoalStatus.STATUS_ABORTED and "50000" in res.result.message
     client.destroy()
     ros_graph.expect_errors("recovery_predictor", r"disperse goal ended")
+
+
+def _children(pid: int) -> dict[int, str]:
+    """pid -> command line of the direct children of ``pid`` (from /proc)."""
+    import os
+    out = {}
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat") as fh:
+                ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            if ppid == pid:
+                with open(f"/proc/{d}/cmdline", "rb") as fh:
+                    out[int(d)] = fh.read().replace(b"\0", b" ").decode(errors="replace")
+        except (OSError, ValueError, IndexError):
+            continue
+    return out
+
+
+def test_the_main_job_names_a_node_killed_mid_mission_within_5_s(tmp_path):
+    """kill -9 of the predictor while the main job waits for the dispersion: the main
+    job says which node died, with its exit code, within 5 s, and exits non-zero."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from harness import next_domain_id
+    from sounding_ros.app.processes import local_dds_env
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from sounding_ros.app.cli import main; "
+         "raise SystemExit(main())", "mission", "--samples", "5000", "--out",
+         str(tmp_path / "run"), "--timeout-s", "300"], stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True, env=local_dds_env(next_domain_id()))
+    lines = []
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            if "waiting for the landing dispersion" in line:
+                break
+        kids = {pid: cmd for pid, cmd in _children(proc.pid).items()
+                if "recovery_predictor" in cmd}
+        assert kids, "".join(lines)
+        t0 = time.monotonic()
+        os.kill(next(iter(kids)), signal.SIGKILL)
+        for line in proc.stdout:
+            lines.append(line)
+            if "node recovery_predictor died" in line:
+                break
+        seen = time.monotonic() - t0
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
+    text = "".join(lines) + rest
+    assert "node recovery_predictor died (exit code -9)" in text, text[-3000:]
+    assert seen < 5.0, seen
+    assert proc.returncode != 0
