@@ -25,7 +25,9 @@ This module never imports rclpy. matplotlib is imported only when figures are dr
 """
 
 from __future__ import annotations
+from sounding_ros.env.earth import site_frame
 from sounding_ros.files import atomic_output, write_text_atomic
+from sounding_ros.planning.geometry import _ground_geodetic
 
 import base64
 import csv
@@ -778,54 +780,80 @@ def _landing_layers(disp: dict, mission: dict):
 
 
 def _fig_landing_map(run: _Run, path: Path) -> bool:
+    """The landing map in WGS-84 latitude and longitude (a degree graticule, the aspect
+    of the local latitude), with the named safety area, the launcher, every body's
+    samples, mean, nominal landing and 1/2/3-sigma ellipses; one overview and one panel
+    per body. ENU points are taken to the ground at the launcher's height, as the
+    dispersion's own lat/lon are."""
     disp = run.json("dispersion.json")
     if not isinstance(disp, dict):
         return False
     layers = _landing_layers(disp, run.mission)
     if not layers:
         return False
+    site = run.mission.get("site") or {}
+    lat0, lon0, h0 = (_num(site.get("lat_deg")), _num(site.get("lon_deg")),
+                      _num(site.get("altitude_m")) or 0.0)
+    if lat0 is None or lon0 is None:
+        return False
+    sf = site_frame(lat0, lon0, h0)
+
+    def geo(en: np.ndarray) -> np.ndarray:
+        """(N, 2) east/north m -> (N, 2) lon/lat deg."""
+        en = np.atleast_2d(np.asarray(en, float))
+        lat, lon = _ground_geodetic(sf, en[:, 0], en[:, 1], h0)
+        return np.column_stack([lon, lat])
     poly = disp.get("safety_polygon_en")
     ring = None
     if poly and len(poly) >= 3:
-        ring = np.array([[float(p[0]), float(p[1])] for p in poly]) / 1000.0
+        ring = geo(np.array([[float(p[0]), float(p[1])] for p in poly]))
         if not np.allclose(ring[0], ring[-1]):
             ring = np.vstack([ring, ring[:1]])
+    area_name = disp.get("safety_area_name") or "safety area"
     bodies = [b for b in ("sonde", "motor") if b in layers]
-    fig = _figure(5.2 + 4.2 * len(bodies), 5.4)
+    fig = _figure(5.2 + 4.2 * len(bodies), 5.6)
     axes = fig.subplots(1, 1 + len(bodies))
     styles = {1.0: "-", 2.0: "--", 3.0: ":"}
+    aspect = 1.0 / max(math.cos(math.radians(lat0)), 1e-3)
 
     def draw(ax, only: str | None) -> None:
         if ring is not None:
             ax.fill(ring[:, 0], ring[:, 1], color=_COLOURS["safety"], alpha=0.08)
-            ax.plot(ring[:, 0], ring[:, 1], color=_COLOURS["safety"], lw=1.2,
-                    label="safety area")
-        ax.plot([0.0], [0.0], "^", color="k", ms=9, label="launcher")
+            ax.plot(ring[:, 0], ring[:, 1], color=_COLOURS["safety"], lw=1.4,
+                    label=f"safety area: {area_name}")
+        ax.plot([lon0], [lat0], "^", color="k", ms=9, label="launcher")
         for body in bodies:
             if only is not None and body != only:
                 continue
             lay, col = layers[body], _COLOURS[body]
-            s = lay["samples"]
-            if s is not None and s.size:
-                ax.scatter(s[:, 0] / 1000.0, s[:, 1] / 1000.0, s=5, color=col, alpha=0.35,
-                           lw=0, label=f"{body}: {len(s)} samples")
+            smp = lay["samples"]
+            if smp is not None and smp.size:
+                g = geo(smp)
+                ax.scatter(g[:, 0], g[:, 1], s=14, color=col, alpha=0.75,
+                           edgecolors="k", linewidths=0.3,
+                           label=f"{body}: {len(smp)} samples")
             for k, r in lay["rings"]:
-                ax.plot(r[:, 0] / 1000.0, r[:, 1] / 1000.0, color=col,
-                        ls=styles.get(k, "-"), lw=1.2,
+                g = geo(r)
+                ax.plot(g[:, 0], g[:, 1], color=col, ls=styles.get(k, "-"), lw=1.3,
                         label=f"{body} {_f(k, 'g')} sigma ellipse")
             if lay["mean"] is not None:
-                ax.plot([lay["mean"][0] / 1000.0], [lay["mean"][1] / 1000.0], "X",
-                        color=col, mec="k", ms=9, label=f"{body} mean")
+                g = geo(np.array([lay["mean"]]))
+                ax.plot(g[:, 0], g[:, 1], "X", color=col, mec="k", ms=9,
+                        label=f"{body} mean")
             if lay["nominal"] is not None:
-                ax.plot([lay["nominal"][0] / 1000.0], [lay["nominal"][1] / 1000.0], "*",
-                        color="w", mec=col, ms=11, label=f"{body} nominal landing")
-        ax.set_xlabel("east of the launcher (km)")
-        ax.set_ylabel("north of the launcher (km)")
-        ax.grid(True, alpha=0.3)
+                g = geo(np.array([lay["nominal"]]))
+                ax.plot(g[:, 0], g[:, 1], "*", color="w", mec=col, ms=11,
+                        label=f"{body} nominal landing")
+        ax.set_xlabel("longitude (deg E)")
+        ax.set_ylabel("latitude (deg N)")
+        ax.grid(True, which="major", color="0.6", lw=0.6, alpha=0.6)    # the graticule
+        ax.minorticks_on()
+        ax.grid(True, which="minor", color="0.8", lw=0.3, alpha=0.5)
+        ax.ticklabel_format(useOffset=False, style="plain")
 
     draw(axes[0], None)
-    axes[0].set_aspect("equal", adjustable="datalim")
-    axes[0].set_title("Landing map (ENU)", fontsize=10)
+    axes[0].set_aspect(aspect, adjustable="datalim")
+    axes[0].set_title("Landing map (WGS-84 latitude / longitude)", fontsize=10)
     handles, labels = axes[0].get_legend_handles_labels()
     keep = [i for i, lab in enumerate(labels) if "sigma" not in lab or "3 sigma" in lab]
     axes[0].legend([handles[i] for i in keep], [labels[i] for i in keep], fontsize=7,
@@ -839,13 +867,14 @@ def _fig_landing_map(run: _Run, path: Path) -> bool:
         if lay["mean"] is not None:
             pts.append(np.array([lay["mean"]]))
         if pts:
-            allp = np.vstack(pts) / 1000.0
-            lo, hi = allp.min(axis=0), allp.max(axis=0)
+            allg = geo(np.vstack(pts))
+            lo, hi = allg.min(axis=0), allg.max(axis=0)
             centre = 0.5 * (lo + hi)
-            half = max(0.55 * float(np.max(hi - lo)), 0.05)
-            ax.set_xlim(centre[0] - half, centre[0] + half)
-            ax.set_ylim(centre[1] - half, centre[1] + half)
-        ax.set_aspect("equal", adjustable="box")
+            half_lat = max(0.55 * float(max(hi[1] - lo[1], (hi[0] - lo[0]) / aspect)),
+                           5e-4)
+            ax.set_xlim(centre[0] - half_lat * aspect, centre[0] + half_lat * aspect)
+            ax.set_ylim(centre[1] - half_lat, centre[1] + half_lat)
+        ax.set_aspect(aspect, adjustable="box")
         ax.set_title(f"{body.capitalize()} landing area", fontsize=10)
         ax.legend(fontsize=7, loc="best")
     _save(fig, path)
