@@ -163,7 +163,8 @@ def test_a_full_disk_stops_the_recording_with_a_clear_error_and_a_readable_file(
     assert rec.running()               # it stays up and says so
     ros_graph.take(status, timeout=5, where=lambda m: m.state == "write_failed")
     rec.signal(2)
-    assert rec.popen.wait(20) == 0
+    assert rec.popen.wait(20) == 1          # its job failed: said in its exit status too
+    rec.expected_returncodes = (1,)
     mcap = next(bag.glob("*.mcap"))
     # closed at its last complete chunk: mcap reads it (linearly, no summary) ...
     with open(mcap, "rb") as fh:

@@ -220,3 +220,17 @@ def test_an_output_file_is_whole_or_absent(tmp_path):
     with atomic_output(target) as fh:
         fh.write("new\n")
     assert target.read_text() == "new\n"
+
+
+def test_the_recorders_file_refuses_writes_once_sealed(tmp_path):
+    """After a failed write the recorder seals its file; a later write (a chunk the mcap
+    writer still held) is an OSError the recorder handles, not a ValueError that would
+    kill it."""
+    from sounding_ros.nodes.mission_recorder import _FlushingFile
+    f = _FlushingFile(tmp_path / "x.mcap")
+    f.write(b"\x89MCAP0\r\n")
+    assert f.seal() == ""
+    f.close()
+    with pytest.raises(OSError):
+        f.write(b"more")
+    assert scan_mcap(tmp_path / "x.mcap").closed

@@ -108,6 +108,9 @@ class _FlushingFile:
         self.good_bytes = 0
 
     def write(self, data) -> int:
+        if self._f.closed:       # sealed after a failed write: nothing more goes in
+            raise OSError(errno.EBADF, "the recording was closed after a failed write",
+                          str(self.path))
         n = self._f.write(data)
         if n != len(data):   # a short write on a regular file: the disk is full
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
@@ -175,6 +178,8 @@ class MissionRecorder(Node):
         self._t_last: int | None = None
         self._closed = False
         self._failed = False
+        self._dirty = False
+        self.exit_code = 0           # run_node's exit status: 1 when the recording failed
         try:
             self.writer.start(profile="ros2", library="sounding_ros mission_recorder")
         except OSError as exc:
@@ -192,6 +197,8 @@ class MissionRecorder(Node):
         if self._closed or self._failed:
             return
         for topic, types in self.get_topic_names_and_types():
+            if self._failed:          # a write failed while subscribing: nothing more
+                return
             if topic in self._channels or topic in self._excluded or not types:
                 continue
             infos = self.get_publishers_info_by_topic(topic)
@@ -200,14 +207,16 @@ class MissionRecorder(Node):
             self._subscribe(topic, types[0], infos)
 
     def _subscribe(self, topic: str, type_name: str, infos) -> None:
+        if self._failed:
+            return
         try:
             msg_type = message_class(type_name)
             schema_text = ros2msg_schema(type_name)
         except SchemaError as exc:
             # record what can be recorded; say once what cannot
-            self._channels[topic] = {"id": None, "type": type_name, "count": 0}
-            self.status.set("recording", f"cannot record {topic} ({type_name}): {exc}",
-                            Status.WARN)
+            self._channels[topic] = {"id": None, "type": type_name, "count": 0,
+                                     "committed": 0, "why": str(exc)}
+            self._report_recording()
             self.get_logger().warning(f"not recording {topic} ({type_name}): {exc}")
             return
         qos_text = _qos_yaml(infos)
@@ -221,7 +230,7 @@ class MissionRecorder(Node):
         except OSError as exc:
             self._write_failed(exc)
             return
-        entry = {"id": cid, "type": type_name, "count": 0, "qos": qos_text}
+        entry = {"id": cid, "type": type_name, "count": 0, "committed": 0, "qos": qos_text}
         self._channels[topic] = entry
 
         def on_message(data: bytes, info: dict, entry=entry) -> None:
@@ -239,6 +248,7 @@ class MissionRecorder(Node):
         source = int((info or {}).get("source_timestamp") or received)
         self._t_first = received if self._t_first is None else min(self._t_first, received)
         self._t_last = received if self._t_last is None else max(self._t_last, received)
+        before = self._file.good_bytes
         try:
             self.writer.add_message(channel_id=entry["id"], log_time=received,
                                     publish_time=source, data=bytes(data),
@@ -247,8 +257,16 @@ class MissionRecorder(Node):
             self._write_failed(exc)
             return
         entry["count"] += 1
+        if self._file.good_bytes > before:
+            # a chunk reached the disk: it holds every message added so far (the one
+            # just added completed it)
+            for e in self._channels.values():
+                if e["id"] is not None and e["committed"] != e["count"]:
+                    e["committed"] = e["count"]
+                    self._dirty = True
         self.status.inputs["message"] = time.time()
-        if entry["count"] == 1:          # a topic's first message: say it is recorded
+        if entry["count"] == 1 or self._dirty:   # a new topic, or a chunk on disk
+            self._dirty = False
             self._report_recording()
 
     def _report_recording(self) -> None:
@@ -259,24 +277,36 @@ class MissionRecorder(Node):
             return
         have = sorted((t, e["count"]) for t, e in self._channels.items()
                       if e["id"] is not None and e["count"])
-        if not have:
-            return
-        self.status.requests_served = sum(e["count"] for e in self._channels.values())
-        self.status.set("recording", f"recording to {self.bag_dir}; messages on: "
-                        + ", ".join(f"{t} ({n})" for t, n in have))
+        skipped = sorted((t, e["type"], e["why"]) for t, e in self._channels.items()
+                         if e["id"] is None)
+        received = sum(e["count"] for e in self._channels.values())
+        on_disk = sum(e["committed"] for e in self._channels.values())
+        # received: in the recorder (written at the latest when it closes); on disk: in
+        # complete chunks (what a kill -9 would leave)
+        text = (f"recording to {self.bag_dir}; {received} messages received, {on_disk} "
+                "on disk; received on: " + ", ".join(f"{t} ({n})" for t, n in have))
+        if skipped:
+            text += "; NOT recorded: " + "; ".join(f"{t} ({ty}: {why})"
+                                                   for t, ty, why in skipped)
+        self.status.requests_served = received
+        self.status.set("recording", text, Status.WARN if skipped else Status.OK)
 
     def _write_failed(self, exc: OSError) -> None:
         """A write failed (a full disk, a lost device): stop recording, leave what is on
         disk readable, say so on ~/status and keep running so that the failure is seen."""
         self._failed = True
+        self.exit_code = 1
         sealed = self._file.seal()
         self._file.close()
+        received = sum(e["count"] for e in self._channels.values())
+        for e in self._channels.values():   # what the file holds: its complete chunks
+            e["count"] = e.get("committed", 0)
         kept = sum(e["count"] for e in self._channels.values())
         meta_err = self._write_metadata()
         what = (f"recording stopped: cannot write {self._file.path}: "
-                f"{exc.strerror or exc} (errno {exc.errno}); {kept} messages had been "
-                f"accepted; the file ends at its last complete chunk "
-                f"({self._file.good_bytes} bytes)")
+                f"{exc.strerror or exc} (errno {exc.errno}); {kept} of the {received} "
+                f"messages received are in the file, which ends at its last complete "
+                f"chunk ({self._file.good_bytes} bytes)")
         if sealed:
             what += f"; {sealed}: 'sounding bag-repair' reads it"
         else:
@@ -286,6 +316,7 @@ class MissionRecorder(Node):
             what += f"; metadata.yaml not written ({meta_err})"
         self.status.set("write_failed", what, Status.ERROR)
         self.get_logger().error(what)
+        _say(what)          # also on stderr: at close the status topic may be gone
 
     # -- closing -------------------------------------------------------------------------
     def destroy_node(self) -> None:

@@ -114,9 +114,11 @@ class RecoveryPredictor(Node):
         self._cancel: threading.Event | None = None
         self._job: threading.Thread | None = None
         self._last: LaunchSolution | None = None
+        self._goal_lock = threading.Lock()
+        self._goal_running = False
         self._action = ActionServer(
             self, Disperse, "recovery/disperse", execute_callback=self._execute,
-            goal_callback=lambda goal: GoalResponse.ACCEPT,
+            goal_callback=self._on_goal,
             cancel_callback=lambda goal: CancelResponse.ACCEPT,
             callback_group=ReentrantCallbackGroup())
 
@@ -212,7 +214,24 @@ class RecoveryPredictor(Node):
         return out
 
     # -- the action: recovery/disperse -------------------------------------------------------
+    def _on_goal(self, goal) -> GoalResponse:
+        """One goal at a time (each holds an executor thread while its samples fly); a
+        second one is rejected at once until the first ends."""
+        with self._goal_lock:
+            if self._goal_running:
+                self.get_logger().warning("disperse goal rejected: another is running")
+                return GoalResponse.REJECT
+            self._goal_running = True
+        return GoalResponse.ACCEPT
+
     def _execute(self, goal_handle) -> Disperse.Result:
+        try:
+            return self._execute_goal(goal_handle)
+        finally:
+            with self._goal_lock:
+                self._goal_running = False
+
+    def _execute_goal(self, goal_handle) -> Disperse.Result:
         goal = goal_handle.request
         result = Disperse.Result()
 

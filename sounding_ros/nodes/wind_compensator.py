@@ -112,7 +112,7 @@ class ServiceEvaluator:
                 raise SimulatorUnavailable(f"{self.client.service_name} stayed busy for "
                                            f"{self.timeout_s:g} s ({resp.message})")
             if self._stopping():
-                raise SimulatorUnavailable("shutting down")
+                raise self._stop_reason()
             time.sleep(pause)
             pause = min(2 * pause, 1.0)
         with self._lock:
@@ -124,14 +124,21 @@ class ServiceEvaluator:
         return resp
 
     def _stopping(self) -> bool:
-        if self.cancelled():
-            raise Cancelled("cancelled")
-        return not rclpy.ok(context=self.node.context) or not self.node.running
+        return (self.cancelled() or not rclpy.ok(context=self.node.context)
+                or not self.node.running)
+
+    def _stop_reason(self) -> Exception:
+        return Cancelled("cancelled") if self.cancelled() else \
+            SimulatorUnavailable("shutting down")
 
     def _call_once(self, req: SimulateTrajectory.Request, deadline: float
                    ) -> SimulateTrajectory.Response:
+        if self._stopping():       # cancelled or shutting down: send nothing new
+            raise self._stop_reason()
         while not self.client.service_is_ready():
-            if time.monotonic() > deadline or self._stopping():
+            if self._stopping():
+                raise self._stop_reason()
+            if time.monotonic() > deadline:
                 raise SimulatorUnavailable(f"{self.client.service_name} is not available")
             time.sleep(0.05)
         done = threading.Event()
@@ -142,7 +149,7 @@ class ServiceEvaluator:
         while not done.wait(0.1):
             if self._stopping():
                 self.client.remove_pending_request(future)
-                raise SimulatorUnavailable("shutting down")
+                raise self._stop_reason()
             if time.monotonic() > deadline:
                 self.client.remove_pending_request(future)
                 raise SimulatorUnavailable(f"{self.client.service_name} did not answer in "
@@ -230,9 +237,11 @@ class WindCompensator(Node):
         self._running = True
         self._worker = threading.Thread(target=self._work, name="compensation", daemon=True)
         self._worker.start()
+        self._goal_lock = threading.Lock()
+        self._goal_running = False
         self._action = ActionServer(
             self, Compensate, "mission/compensate", execute_callback=self._execute,
-            goal_callback=lambda goal: GoalResponse.ACCEPT,
+            goal_callback=self._on_goal,
             cancel_callback=lambda goal: CancelResponse.ACCEPT, callback_group=group)
         # the target, objective and nominal setting may change at run time: checked when
         # set (refused with the reason), then the last wind is solved again
@@ -393,7 +402,25 @@ class WindCompensator(Node):
         return out
 
     # -- the action: mission/compensate ------------------------------------------------------
+    def _on_goal(self, goal) -> GoalResponse:
+        """One goal at a time: a running goal holds an executor thread while it waits
+        for the simulator, so goals in parallel could starve the answers they wait for;
+        a second one is rejected (the client sees it at once) until the first ends."""
+        with self._goal_lock:
+            if self._goal_running:
+                self.get_logger().warning("compensate goal rejected: another is running")
+                return GoalResponse.REJECT
+            self._goal_running = True
+        return GoalResponse.ACCEPT
+
     def _execute(self, goal_handle) -> Compensate.Result:
+        try:
+            return self._execute_goal(goal_handle)
+        finally:
+            with self._goal_lock:
+                self._goal_running = False
+
+    def _execute_goal(self, goal_handle) -> Compensate.Result:
         """A compensation on request, with feedback after each step and cancel."""
         goal = goal_handle.request
         result = Compensate.Result()

@@ -56,4 +56,6 @@ def run_node(make: Callable[[], Node], name: str, *, args: list[str] | None = No
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    # a node that failed at its job (the recorder after a failed write) says so in its
+    # exit status, even when the failure came at shutdown
+    return int(getattr(node, "exit_code", 0) or 0)

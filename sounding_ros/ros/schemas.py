@@ -224,5 +224,8 @@ def ros2msg_schema(type_name: str) -> str:
         stack.extend(reversed(_field_types(_definition(*dep), dep[0], dep[1])))
     parts = [main.rstrip("\n")]
     for p, k, n in order:
-        parts.append(f"{_SEP}\nMSG: {p}/{n}\n{_definition(p, k, n).rstrip(chr(10))}")
+        # an action's parts keep their interface kind (rosbags resolves a same-package
+        # name inside an action as pkg/action/Name)
+        head = f"{p}/{k}/{n}" if k == "action" else f"{p}/{n}"
+        parts.append(f"{_SEP}\nMSG: {head}\n{_definition(p, k, n).rstrip(chr(10))}")
     return "\n".join(parts) + "\n"
