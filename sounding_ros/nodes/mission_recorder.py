@@ -6,7 +6,9 @@ mission topics, every node's status, the service-introspection events of
 ``/parameter_events``. Topics that appear later are picked up (the graph is scanned every
 ``discovery_period_s``). Each channel carries its ``ros2msg`` schema (the full
 definition with its dependencies, from the ament index) and the publishers' offered QoS,
-so the file opens in Foxglove and decodes with ``mcap_ros2`` and ``rosbags``.
+so the file opens in Foxglove and its topics decode with ``mcap_ros2`` and ``rosbags``
+(except where those readers refuse a type name: mcap_ros2 rejects ``X_Event`` and
+``X_FeedbackMessage``, rosbags 0.11 ``srv/X_Event``; README "Known limits").
 
 Layout, as rosbag2's MCAP storage: a folder ``<output>/`` holding ``<name>_0.mcap`` and,
 written when the recording is closed, ``metadata.yaml``. The MCAP is written in small
