@@ -234,3 +234,52 @@ def test_the_recorders_file_refuses_writes_once_sealed(tmp_path):
     with pytest.raises(OSError):
         f.write(b"more")
     assert scan_mcap(tmp_path / "x.mcap").closed
+
+
+def test_a_close_that_fails_after_data_end_leaves_one_data_end(tmp_path):
+    """The disk fills while the writer finishes (after its DataEnd, in the summary): the
+    sealed file ends its data section once, as the MCAP specification wants."""
+    import errno
+    import struct
+
+    from mcap.writer import CompressionType, Writer
+    from sounding_ros.nodes.mission_recorder import _FlushingFile
+    path = tmp_path / "f.mcap"
+    ff = _FlushingFile(path)
+    w = Writer(ff, chunk_size=1024, compression=CompressionType.NONE)
+    w.start(profile="ros2", library="test")
+    sid = w.register_schema(name="std_msgs/msg/String", encoding="ros2msg",
+                            data=b"string data\n")
+    cid = w.register_channel(topic="/a", message_encoding="cdr", schema_id=sid)
+    for i in range(50):
+        w.add_message(channel_id=cid, log_time=i, publish_time=i, data=b"x" * 40,
+                      sequence=i)
+    raw = ff._f
+    seen = {"data_end": False}
+
+    class Full:
+        """The file's writes fail once the DataEnd is through: a full disk."""
+        def write(self, data):
+            if seen["data_end"]:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            if data and data[0] == 0x0F:
+                seen["data_end"] = True
+            return raw.write(data)
+
+        def __getattr__(self, name):
+            return getattr(raw, name)
+    ff._f = Full()
+    with pytest.raises(OSError):
+        w.finish()
+    ff._f = raw
+    assert ff.seal() == ""
+    ff.close()
+    data = path.read_bytes()
+    ops, pos = [], 8
+    while pos + 9 <= len(data) - 8:
+        op, n = struct.unpack("<BQ", data[pos:pos + 9])
+        ops.append(op)
+        pos += 9 + n
+    assert ops.count(0x0F) == 1 and ops[-1] == 0x02, ops
+    rec = read_recording(path)
+    assert rec.scan.closed and len(rec.messages) == 50

@@ -89,6 +89,9 @@ def _subscription_qos(infos) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
+_OP_DATA_END = 0x0F
+
+
 def _say(text: str) -> None:
     """A last word on stderr, which may itself sit on the full disk."""
     try:
@@ -108,15 +111,19 @@ class _FlushingFile:
         self.path = path
         self._f = open(path, "wb", buffering=0)
         self.good_bytes = 0
+        self._last_start = 0      # where the last complete write began ...
+        self._last_opcode = -1    # ... and the record it began with
 
     def write(self, data) -> int:
         if self._f.closed:       # sealed after a failed write: nothing more goes in
             raise OSError(errno.EBADF, "the recording was closed after a failed write",
                           str(self.path))
+        start = self.good_bytes
         n = self._f.write(data)
         if n != len(data):   # a short write on a regular file: the disk is full
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
         self.good_bytes += n
+        self._last_start, self._last_opcode = start, (data[0] if n else -1)
         return n
 
     def tell(self) -> int:
@@ -135,6 +142,10 @@ class _FlushingFile:
         DataEnd(data_section_crc=0).write(b)
         Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(b)
         tail = b.end() + MAGIC
+        if self._last_opcode == _OP_DATA_END:
+            # the writer's finish() wrote its DataEnd before failing: end the file at
+            # the data section, with one DataEnd (ours)
+            self.good_bytes = self._last_start
         fd = self._f.fileno()
         try:
             os.ftruncate(fd, self.good_bytes)
