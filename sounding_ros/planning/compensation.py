@@ -515,8 +515,8 @@ def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
     """Roots of the 2-D landing-point error F(elevation, azimuth) (m, east/north) by
     Newton steps with Broyden's rank-one updates of the Jacobian (m/deg), started from
     the wind-weighting preliminary and its Jacobian. A step that does not reduce |F| is
-    halved (three times at most); then the search gives up. Returns (x, |F|, evals,
-    converged, trace); converged when |F| <= ``error_tolerance_m``."""
+    halved (three times at most); then the search gives up. Returns (x, |F|, steps
+    taken, converged, trace); converged when |F| <= ``error_tolerance_m``."""
     x = np.array(x0, float)
     fx = F(x) if f0 is None else np.asarray(f0, float)
     n = 1
@@ -553,7 +553,7 @@ def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
         trace.append((*x, best))
         if progress is not None:
             progress(len(trace) - 1, x, best)
-    return x, best, n, best <= s.error_tolerance_m, trace
+    return x, best, len(trace) - 1, best <= s.error_tolerance_m, trace
 
 
 def _notes(env: Environment, curve: WeightingCurve | None) -> tuple[str, ...]:
