@@ -46,12 +46,13 @@ def log(msg: str) -> None:
 SETUP_LOG = BUILD / "setup.log"
 
 
-def run(cmd: list[str], what: str = "", **kw) -> None:
-    """Run a step's command: one line here, its whole output in build/setup.log (the
-    last lines are shown if it fails)."""
-    log(what or "$ " + " ".join(str(c) for c in cmd))
-    BUILD.mkdir(parents=True, exist_ok=True)
-    with open(SETUP_LOG, "a") as out:
+def run(cmd: list[str], what: str | None = "", log_path: Path = SETUP_LOG, **kw) -> None:
+    """Run a step's command: one line here (none when ``what`` is None), its whole
+    output in ``log_path`` (build/setup.log; the last lines are shown if it fails)."""
+    if what is not None:
+        log(what or "$ " + " ".join(str(c) for c in cmd))
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "a") as out:
         out.write("$ " + " ".join(str(c) for c in cmd) + "\n")
         out.flush()
         kw.setdefault("stdout", out)
@@ -60,9 +61,9 @@ def run(cmd: list[str], what: str = "", **kw) -> None:
             subprocess.run(cmd, check=True, **kw)
         except subprocess.CalledProcessError as exc:
             out.flush()
-            tail = SETUP_LOG.read_text(errors="replace").splitlines()[-30:]
-            sys.exit(f"bootstrap: {what or cmd[0]} failed (exit {exc.returncode}); last "
-                     f"lines of {SETUP_LOG}:\n" + "\n".join(tail))
+            tail = log_path.read_text(errors="replace").splitlines()[-30:]
+            sys.exit(f"bootstrap: {what or ' '.join(map(str, cmd))} failed (exit "
+                     f"{exc.returncode}); last lines of {log_path}:\n" + "\n".join(tail))
 
 
 def digest(paths: list[Path], extra: str = "") -> str:
@@ -147,24 +148,14 @@ def step_interfaces() -> None:
     env.pop("PYTHONPATH", None)
     t0 = time.monotonic()
     log(f"compiling the interfaces with rosidl (log: {build / 'build.log'})")
-    with open(build / "build.log", "w") as out:
-        try:
-            for cmd in (
-                ["cmake", str(ROOT / "interfaces"), f"-DCMAKE_PREFIX_PATH={VENV}",
-                 f"-DCMAKE_INSTALL_PREFIX={VENV}", f"-DPython3_EXECUTABLE={VENV_PY}",
-                 "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"],
-                ["cmake", "--build", ".", "--parallel", str(os.cpu_count() or 2)],
-                ["cmake", "--install", "."],
-            ):
-                out.write("$ " + " ".join(cmd) + "\n")
-                out.flush()
-                subprocess.run(cmd, cwd=build, env=env, check=True, stdout=out,
-                               stderr=subprocess.STDOUT)
-        except subprocess.CalledProcessError:
-            out.flush()
-            tail = (build / "build.log").read_text().splitlines()[-40:]
-            sys.exit("bootstrap: compiling the interfaces failed; last lines of "
-                     f"{build / 'build.log'}:\n" + "\n".join(tail))
+    for cmd in (
+        ["cmake", str(ROOT / "interfaces"), f"-DCMAKE_PREFIX_PATH={VENV}",
+         f"-DCMAKE_INSTALL_PREFIX={VENV}", f"-DPython3_EXECUTABLE={VENV_PY}",
+         "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"],
+        ["cmake", "--build", ".", "--parallel", str(os.cpu_count() or 2)],
+        ["cmake", "--install", "."],
+    ):
+        run(cmd, None, log_path=build / "build.log", cwd=build, env=env)
     log(f"compiled interfaces in {time.monotonic() - t0:.1f} s")
     mark("interfaces", key)
 
@@ -185,16 +176,10 @@ def step_warmup() -> None:
     if up_to_date("warmup", key):
         return
     t0 = time.monotonic()
-    log("compiling the kernels (once; the numba cache keeps them)")
-    with open(BUILD / "warmup.log", "w") as out:
-        try:
-            subprocess.run([str(VENV_PY), "-m", "sounding_ros.app.warmup"], check=True,
-                           stdout=out, stderr=subprocess.STDOUT, cwd=ROOT)
-        except subprocess.CalledProcessError:
-            out.flush()
-            tail = (BUILD / "warmup.log").read_text().splitlines()[-30:]
-            sys.exit("bootstrap: compiling the kernels failed; last lines of "
-                     f"{BUILD / 'warmup.log'}:\n" + "\n".join(tail))
+    (BUILD / "warmup.log").unlink(missing_ok=True)
+    run([str(VENV_PY), "-m", "sounding_ros.app.warmup"],
+        "compiling the kernels (once; the numba cache keeps them)",
+        log_path=BUILD / "warmup.log", cwd=ROOT)
     log(f"compiled the kernels in {time.monotonic() - t0:.1f} s")
     mark("warmup", key)
 

@@ -21,11 +21,14 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
+import uuid
+from contextlib import contextmanager
 from pathlib import Path
 
 from sounding_ros.app.processes import NodeProcess, ProcessGraph, local_dds_env
 
-__all__ = ["RosGraphHarness", "next_domain_id"]
+__all__ = ["RosGraphHarness", "next_domain_id", "veth_namespaces"]
 
 # Domain ids 1..100 are safe on Linux (each maps to its own UDP port range). Start at a
 # point derived from the pid so that two suites on one machine are unlikely to collide.
@@ -108,3 +111,37 @@ class RosGraphHarness:
             parts.append(f"----- {proc.name} (pid {proc.pid}, {' '.join(proc.argv)}) -----")
             parts.append(proc.log()[-4000:])
         return "\n".join(parts)
+
+
+def _ip(*args: str, ns: str | None = None) -> None:
+    cmd = (["ip", "netns", "exec", ns, "ip"] if ns else ["ip"]) + list(args)
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+
+
+@contextmanager
+def veth_namespaces(name: str, second_octet: int):
+    """Two network namespaces of the test's own joined by a veth pair, with a private
+    /30 (10.<second_octet>.x.1 and .2): nothing outside them sees their traffic. Yields
+    {"a", "b", "addr_a", "addr_b", "link_a"}; both are deleted afterwards. Root only."""
+    tag = uuid.uuid4().hex[:6]
+    a, b = f"sr-{name}a-{tag}", f"sr-{name}b-{tag}"
+    va, vb = f"s{name}a{tag}", f"s{name}b{tag}"
+    octet = 16 + (os.getpid() % 200)
+    addr_a, addr_b = f"10.{second_octet}.{octet}.1", f"10.{second_octet}.{octet}.2"
+    made = []
+    try:
+        for ns in (a, b):
+            _ip("netns", "add", ns)
+            made.append(ns)
+            _ip("link", "set", "lo", "up", ns=ns)
+        _ip("link", "add", va, "type", "veth", "peer", "name", vb)
+        _ip("link", "set", va, "netns", a)
+        _ip("link", "set", vb, "netns", b)
+        _ip("addr", "add", f"{addr_a}/30", "dev", va, ns=a)
+        _ip("addr", "add", f"{addr_b}/30", "dev", vb, ns=b)
+        _ip("link", "set", va, "up", ns=a)
+        _ip("link", "set", vb, "up", ns=b)
+        yield {"a": a, "b": b, "addr_a": addr_a, "addr_b": addr_b, "link_a": va}
+    finally:
+        for ns in made:
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True)

@@ -14,10 +14,10 @@ import shutil
 import struct
 import subprocess
 import sys
-import uuid
 
 import pytest
 
+from harness import veth_namespaces
 from leak_guard import FILTER, LeakGuard, read_pcap
 
 OLD_FILTER = ("udp and (portrange 7400-65535 or dst net 239.255.0.0/16) "
@@ -94,11 +94,6 @@ def test_filter_on_a_capture_file(tmp_path):
     assert len(read_pcap(pcap, bpf=OLD_FILTER)) > len(expected)
 
 
-def _ns(*args: str, ns: str | None = None) -> None:
-    cmd = (["ip", "netns", "exec", ns] if ns else []) + ["ip", *args]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-
-
 _SEND = """
 import socket, sys
 src, dst = sys.argv[1], sys.argv[2]
@@ -121,24 +116,8 @@ send(40103, 7412, rtps)
 def test_live_capture_between_namespaces(tmp_path):
     if os.geteuid() != 0 or shutil.which("tcpdump") is None:
         pytest.fail("the live leak-guard test needs root and tcpdump (CI has both)")
-    tag = uuid.uuid4().hex[:6]
-    a, b = f"sr-ga-{tag}", f"sr-gb-{tag}"
-    va, vb = f"sga{tag}", f"sgb{tag}"
-    octet = 16 + (os.getpid() % 200)
-    addr_a, addr_b = f"10.232.{octet}.1", f"10.232.{octet}.2"
-    made = []
-    try:
-        for ns in (a, b):
-            _ns("netns", "add", ns)
-            made.append(ns)
-            _ns("link", "set", "lo", "up", ns=ns)
-        _ns("link", "add", va, "type", "veth", "peer", "name", vb)
-        _ns("link", "set", va, "netns", a)
-        _ns("link", "set", vb, "netns", b)
-        _ns("addr", "add", f"{addr_a}/30", "dev", va, ns=a)
-        _ns("addr", "add", f"{addr_b}/30", "dev", vb, ns=b)
-        _ns("link", "set", va, "up", ns=a)
-        _ns("link", "set", vb, "up", ns=b)
+    with veth_namespaces("g", 232) as h:
+        a, b, addr_a, addr_b = h["a"], h["b"], h["addr_a"], h["addr_b"]
         guard = LeakGuard(tmp_path / "live.pcap", prefix=["ip", "netns", "exec", a])
         guard.start()
         try:
@@ -147,9 +126,6 @@ def test_live_capture_between_namespaces(tmp_path):
                            check=True, capture_output=True, text=True, timeout=30)
         finally:
             packets = guard.stop()
-    finally:
-        for ns in made:
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
     assert len(packets) == 2, packets            # the two RTPS packets, nothing else
     assert all(f"{addr_b}." in p and (".7411" in p or ".7412" in p) for p in packets), \
         packets

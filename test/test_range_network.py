@@ -11,47 +11,22 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import time
-import uuid
 
 import pytest
 
+from harness import _ip, veth_namespaces
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-
-
-def _ip(*args: str, ns: str | None = None) -> None:
-    cmd = (["ip", "netns", "exec", ns, "ip"] if ns else ["ip"]) + list(args)
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
 
 
 @pytest.fixture
 def two_hosts():
     if os.geteuid() != 0:
         pytest.fail("the range-network test builds network namespaces: run as root (CI is)")
-    tag = uuid.uuid4().hex[:6]
-    a, b = f"sr-a-{tag}", f"sr-b-{tag}"
-    va, vb = f"sra{tag}", f"srb{tag}"
     # a private /30 of our own, only inside our namespaces
-    octet = 16 + (os.getpid() % 200)
-    addr_a, addr_b = f"10.231.{octet}.1", f"10.231.{octet}.2"
-    made = []
-    try:
-        for ns in (a, b):
-            _ip("netns", "add", ns)
-            made.append(ns)
-            _ip("link", "set", "lo", "up", ns=ns)
-        _ip("link", "add", va, "type", "veth", "peer", "name", vb)
-        _ip("link", "set", va, "netns", a)
-        _ip("link", "set", vb, "netns", b)
-        _ip("addr", "add", f"{addr_a}/30", "dev", va, ns=a)
-        _ip("addr", "add", f"{addr_b}/30", "dev", vb, ns=b)
-        _ip("link", "set", va, "up", ns=a)
-        _ip("link", "set", vb, "up", ns=b)
-        yield {"a": a, "b": b, "addr_a": addr_a, "addr_b": addr_b, "link_a": va}
-    finally:
-        for ns in made:
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+    with veth_namespaces("r", 231) as hosts:
+        yield hosts
 
 
 def _lines(path):

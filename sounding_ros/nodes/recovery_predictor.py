@@ -26,7 +26,7 @@ import threading
 import time
 
 import numpy as np
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import NavSatFix
@@ -40,6 +40,7 @@ from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.ros.convert import site_to_msg, environment_from_msg
+from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
@@ -114,11 +115,11 @@ class RecoveryPredictor(Node):
         self._cancel: threading.Event | None = None
         self._job: threading.Thread | None = None
         self._last: LaunchSolution | None = None
-        self._goal_lock = threading.Lock()
-        self._goal_running = False
+        self._goal_gate = OneGoalAtATime(self, "disperse")
         self._action = ActionServer(
-            self, Disperse, "recovery/disperse", execute_callback=self._execute,
-            goal_callback=self._on_goal,
+            self, Disperse, "recovery/disperse",
+            execute_callback=self._goal_gate.run(self._execute),
+            goal_callback=self._goal_gate.on_goal,
             cancel_callback=lambda goal: CancelResponse.ACCEPT,
             callback_group=ReentrantCallbackGroup())
 
@@ -214,24 +215,7 @@ class RecoveryPredictor(Node):
         return out
 
     # -- the action: recovery/disperse -------------------------------------------------------
-    def _on_goal(self, goal) -> GoalResponse:
-        """One goal at a time (each holds an executor thread while its samples fly); a
-        second one is rejected at once until the first ends."""
-        with self._goal_lock:
-            if self._goal_running:
-                self.get_logger().warning("disperse goal rejected: another is running")
-                return GoalResponse.REJECT
-            self._goal_running = True
-        return GoalResponse.ACCEPT
-
     def _execute(self, goal_handle) -> Disperse.Result:
-        try:
-            return self._execute_goal(goal_handle)
-        finally:
-            with self._goal_lock:
-                self._goal_running = False
-
-    def _execute_goal(self, goal_handle) -> Disperse.Result:
         goal = goal_handle.request
         result = Disperse.Result()
 

@@ -32,7 +32,7 @@ import numpy as np
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.node import Node
 from sounding_ros_interfaces.action import Compensate
 from sounding_ros_interfaces.msg import LaunchSolution, Status, WindProfile as WindProfileMsg
@@ -42,6 +42,7 @@ from sounding_ros.env.environment import Environment
 from sounding_ros.planning.compensation import (CompensationSettings, compensate,
                                                 curve_environment)
 from sounding_ros.ros.convert import environment_from_msg, site_to_msg, wind_to_msg
+from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters, watch_live
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import (
@@ -237,11 +238,11 @@ class WindCompensator(Node):
         self._running = True
         self._worker = threading.Thread(target=self._work, name="compensation", daemon=True)
         self._worker.start()
-        self._goal_lock = threading.Lock()
-        self._goal_running = False
+        self._goal_gate = OneGoalAtATime(self, "compensate")
         self._action = ActionServer(
-            self, Compensate, "mission/compensate", execute_callback=self._execute,
-            goal_callback=self._on_goal,
+            self, Compensate, "mission/compensate",
+            execute_callback=self._goal_gate.run(self._execute),
+            goal_callback=self._goal_gate.on_goal,
             cancel_callback=lambda goal: CancelResponse.ACCEPT, callback_group=group)
         # the target, objective and nominal setting may change at run time: checked when
         # set (refused with the reason), then the last wind is solved again
@@ -402,25 +403,7 @@ class WindCompensator(Node):
         return out
 
     # -- the action: mission/compensate ------------------------------------------------------
-    def _on_goal(self, goal) -> GoalResponse:
-        """One goal at a time: a running goal holds an executor thread while it waits
-        for the simulator, so goals in parallel could starve the answers they wait for;
-        a second one is rejected (the client sees it at once) until the first ends."""
-        with self._goal_lock:
-            if self._goal_running:
-                self.get_logger().warning("compensate goal rejected: another is running")
-                return GoalResponse.REJECT
-            self._goal_running = True
-        return GoalResponse.ACCEPT
-
     def _execute(self, goal_handle) -> Compensate.Result:
-        try:
-            return self._execute_goal(goal_handle)
-        finally:
-            with self._goal_lock:
-                self._goal_running = False
-
-    def _execute_goal(self, goal_handle) -> Compensate.Result:
         """A compensation on request, with feedback after each step and cancel."""
         goal = goal_handle.request
         result = Compensate.Result()
