@@ -11,11 +11,14 @@ under ``build/stamps`` holds the hash of what the step consumed):
    machine they were built on (``/opt/python/cp311-cp311/...``): rewrite them to this
    interpreter's, or CMake's generate step fails;
 4. compile the interfaces in ``msg/`` and ``srv/`` with rosidl (the ament_cmake package in
-   ``interfaces/``) and install them into the venv;
+   ``interfaces/``) and install them into the venv, and ``foxglove_msgs/msg/GeoJSON``
+   (``interfaces/foxglove_msgs``: there is no wheel of it) for Foxglove's Map panel;
 5. install this ament_python package itself in editable mode (console scripts in
    ``.venv/bin``);
 6. compile every numba kernel once (``python -m sounding_ros.app.warmup``), so that the
-   first command after set-up starts at once instead of compiling for a minute.
+   first command after set-up starts at once instead of compiling for a minute;
+7. with ``--test``: tcpdump and chromium (apt) and colcon (``build/colcon-venv``) for the
+   test suite.
 
 Only the standard library is used: this runs on the machine's bare Python.
 """
@@ -133,31 +136,52 @@ def step_cmake_paths() -> None:
     mark("cmake-paths", key)
 
 
-def step_interfaces() -> None:
-    sources = [ROOT / "msg", ROOT / "srv", ROOT / "action", ROOT / "interfaces"]
-    key = digest(sources + [ROOT / "requirements-build.txt"])
-    if up_to_date("interfaces", key):
-        return
+def _cmake_install(source: Path, build: Path, what: str) -> None:
+    """Configure, build and install the ament_cmake package in ``source`` into the venv."""
     if shutil.which("cmake") is None:
         sys.exit("bootstrap: cmake is not on PATH; install it (apt-get install cmake)")
-    build = BUILD / "interfaces"
     shutil.rmtree(build, ignore_errors=True)
     build.mkdir(parents=True)
     env = dict(os.environ, VIRTUAL_ENV=str(VENV), AMENT_PREFIX_PATH=str(VENV),
                PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
     env.pop("PYTHONPATH", None)
     t0 = time.monotonic()
-    log(f"compiling the interfaces with rosidl (log: {build / 'build.log'})")
+    log(f"compiling {what} with rosidl (log: {build / 'build.log'})")
     for cmd in (
-        ["cmake", str(ROOT / "interfaces"), f"-DCMAKE_PREFIX_PATH={VENV}",
+        ["cmake", str(source), f"-DCMAKE_PREFIX_PATH={VENV}",
          f"-DCMAKE_INSTALL_PREFIX={VENV}", f"-DPython3_EXECUTABLE={VENV_PY}",
          "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"],
         ["cmake", "--build", ".", "--parallel", str(os.cpu_count() or 2)],
         ["cmake", "--install", "."],
     ):
         run(cmd, None, log_path=build / "build.log", cwd=build, env=env)
-    log(f"compiled interfaces in {time.monotonic() - t0:.1f} s")
+    log(f"compiled {what} in {time.monotonic() - t0:.1f} s")
+
+
+def step_interfaces() -> None:
+    sources = [ROOT / "msg", ROOT / "srv", ROOT / "action",
+               ROOT / "interfaces" / "CMakeLists.txt", ROOT / "interfaces" / "package.xml"]
+    key = digest(sources + [ROOT / "requirements-build.txt"])
+    if up_to_date("interfaces", key):
+        return
+    _cmake_install(ROOT / "interfaces", BUILD / "interfaces", "the interfaces")
     mark("interfaces", key)
+
+
+def step_foxglove() -> None:
+    """foxglove_msgs/msg/GeoJSON (Foxglove's Map panel draws it): no wheel exists, so the
+    one-message package in interfaces/foxglove_msgs, unless a foxglove_msgs we did not
+    build is installed already."""
+    source = ROOT / "interfaces" / "foxglove_msgs"
+    key = digest([source, ROOT / "requirements-build.txt"])
+    if up_to_date("foxglove", key):
+        return
+    marker = VENV / "share" / "ament_index" / "resource_index" / "packages" / "foxglove_msgs"
+    if marker.exists() and not (STAMPS / "foxglove").exists():
+        log("foxglove_msgs is installed already: using it")
+        return
+    _cmake_install(source, BUILD / "foxglove_msgs", "foxglove_msgs/msg/GeoJSON")
+    mark("foxglove", key)
 
 
 def step_package() -> None:
@@ -203,6 +227,23 @@ def step_system_packages() -> None:
         f"apt-get install {' '.join(missing)} (for the test suite)", env=env)
 
 
+COLCON_VENV = BUILD / "colcon-venv"
+
+
+def step_colcon() -> None:
+    """colcon in its own environment, for the colcon-build test (``--test`` only)."""
+    req = ROOT / "requirements-colcon.txt"
+    key = digest([req], extra=sys.version)
+    if up_to_date("colcon", key) and (COLCON_VENV / "bin" / "colcon").exists():
+        return
+    shutil.rmtree(COLCON_VENV, ignore_errors=True)
+    run([sys.executable, "-m", "venv", str(COLCON_VENV)], None)
+    run([str(COLCON_VENV / "bin" / "python"), "-m", "pip", "install",
+         "--disable-pip-version-check", "--no-input", "-q", "-r", str(req)],
+        f"installing colcon into {COLCON_VENV} (for the colcon-build test)")
+    mark("colcon", key)
+
+
 def main() -> int:
     t0 = time.monotonic()
     if "--test" in sys.argv[1:]:
@@ -211,8 +252,11 @@ def main() -> int:
     step_requirements()
     step_cmake_paths()
     step_interfaces()
+    step_foxglove()
     step_package()
     step_warmup()
+    if "--test" in sys.argv[1:]:
+        step_colcon()
     log(f"environment ready in {time.monotonic() - t0:.1f} s ({VENV})")
     return 0
 

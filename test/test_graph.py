@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import subprocess
@@ -83,6 +84,8 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
     nominal_fixes = ros_graph.probe.subscribe(NavSatFix, "/recovery/motor/nominal_fix",
                                               LATCHED)
     markers = ros_graph.probe.subscribe(MarkerArray, "/recovery/markers", LATCHED)
+    from foxglove_msgs.msg import GeoJSON
+    geojson = ros_graph.probe.subscribe(GeoJSON, "/recovery/landing_geojson", LATCHED)
     sol = take_solution(ros_graph)
     assert sol.success, sol.message
     assert abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
@@ -131,9 +134,21 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
     d2 = end.x ** 2 + end.y ** 2
     assert end.z == pytest.approx(-d2 / (2 * 6_371_000.0), rel=0.02)
     assert by_ns["safety_area"][0].type == Marker.LINE_STRIP
+    # Foxglove's Map panel: the same landings as GeoJSON, each feature named and styled
+    fc = json.loads(ros_graph.take(geojson, timeout=30).geojson)
+    kinds = [f["properties"]["kind"] for f in fc["features"]]
+    assert kinds.count("ellipse") == 6 and kinds.count("safety_area") == 1
+    assert kinds.count("sample") == 2 * (disp.samples - disp.failed_samples)
+    mean = next(f for f in fc["features"] if f["properties"]["kind"] == "mean"
+                and f["properties"]["body"] == "sonde")
+    assert mean["geometry"]["coordinates"] == pytest.approx(
+        [disp.sonde.mean.longitude_deg, disp.sonde.mean.latitude_deg], abs=1e-9)
+    assert all(f["properties"]["name"] and f["properties"]["style"]["color"]
+               for f in fc["features"])
     # once the recorder holds the results, stop it cleanly
     recorded(ros_graph, {"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1,
-                         "/recovery/markers": 1, "/recovery/sonde/mean_fix": 1})
+                         "/recovery/markers": 1, "/recovery/sonde/mean_fix": 1,
+                         "/recovery/landing_geojson": 1})
     rec = ros_graph.graph.processes[0]
     assert rec.stop() == 0
     assert (bag / "metadata.yaml").exists()
@@ -144,9 +159,13 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
                   "/trajectory/simulate/_service_event", "/wind_compensator/status",
                   "/trajectory_simulator/status", "/wind_profile_publisher/status",
                   "/recovery/markers", "/recovery/sonde/mean_fix",
-                  "/recovery/motor/nominal_fix", "/diagnostics"):
+                  "/recovery/motor/nominal_fix", "/diagnostics",
+                  "/recovery/landing_geojson"):
             assert t in topics, t
             assert topics[t].msgdef, t            # every channel has its schema
+        # the type names Foxglove's Map panel recognises
+        assert topics["/recovery/landing_geojson"].msgtype == "foxglove_msgs/msg/GeoJSON"
+        assert topics["/recovery/sonde/mean_fix"].msgtype == "sensor_msgs/msg/NavSatFix"
         conn = topics["/mission/launch_solution"]
         msgs = [reader.deserialize(raw, conn.msgtype)
                 for _, _, raw in reader.messages(connections=[conn])]

@@ -266,6 +266,17 @@ def test_the_disperse_action_reports_samples_and_eta_and_can_be_cancelled(ros_gr
     done = [f.samples_done for f in feedback]
     assert done == sorted(done) and all(f.samples_total == 30 for f in feedback)
     assert all(f.eta_s >= 0.0 for f in feedback if f.samples_done)
+    # the running statistics: the last feedback's are those of the whole result
+    last = {b.body: b for b in feedback[-1].bodies}
+    assert set(last) == {"sonde", "motor"}
+    for body in (d.sonde, d.motor):
+        run = last[body.body]
+        assert run.mean.east_m == pytest.approx(body.mean.east_m, rel=1e-9)
+        assert run.mean.north_m == pytest.approx(body.mean.north_m, rel=1e-9)
+        assert list(run.covariance_m2) == pytest.approx(list(body.covariance_m2), rel=1e-9)
+        assert [e.semi_major_m for e in run.ellipses] == pytest.approx(
+            [e.semi_major_m for e in body.ellipses], rel=1e-9)
+        assert run.cep90_m == pytest.approx(body.cep90_m, rel=1e-9)
     late = ros_graph.probe.subscribe(LandingDispersion, "/recovery/landing_dispersion",
                                      LATCHED)
     assert ros_graph.take(late, timeout=10).seed == 7      # latched for late joiners

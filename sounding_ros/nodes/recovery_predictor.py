@@ -10,9 +10,13 @@ panels, RViz) it also publishes, latched, ``recovery/<body>/nominal_fix`` and
 ``recovery/<body>/mean_fix`` (sensor_msgs/NavSatFix; the mean's with the dispersion's
 ENU covariance) and ``recovery/markers`` (visualization_msgs/MarkerArray in the fixed
 frame ``launcher_enu``: trajectories, ellipses, samples, safety area, launcher; see
-``sounding_ros.ros.geo``). Names are relative to the node's namespace. The action
+``sounding_ros.ros.geo``) and ``recovery/landing_geojson`` (foxglove_msgs/msg/GeoJSON,
+the type Foxglove's Map panel draws: samples, means, nominal landings, ellipses and the
+safety area, as the main job's ``landing.geojson``; only when foxglove_msgs is
+installed). Names are relative to the node's namespace. The action
 ``recovery/disperse`` does the same on request (a solution, samples, seed), with
-feedback of the samples done and the ETA, and can be cancelled. Progress goes
+feedback of the samples done, the ETA and the running statistics (mean, covariance,
+ellipses, CEP of each body so far), and can be cancelled. Progress goes
 out on ``~/status``; a newer
 solution cancels the run in progress and starts over. The samples run on all cores, or
 on a Dask cluster when ``scheduler`` names one.
@@ -20,6 +24,7 @@ on a Dask cluster when ``scheduler`` names one.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import threading
@@ -37,6 +42,7 @@ from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
                                          Status)
 
 from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
+from sounding_ros.report.exports import to_geojson
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.ros.convert import site_to_msg, environment_from_msg
@@ -106,6 +112,17 @@ class RecoveryPredictor(Node):
             NavSatFix, f"recovery/{body}/{kind}_fix", LATCHED)
             for body in ("sonde", "motor") for kind in ("nominal", "mean")}
         self.marker_pub = self.create_publisher(MarkerArray, "recovery/markers", LATCHED)
+        self.geojson_pub = None
+        try:        # Foxglove's Map panel draws foxglove_msgs/msg/GeoJSON (no other type)
+            from foxglove_msgs.msg import GeoJSON
+            self._geojson_type = GeoJSON
+            self.geojson_pub = self.create_publisher(GeoJSON, "recovery/landing_geojson",
+                                                     LATCHED)
+        except ImportError:
+            self.get_logger().warning(
+                "foxglove_msgs is not installed: no GeoJSON of the landing areas on "
+                "recovery/landing_geojson for Foxglove's Map panel (the NavSatFix topics "
+                "are published; apt install ros-jazzy-foxglove-msgs)")
         sub = self.create_subscription(LaunchSolution, LAUNCH_SOLUTION_TOPIC,
                                        self._on_solution, LATCHED)
         self.peers = PeerWatch(self, self.status, {
@@ -152,19 +169,26 @@ class RecoveryPredictor(Node):
         self.status.set("computing", f"{n} samples at elevation {sol.elevation_deg:.4f} deg",
                         Status.OK, progress=0.0)
 
+        latest: dict = {}
+
+        def keep_running(done: int, total: int, stats: dict) -> None:
+            latest.clear()
+            latest.update(stats)
+
         def progress(done: int, total: int) -> None:
             if not cancel.is_set():
                 self.status.set("computing", f"{done}/{total} samples", Status.OK,
                                 progress=done / total)
                 if feedback is not None:
-                    feedback(done, total, time.monotonic() - t_start)
+                    feedback(done, total, time.monotonic() - t_start, latest)
         try:
             res = run_dispersion(self.rocket, env, elevation_deg=sol.elevation_deg,
                                  azimuth_deg=sol.azimuth_deg, model=self.model, samples=n,
                                  seed=seed or self.p["seed"],
                                  workers=self.p["workers"] or None,
                                  scheduler=self.p["scheduler"] or None, progress=progress,
-                                 cancel=cancel)
+                                 cancel=cancel,
+                                 running=keep_running if feedback is not None else None)
         except Exception as exc:  # noqa: BLE001 - report, keep serving
             if not self.context.ok():
                 return  # the node is shutting down: nothing to report to
@@ -205,6 +229,13 @@ class RecoveryPredictor(Node):
             return None
         self.pub.publish(out)
         self._publish_geo(out.header.stamp, sol, env, s)
+        if self.geojson_pub is not None:
+            try:
+                text = json.dumps(to_geojson(res), allow_nan=False)
+            except (ValueError, TypeError) as exc:   # a value GeoJSON cannot hold
+                self.status.error("geojson_failed", f"no GeoJSON published: {exc}")
+            else:
+                self.geojson_pub.publish(self._geojson_type(geojson=text))
         self.status.requests_served += 1
         self.status.set("published", f"{out.samples} samples ({out.failed_samples} failed) "
                         f"in {out.wall_time_s:.1f} s; sonde CEP90 {out.sonde.cep90_m:.0f} m",
@@ -237,13 +268,14 @@ class RecoveryPredictor(Node):
             return refuse(f"bad goal: the solution's wind: {exc}")
         cancel = threading.Event()
 
-        def feedback(done: int, total: int, elapsed: float) -> None:
+        def feedback(done: int, total: int, elapsed: float, running: dict) -> None:
             if goal_handle.is_cancel_requested:
                 cancel.set()
                 return
             eta = elapsed / done * (total - done) if done else math.nan
             goal_handle.publish_feedback(Disperse.Feedback(
-                samples_done=done, samples_total=total, elapsed_s=elapsed, eta_s=eta))
+                samples_done=done, samples_total=total, elapsed_s=elapsed, eta_s=eta,
+                bodies=[body_msg(b, st, None) for b, st in running.items()]))
         watcher_done = threading.Event()
 
         def watch_cancel() -> None:   # a cancel between two progress reports

@@ -42,6 +42,14 @@ __all__ = ["to_geojson", "write_geojson", "to_kml", "write_kml", "write_csv",
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 _COLOURS = {"sonde": "ff2f8fff", "motor": "ff3030e0"}     # KML aabbggrr
+#: the same as CSS colours, for the ``style`` property Foxglove's Map panel reads (Leaflet
+#: path options); other GeoJSON readers ignore it
+_CSS = {"sonde": "#ff8f2f", "motor": "#e03030", "safety_area": "#e01010"}
+
+
+def _styled(name: str, colour: str, **style) -> dict:
+    """The ``name`` and ``style`` properties Foxglove's Map panel labels and draws with."""
+    return {"name": name, "style": {"color": colour, **style}}
 _ELLIPSE_ALPHA = {1.0: "c0", 2.0: "90", 3.0: "60"}
 
 
@@ -186,7 +194,9 @@ def to_geojson(run) -> dict:
                           "geometry": {"type": "Point",
                                        "coordinates": [float(lon), float(lat)]},
                           "properties": {"kind": "sample", "body": body, "index": int(i),
-                                         "east_m": float(e), "north_m": float(n)}})
+                                         "east_m": float(e), "north_m": float(n),
+                                         **_styled(f"{body} sample {int(i)}", _CSS[body],
+                                                   radius=2, weight=1)}})
     for body in BODIES:
         b = m.bodies[body]
         st = b.stats
@@ -199,14 +209,18 @@ def to_geojson(run) -> dict:
                                          "north_m": st["mean_north_m"],
                                          "samples": st["count"],
                                          "cep50_m": _num(st["cep50_m"]),
-                                         "cep90_m": _num(st["cep90_m"])}})
+                                         "cep90_m": _num(st["cep90_m"]),
+                                         **_styled(f"{body} mean landing", _CSS[body],
+                                                   radius=6, weight=3)}})
         nom = b.nominal or {}
         if nom.get("lat_deg") is not None and _num(nom["lat_deg"]) is not None:
             feats.append({"type": "Feature",
                           "geometry": {"type": "Point",
                                        "coordinates": [nom["lon_deg"], nom["lat_deg"]]},
                           "properties": {"kind": "nominal", "body": body,
-                                         "east_m": nom["east_m"], "north_m": nom["north_m"]}})
+                                         "east_m": nom["east_m"], "north_m": nom["north_m"],
+                                         **_styled(f"{body} nominal landing", "#ffffff",
+                                                   radius=6, weight=3)}})
         for k, e, ring in _ellipses(m, body):
             feats.append({"type": "Feature",
                           "geometry": {"type": "Polygon", "coordinates": [ring]},
@@ -214,14 +228,19 @@ def to_geojson(run) -> dict:
                                          "probability": e["probability"],
                                          "semi_major_m": e["semi_major_m"],
                                          "semi_minor_m": e["semi_minor_m"],
-                                         "azimuth_deg": e["azimuth_deg"]}})
+                                         "azimuth_deg": e["azimuth_deg"],
+                                         **_styled(f"{body} {k:g} sigma ellipse", _CSS[body],
+                                                   weight=2, fillOpacity=0.05,
+                                                   dashArray={1.0: "", 2.0: "6 4",
+                                                              3.0: "2 4"}.get(k, ""))}})
     ring = _safety_ring(m)
     if ring is not None:
         area = m.safety_area
         feats.append({"type": "Feature",
                       "geometry": {"type": "Polygon", "coordinates": [ring]},
-                      "properties": {"kind": "safety_area", "name": area.name,
-                                     "frame": area.frame,
+                      "properties": {"kind": "safety_area", "frame": area.frame,
+                                     **_styled(area.name, _CSS["safety_area"], weight=3,
+                                               fillOpacity=0.03),
                                      "probability_outside": {
                                          b: _num(m.bodies[b].stats.get(
                                              "probability_outside_safety_area"))

@@ -22,7 +22,8 @@ from sounding_ros.env.environment import Environment
 from sounding_ros.planning.dispersion.result import DispersionResult
 from sounding_ros.planning.dispersion.sample import OUTPUTS, _Base, _freeze, _run_items
 from sounding_ros.planning.dispersion.sampling import sample_inputs
-from sounding_ros.planning.dispersion.statistics import _clean
+from sounding_ros.planning.dispersion.statistics import (BODIES, _clean,
+                                                           landing_statistics)
 from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, UncertaintyModel
 
 __all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT", "MAX_SAMPLES"]
@@ -111,7 +112,9 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
                    scheduler=None, progress: Callable[[int, int], None] | None = None,
                    cancel: threading.Event | None = None,
                    options: MissionOptions | None = None,
-                   chunk_size: int | None = None) -> DispersionResult:
+                   chunk_size: int | None = None,
+                   running: Callable[[int, int, dict], None] | None = None,
+                   running_every_s: float = 0.5) -> DispersionResult:
     """Fly ``samples`` perturbed missions in ``env`` and gather their landing points.
 
     Every sample flies the environment's site, Earth and atmosphere; its wind is the
@@ -122,6 +125,9 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
     is ignored); ``progress(done, total)`` after each chunk; ``cancel``: a
     ``threading.Event`` checked between chunks (a cancelled run returns the partial
     result, ``cancelled`` true). ``options`` default to :func:`default_options`.
+    ``running(done, total, {body: landing_statistics(...)})``: the running statistics
+    (mean, covariance, ellipses, CEP) of the samples landed so far, after a chunk at
+    most every ``running_every_s`` seconds, and after the last.
     """
     t_start = time.perf_counter()
     if rocket.recovery is None:
@@ -169,6 +175,8 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
              for i in range(samples)]
 
     records: dict[int, dict] = {}
+    if running is not None:
+        progress = _with_running(progress, running, running_every_s, records)
     sched_name = None
     if scheduler is not None:
         n_workers, sched_name, size, cancelled = _run_dask(
@@ -229,6 +237,28 @@ def _trigger_rate(rocket, env, el, az, options, sep) -> float | None:
 def _chunk_size(samples: int, workers: int) -> int:
     """About 6 chunks per worker (load balance, progress, cancel latency), 1 .. 16."""
     return int(max(1, min(16, math.ceil(samples / (6 * workers)))))
+
+
+def _running_statistics(records: dict[int, dict]) -> dict:
+    """{body: landing_statistics} of the successful records so far."""
+    ok = [r["out"] for r in records.values() if r["status"] == "ok"]
+    return {body: landing_statistics([o[f"{body}_east_m"] for o in ok],
+                                     [o[f"{body}_north_m"] for o in ok])
+            for body in BODIES}
+
+
+def _with_running(progress, running, every_s: float, records: dict[int, dict]):
+    """``progress`` that also hands the running statistics to ``running``, throttled."""
+    last = [-math.inf]
+
+    def report(done: int, total: int) -> None:
+        now = time.monotonic()
+        if done >= total or now - last[0] >= every_s:
+            last[0] = now
+            running(done, total, _running_statistics(records))
+        if progress is not None:        # after: it may read what running() kept
+            progress(done, total)
+    return report
 
 
 def _report(progress, done: int, total: int) -> None:

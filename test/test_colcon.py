@@ -1,0 +1,124 @@
+"""The repository in a colcon workspace: a plain ``colcon build`` and a node started from
+the install space, where ``ros2 run`` looks (``install/<pkg>/lib/<pkg>/``).
+
+The workspace is ``<tmp>/ws/src/sounding_ros`` (a link to this checkout); the underlay is
+the pip ROS 2 wheels in ``.venv`` (what ``source /opt/ros/jazzy/setup.bash`` is on a full
+install: ``AMENT_PREFIX_PATH``, ``CMAKE_PREFIX_PATH`` and the interpreter on ``PATH``).
+colcon comes from ``build/colcon-venv`` (``scripts/bootstrap.py --test``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sounding_ros.app.processes import ProcessGraph, local_dds_env
+
+from harness import next_domain_id
+
+ROOT = Path(__file__).resolve().parents[1]
+COLCON = ROOT / "build" / "colcon-venv" / "bin" / "colcon"
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _underlay_env() -> dict[str, str]:
+    venv = Path(sys.prefix)
+    # a fresh shell's: nothing of this test process's ROS set-up (the wheels' start-up
+    # hook sets LD_LIBRARY_PATH in each interpreter unless its guard says it has)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH",
+                        "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH",
+                        "_ROS_WHEELS_BOOTSTRAP_COMPLETE")}
+    env.update(VIRTUAL_ENV=str(venv), AMENT_PREFIX_PATH=str(venv),
+               CMAKE_PREFIX_PATH=str(venv),
+               PATH=f"{venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    return env
+
+
+def _sourced(ws: Path, env: dict[str, str]) -> dict[str, str]:
+    """The environment after ``source install/setup.bash``."""
+    out = subprocess.run(["bash", "-c", "source install/setup.bash >/dev/null && env -0"],
+                         cwd=ws, env=env, capture_output=True, check=True).stdout
+    return dict(item.split("=", 1) for item in out.decode().split("\0") if "=" in item)
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    if not COLCON.exists():
+        pytest.fail(f"colcon is not installed at {COLCON}: run the README's test command "
+                    "(its set-up, scripts/bootstrap.py --test, installs it)", pytrace=False)
+    ws = tmp_path_factory.mktemp("colcon") / "ws"
+    (ws / "src").mkdir(parents=True)
+    (ws / "src" / "sounding_ros").symlink_to(ROOT)
+    env = _underlay_env()
+    listed = subprocess.run([str(COLCON), "list"], cwd=ws, env=env, capture_output=True,
+                            text=True, check=True).stdout
+    build = subprocess.run([str(COLCON), "build"], cwd=ws, env=env, capture_output=True,
+                           text=True, timeout=900)
+    assert build.returncode == 0, (build.stdout + build.stderr)[-6000:]
+    return ws, env, listed, build.stdout
+
+
+def test_a_plain_colcon_build_installs_both_packages(workspace):
+    ws, env, listed, out = workspace
+    assert listed.split() == ["sounding_ros", "src/sounding_ros", "(ros.ament_cmake)"]
+    assert "Summary: 1 package finished" in out
+    prefix = ws / "install" / "sounding_ros"
+    exes = sorted(p.name for p in (prefix / "lib" / "sounding_ros").iterdir())
+    assert exes == sorted(["mission_recorder", "recovery_predictor", "sounding",
+                           "trajectory_simulator", "wind_compensator",
+                           "wind_profile_publisher"])
+    assert all(os.access(prefix / "lib" / "sounding_ros" / e, os.X_OK) for e in exes)
+    for f in ("launch/mission.launch.py", "config/site.yaml", "config/params/mission.yaml",
+              "config/dds/fastdds_profiles.xml", "msg/WindProfile.msg", "package.xml"):
+        assert (prefix / "share" / "sounding_ros" / f).is_file(), f
+    # what a sourced shell finds: both packages and the Python code from the install space
+    probe = ("import json, sounding_ros, sounding_ros_interfaces.action as a\n"
+             "from ament_index_python.packages import get_package_prefix\n"
+             "from ament_index_python import get_resource\n"
+             "from sounding_ros.paths import config_dir\n"
+             "print(json.dumps({'code': sounding_ros.__file__, 'ifaces': a.__file__,\n"
+             " 'prefix': get_package_prefix('sounding_ros'),\n"
+             " 'ifaces_prefix': get_package_prefix('sounding_ros_interfaces'),\n"
+             " 'rosidl': get_resource('rosidl_interfaces', 'sounding_ros_interfaces')[0],\n"
+             " 'config': str(config_dir())}))\n")
+    got = json.loads(subprocess.run(["python", "-c", probe], cwd="/", env=_sourced(ws, env),
+                                    capture_output=True, text=True, check=True).stdout)
+    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}"
+    assert got["code"].startswith(str(site)) and got["ifaces"].startswith(str(site))
+    assert got["prefix"] == got["ifaces_prefix"] == str(prefix)
+    assert "action/Compensate.action" in got["rosidl"] and "srv/SimulateTrajectory" \
+        in got["rosidl"]
+    assert got["config"] == str(prefix / "share" / "sounding_ros" / "config")
+
+
+def test_a_node_from_the_install_space_serves(workspace, tmp_path):
+    """The simulator started as ``ros2 run sounding_ros trajectory_simulator`` would:
+    from ``install/sounding_ros/lib/sounding_ros``, in the sourced environment."""
+    from sounding_ros_interfaces.srv import SimulateTrajectory
+    from sounding_ros.app.probe import GraphProbe
+    from sounding_ros.ros.qos import SIMULATE_SERVICE
+    from test_smoke_dds import _request
+    ws, env, _, _ = workspace
+    domain = next_domain_id()
+    graph = ProcessGraph(tmp_path, local_dds_env(domain, _sourced(ws, env)))
+    exe = ws / "install" / "sounding_ros" / "lib" / "sounding_ros" / "trajectory_simulator"
+    proc = graph.start(str(exe), name="trajectory_simulator")
+    try:
+        with GraphProbe(domain) as probe:
+            probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=240)
+            ok = probe.call(SimulateTrajectory, SIMULATE_SERVICE, _request(), timeout=120)
+        assert ok.success, ok.message
+        assert ok.summary.apogee_altitude_m > 70_000.0
+        assert [round(c.dynamic_pressure_pa) for c in ok.summary.q_crossings] == [20, 10, 5]
+    finally:
+        codes = graph.stop_all()
+    assert codes[proc.name] == 0, proc.log()[-3000:]
+    assert proc.argv[0] == str(exe)
+    assert not proc.error_lines(), proc.error_lines()
