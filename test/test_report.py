@@ -457,3 +457,76 @@ def test_report_renders_in_headless_chromium(run, artifacts_dir, tmp_path):
 
 def test_timings_are_reasonable(run):
     assert run.write_s < 20.0 and run.render_s < 20.0
+
+
+# -- the landing map, read back from its axes -----------------------------------------------
+
+def _ground_lonlat_pyproj(site: LaunchSite, en: np.ndarray) -> np.ndarray:
+    """(N, 2) launcher-ENU east/north -> (N, 2) lon/lat of the ground point at the
+    launcher's ellipsoidal height with those east/north coordinates, by PROJ alone
+    (topocentric -> geodetic), the up coordinate found by fixed-point iteration."""
+    from pyproj import Transformer
+    topo = (f"+proj=pipeline +step +proj=topocentric +ellps=WGS84 "
+            f"+lat_0={site.latitude_deg} +lon_0={site.longitude_deg} "
+            f"+h_0={site.altitude_m} +inv +step +proj=cart +ellps=WGS84 +inv")
+    tr = Transformer.from_pipeline(topo)
+    e, n = en[:, 0], en[:, 1]
+    up = -(e * e + n * n) / (2 * 6_371_000.0)
+    for _ in range(6):
+        lon, lat, h = tr.transform(e, n, up)
+        up = up + (site.altitude_m - h)
+    lon, lat, _ = tr.transform(e, n, up)
+    return np.column_stack([lon, lat])
+
+
+def _lonlat_to_en_pyproj(site: LaunchSite, lonlat: np.ndarray) -> np.ndarray:
+    from pyproj import Transformer
+    topo = (f"+proj=pipeline +step +proj=cart +ellps=WGS84 +step +proj=topocentric "
+            f"+ellps=WGS84 +lat_0={site.latitude_deg} +lon_0={site.longitude_deg} "
+            f"+h_0={site.altitude_m}")
+    e, n, _ = Transformer.from_pipeline(topo).transform(
+        lonlat[:, 0], lonlat[:, 1], np.full(len(lonlat), site.altitude_m))
+    return np.column_stack([e, n])
+
+
+def test_the_landing_map_is_drawn_in_latitude_and_longitude(run):
+    """Read the map's own axes: labels, graticule, and every layer where PROJ puts it;
+    the ellipses keep the dispersion's covariance (their azimuth convention included)."""
+    fig = report.landing_map_figure(report._Run(run.dir))
+    site = LaunchSite.default()
+    overview, *panels = fig.axes[:3]
+    assert len(panels) == 2
+    for ax in fig.axes[:3]:
+        assert ax.get_xlabel() == "longitude (deg E)"
+        assert ax.get_ylabel() == "latitude (deg N)"
+        assert ax.xaxis.get_gridlines()[0].get_visible()          # the graticule
+    lines = {ln.get_label(): ln for ln in overview.get_lines()}
+    launcher = lines["launcher"]
+    assert launcher.get_xdata()[0] == pytest.approx(site.longitude_deg, abs=1e-12)
+    assert launcher.get_ydata()[0] == pytest.approx(site.latitude_deg, abs=1e-12)
+    # the safety area: the polygon's vertices where PROJ puts them (named in the legend)
+    area = lines["safety area: safety area"]
+    ring = np.column_stack([area.get_xdata(), area.get_ydata()])
+    want = _ground_lonlat_pyproj(site, np.array(run.disp["safety_polygon_en"], float))
+    assert ring[:len(want)] == pytest.approx(want, abs=1e-7)      # ~1 cm
+    for body in ("sonde", "motor"):
+        n = len(run.disp["samples_en"][body])
+        dots = next(c for c in overview.collections
+                    if c.get_label() == f"{body}: {n} samples")
+        want = _ground_lonlat_pyproj(site, np.array(run.disp["samples_en"][body]))
+        assert np.asarray(dots.get_offsets()) == pytest.approx(want, abs=1e-7)
+        # every sample is inside the overview's view
+        (x0, x1), (y0, y1) = overview.get_xlim(), overview.get_ylim()
+        assert x0 <= want[:, 0].min() and want[:, 0].max() <= x1
+        assert y0 <= want[:, 1].min() and want[:, 1].max() <= y1
+        st = run.disp[body]
+        inv = np.linalg.inv(np.array(st["covariance_m2"]))
+        mean = np.array([st["mean_east_m"], st["mean_north_m"]])
+        for k in (1, 2, 3):
+            ell = lines[f"{body} {k} sigma ellipse"]
+            en = _lonlat_to_en_pyproj(site, np.column_stack([ell.get_xdata(),
+                                                             ell.get_ydata()]))
+            d = en - mean
+            mahalanobis = np.sqrt(np.einsum("ij,jk,ik->i", d, inv, d))
+            assert mahalanobis == pytest.approx(k, rel=2e-3), (body, k)
+    fig.clear()

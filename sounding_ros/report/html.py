@@ -780,22 +780,30 @@ def _landing_layers(disp: dict, mission: dict):
 
 
 def _fig_landing_map(run: _Run, path: Path) -> bool:
+    fig = landing_map_figure(run)
+    if fig is None:
+        return False
+    _save(fig, path)
+    return True
+
+
+def landing_map_figure(run: _Run):
     """The landing map in WGS-84 latitude and longitude (a degree graticule, the aspect
     of the local latitude), with the named safety area, the launcher, every body's
     samples, mean, nominal landing and 1/2/3-sigma ellipses; one overview and one panel
     per body. ENU points are taken to the ground at the launcher's height, as the
-    dispersion's own lat/lon are."""
+    dispersion's own lat/lon are. None when the run has no dispersion or no site."""
     disp = run.json("dispersion.json")
     if not isinstance(disp, dict):
-        return False
+        return None
     layers = _landing_layers(disp, run.mission)
     if not layers:
-        return False
+        return None
     site = run.mission.get("site") or {}
     lat0, lon0, h0 = (_num(site.get("lat_deg")), _num(site.get("lon_deg")),
                       _num(site.get("altitude_m")) or 0.0)
     if lat0 is None or lon0 is None:
-        return False
+        return None
     sf = site_frame(lat0, lon0, h0)
 
     def geo(en: np.ndarray) -> np.ndarray:
@@ -877,8 +885,7 @@ def _fig_landing_map(run: _Run, path: Path) -> bool:
         ax.set_aspect(aspect, adjustable="box")
         ax.set_title(f"{body.capitalize()} landing area", fontsize=10)
         ax.legend(fontsize=7, loc="best")
-    _save(fig, path)
-    return True
+    return fig
 
 
 _DRAWERS: dict[str, Callable[[_Run, Path], bool]] = {
