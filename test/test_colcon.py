@@ -98,27 +98,35 @@ def test_a_plain_colcon_build_installs_both_packages(workspace):
     assert got["config"] == str(prefix / "share" / "sounding_ros" / "config")
 
 
-def test_a_node_from_the_install_space_serves(workspace, tmp_path):
-    """The simulator started as ``ros2 run sounding_ros trajectory_simulator`` would:
-    from ``install/sounding_ros/lib/sounding_ros``, in the sourced environment."""
-    from sounding_ros_interfaces.srv import SimulateTrajectory
+def test_a_node_from_the_install_space_records(workspace, tmp_path):
+    """The recorder started as ``ros2 run sounding_ros mission_recorder`` would: from
+    ``install/sounding_ros/lib/sounding_ros``, in the sourced environment. It records a
+    topic of the installed interfaces and closes its bag on SIGINT. (The recorder
+    compiles no kernels: the simulator from a fresh install space spends ~35 s on that.)"""
+    from rosbags.highlevel import AnyReader
+    from sounding_ros_interfaces.msg import Status
     from sounding_ros.app.probe import GraphProbe
-    from sounding_ros.ros.qos import SIMULATE_SERVICE
-    from test_smoke_dds import _request
+    from sounding_ros.ros.qos import STATUS
     ws, env, _, _ = workspace
     domain = next_domain_id()
     graph = ProcessGraph(tmp_path, local_dds_env(domain, _sourced(ws, env)))
-    exe = ws / "install" / "sounding_ros" / "lib" / "sounding_ros" / "trajectory_simulator"
-    proc = graph.start(str(exe), name="trajectory_simulator")
+    exe = ws / "install" / "sounding_ros" / "lib" / "sounding_ros" / "mission_recorder"
+    bag = tmp_path / "bag"
+    proc = graph.start(str(exe), name="mission_recorder", params={"output": str(bag)})
     try:
         with GraphProbe(domain) as probe:
-            probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=240)
-            ok = probe.call(SimulateTrajectory, SIMULATE_SERVICE, _request(), timeout=120)
-        assert ok.success, ok.message
-        assert ok.summary.apogee_altitude_m > 70_000.0
-        assert [round(c.dynamic_pressure_pa) for c in ok.summary.q_crossings] == [20, 10, 5]
+            statuses = probe.subscribe(Status, "/mission_recorder/status", STATUS)
+            first = probe.take(statuses, timeout=60)
+            assert first.node == "/mission_recorder"
+            # its own status topic, recorded (the status lists what it has received)
+            probe.take(statuses, timeout=30,
+                       where=lambda s: "/mission_recorder/status (" in s.message)
     finally:
         codes = graph.stop_all()
     assert codes[proc.name] == 0, proc.log()[-3000:]
     assert proc.argv[0] == str(exe)
     assert not proc.error_lines(), proc.error_lines()
+    with AnyReader([bag]) as reader:
+        topics = {c.topic: c for c in reader.connections}
+    assert topics["/mission_recorder/status"].msgtype == "sounding_ros_interfaces/msg/Status"
+    assert topics["/mission_recorder/status"].msgcount >= 1

@@ -86,11 +86,23 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
     markers = ros_graph.probe.subscribe(MarkerArray, "/recovery/markers", LATCHED)
     from foxglove_msgs.msg import GeoJSON
     geojson = ros_graph.probe.subscribe(GeoJSON, "/recovery/landing_geojson", LATCHED)
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sounding_ros.ros.qos import DIAGNOSTICS
+    diagnostics = ros_graph.probe.subscribe(DiagnosticArray, "/diagnostics", DIAGNOSTICS)
     sol = take_solution(ros_graph)
     assert sol.success, sol.message
     assert abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
     assert abs(sol.altitude_at_target_q_before_m - TARGET_M) > 10.0
     assert sol.simulations > 0 and sol.wall_time_s > 0.0
+    # the wind crossed to the simulator once (with the weighting curve's standard-air
+    # one): every other request named it by its wind_id
+    def sim_counts(arr):
+        st = next((s for s in arr.status if s.name == "/trajectory_simulator"), None)
+        kv = {v.key: v.value for v in st.values} if st is not None else {}
+        return kv if int(kv.get("requests_served", 0)) >= sol.simulations else None
+    kv = sim_counts(ros_graph.take(diagnostics, timeout=30, where=sim_counts))
+    assert int(kv["winds_received"]) + int(kv["winds_reused"]) == sol.simulations
+    assert int(kv["winds_reused"]) >= 1 and int(kv["winds_unknown"]) == 0
     assert len(sol.wind.layers) == 32
     assert not math.isnan(sol.trajectory.sonde_landing.latitude_deg)
     disp = ros_graph.take(dispersions, timeout=240)
@@ -177,6 +189,27 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
     assert rec_sol.trajectory.sonde_landing.east_m == sol.trajectory.sonde_landing.east_m
     # service events: every request and response of the simulator was recorded
     assert topics["/trajectory/simulate/_service_event"].msgcount >= sol.simulations
+    # ... and the solution's own wind (its 32 layers) crossed once: every other request
+    # for it named its wind_id
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    from service_msgs.msg import ServiceEventInfo
+    from sounding_ros.ros.schemas import message_class
+    event_type = message_class("sounding_ros_interfaces/srv/SimulateTrajectory_Event")
+    requests = []
+    with open(next(bag.glob("*.mcap")), "rb") as fh:
+        for _, channel, message in make_reader(fh).iter_messages(
+                topics=["/trajectory/simulate/_service_event"]):
+            ev = deserialize_message(message.data, event_type)
+            if ev.info.event_type == ServiceEventInfo.REQUEST_RECEIVED:
+                requests.append(ev.request[0])
+    assert len(requests) == sol.simulations
+    whole = [r for r in requests if len(r.wind.layers) == 32]
+    assert len(whole) == 1
+    solution_id = next(r.wind_id for r in requests
+                       if r.wind_id and not r.wind.layers
+                       and r.elevation_deg == sol.elevation_deg)
+    assert sum(r.wind_id == solution_id for r in requests) >= 3
 
 
 def test_replayed_wind_gives_the_same_solution(ros_graph, tmp_path):

@@ -129,6 +129,26 @@ def test_simulation_service_across_processes(ros_graph):
     assert s.apogee_altitude_m > 70_000.0
     assert [round(c.dynamic_pressure_pa) for c in s.q_crossings] == [20, 10, 5]
     assert 0.0 < s.rail_exit_sinking_angle_deg < 1.0
+    # the wind by its id: the same flight without sending the wind again
+    assert len(ok.wind_id) == 32 and not ok.unknown_wind
+    by_id = _request(layers=())
+    by_id.wind_id = ok.wind_id
+    again = probe.call(SimulateTrajectory, SIMULATE_SERVICE, by_id, timeout=60)
+    assert again.success and again.wind_id == ok.wind_id, again.message
+    assert again.summary.apogee_altitude_m == s.apogee_altitude_m
+    assert again.summary.apogee_time_s == s.apogee_time_s
+    # another wind has another id; the same content, the same id
+    windy = probe.call(SimulateTrajectory, SIMULATE_SERVICE,
+                       _request(layers=((1000.0, 5.0, 0.0), (120000.0, 5.0, 0.0))),
+                       timeout=60)
+    assert windy.success and windy.wind_id != ok.wind_id
+    assert windy.summary.apogee_altitude_m != s.apogee_altitude_m
+    assert probe.call(SimulateTrajectory, SIMULATE_SERVICE, _request(),
+                      timeout=60).wind_id == ok.wind_id
+    # an id it never gave: unknown_wind, not flown, and it keeps serving
+    by_id.wind_id = "0" * 32
+    unknown = probe.call(SimulateTrajectory, SIMULATE_SERVICE, by_id)
+    assert unknown.unknown_wind and not unknown.success and "wind_id" in unknown.message
     assert ros_graph.graph.processes[0].running()
 
 

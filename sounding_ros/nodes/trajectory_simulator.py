@@ -10,18 +10,27 @@ drops none either). A request with impossible values gets ``success = false`` an
 reason, and the node keeps serving. Service
 introspection publishes every request and response on
 ``/trajectory/simulate/_service_event`` so that the recorder keeps them.
+
+The wind crosses the process boundary once per solution: every response names the wind
+it flew by ``wind_id`` (a hash of the wind message's serialized content), the simulator
+keeps the last ``WIND_CACHE_SIZE`` winds it was sent (as parsed environments), and a
+request may name a ``wind_id`` instead of carrying the wind. A request naming one it does
+not keep (after a restart, say) is answered ``unknown_wind``: the caller sends the wind.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import sys
 import threading
 import time
+from collections import OrderedDict
 
 import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from rclpy.service_introspection import ServiceIntrospectionState
 from sounding_ros_interfaces.msg import Status
 from sounding_ros_interfaces.srv import SimulateTrajectory
@@ -54,6 +63,17 @@ PARAMS = [
     Param("descent_model", "point_mass", "Sonde descent: point_mass or two_body."),
 ]
 
+#: winds kept for requests that name them by ``wind_id``: a few solutions' worth (a
+#: solution sends its own wind once; a weighting curve flown afresh sends 2 per layer + 5
+#: standard-air winds, 69 with the default layers); one kept is a few kB
+WIND_CACHE_SIZE = 256
+
+
+def wind_id(msg) -> str:
+    """The content id of a WindProfile message: SHA-256 of its CDR serialization."""
+    return hashlib.sha256(serialize_message(msg)).hexdigest()[:32]
+
+
 _TRIGGERS = {
     SimulateTrajectory.Request.TRIGGER_DYNAMIC_PRESSURE: "dynamic_pressure",
     SimulateTrajectory.Request.TRIGGER_ALTITUDE: "altitude",
@@ -80,6 +100,8 @@ class TrajectorySimulator(Node):
         self._in_flight = 0
         self._compute = threading.Semaphore(self.p["threads"])
         self.busy_answers = 0
+        self._winds: OrderedDict[str, Environment] = OrderedDict()   # wind_id -> env
+        self.wind_counts = {"winds_received": 0, "winds_reused": 0, "winds_unknown": 0}
         t0 = time.perf_counter()
         self.earth = Earth(self.p["earth"])
         simulate(self.rocket, Environment.standard(LaunchSite(), earth=self.earth),
@@ -173,14 +195,12 @@ class TrajectorySimulator(Node):
             reason = self._check(req)
             env = None
             if reason is None:
-                try:
-                    env = environment_from_msg(req.wind, earth=self.earth)
-                except (WindError, ValueError) as exc:
-                    reason = f"wind: {exc}"
+                env, reason = self._environment(req, resp)
             if reason is not None:
                 resp.success = False
                 resp.message = reason
-                self.status.error("bad_request", reason)
+                if not resp.unknown_wind:        # not the caller's fault: it resends
+                    self.status.error("bad_request", reason)
                 return resp
             sep = self._separation(req)
             opts = self._options(req.ascent_only, req.q_crossings_pa, sep)
@@ -234,6 +254,39 @@ class TrajectorySimulator(Node):
             return resp
         finally:
             resp.wall_time_s = time.perf_counter() - t0
+
+    def _environment(self, req, resp) -> tuple[Environment | None, str | None]:
+        """The request's environment: its wind parsed (and kept under its content id),
+        or the one kept for its ``wind_id``; (None, reason) when neither."""
+        if not req.wind.layers and req.wind_id:
+            with self._lock:
+                env = self._winds.get(req.wind_id)
+                key = "winds_reused" if env is not None else "winds_unknown"
+                self.wind_counts[key] += 1
+                if env is not None:
+                    self._winds.move_to_end(req.wind_id)
+                self.status.values.update({k: str(v) for k, v in self.wind_counts.items()})
+            if env is None:
+                resp.unknown_wind = True
+                return None, (f"unknown wind_id {req.wind_id!r}: this simulator keeps the "
+                              f"last {WIND_CACHE_SIZE} winds it was sent (and none from "
+                              "before a restart); send the wind itself")
+            resp.wind_id = req.wind_id
+            return env, None
+        try:
+            env = environment_from_msg(req.wind, earth=self.earth)
+        except (WindError, ValueError) as exc:
+            return None, f"wind: {exc}"
+        key = wind_id(req.wind)
+        with self._lock:
+            self._winds[key] = env
+            self._winds.move_to_end(key)
+            while len(self._winds) > WIND_CACHE_SIZE:
+                self._winds.popitem(last=False)
+            self.wind_counts["winds_received"] += 1
+            self.status.values.update({k: str(v) for k, v in self.wind_counts.items()})
+        resp.wind_id = key
+        return env, None
 
     def _fill_history(self, resp, res) -> None:
         n = len(res.time_s)

@@ -96,15 +96,31 @@ class ServiceEvaluator:
         self.on_simulation = None           # called with the count after each one
         self.env: Environment | None = None        # the solution's environment ...
         self.msg: WindProfileMsg | None = None     # ... as received (T, p, rho and all)
+        # each wind crosses to the simulator once per solution: after the first answer,
+        # requests name it by the wind_id the simulator gave. Keyed by content:
+        # "solution" (self.msg) or an environment's fingerprint (the weighting curve's
+        # standard-air winds, each message built once)
+        self._msgs: dict[str, WindProfileMsg] = {}
+        self._wind_ids: dict[str, str] = {}
+        self.winds_resent = 0               # unknown_wind answers (a restarted simulator)
 
-    def _call(self, req: SimulateTrajectory.Request) -> SimulateTrajectory.Response:
+    def _call(self, req: SimulateTrajectory.Request, wind: str
+              ) -> SimulateTrajectory.Response:
         """One simulation on the service. A ``busy`` answer (the simulator's queue is full,
         other clients are using it) is asked again after a growing pause, up to the
-        service timeout; each busy answer is counted."""
+        service timeout; each busy answer is counted. ``wind`` is the key of the
+        request's wind (:meth:`_request`): an ``unknown_wind`` answer is asked again with
+        the wind itself, and the id answered is kept for the next requests."""
         deadline = time.monotonic() + self.timeout_s
         pause = 0.02
         while True:
             resp = self._call_once(req, deadline)
+            if resp.unknown_wind and req.wind_id:
+                with self._lock:
+                    self._wind_ids.pop(wind, None)
+                    self.winds_resent += 1
+                req.wind, req.wind_id = self._wind_msg(wind), ""
+                continue
             if not resp.busy:
                 break
             with self._lock:
@@ -119,6 +135,8 @@ class ServiceEvaluator:
         with self._lock:
             self.count += 1
             self._rocket_id = resp.rocket_id or self._rocket_id
+            if resp.wind_id:
+                self._wind_ids[wind] = resp.wind_id
             n = self.count
         if self.on_simulation is not None:
             self.on_simulation(n)
@@ -160,38 +178,55 @@ class ServiceEvaluator:
             raise SimulatorUnavailable(f"{self.client.service_name} call failed")
         return resp
 
+    def _wind_msg(self, wind: str) -> WindProfileMsg:
+        if wind == "solution":
+            return self.msg
+        with self._lock:
+            return self._msgs[wind]
+
     def _request(self, elev: float, az: float, env: Environment | None, *,
-                 ascent_only: bool) -> SimulateTrajectory.Request:
-        """The request to fly ``env``: the received message for the solution's own
-        environment, else the environment's wind over its site in standard air (the
-        weighting curve's flights, ``curve_environment``)."""
+                 ascent_only: bool) -> tuple[SimulateTrajectory.Request, str | None]:
+        """The request to fly ``env`` and the key of its wind: the received message for
+        the solution's own environment ("solution"), else the environment's wind over its
+        site in standard air (the weighting curve's flights, ``curve_environment`` for
+        None; keyed by the environment's fingerprint); by its ``wind_id`` once the
+        simulator gave one."""
         req = SimulateTrajectory.Request()
         req.elevation_deg = float(elev)
         req.azimuth_deg = float(az)
         if env is self.env and self.msg is not None:
-            req.wind = self.msg
+            wind = "solution"
         else:
             env = env or curve_environment(self.env)
             if math.isfinite(env.atmosphere.top_m):
                 raise ValueError("only the solution's own environment may carry a "
                                  "measured atmosphere")
-            req.wind = wind_to_msg(env.wind or WindProfile.calm(), env.site)
+            wind = env.fingerprint()
+            with self._lock:
+                if wind not in self._msgs:
+                    self._msgs[wind] = wind_to_msg(env.wind or WindProfile.calm(), env.site)
+        with self._lock:
+            wid = self._wind_ids.get(wind)
+        if wid:
+            req.wind_id = wid
+        else:
+            req.wind = self._wind_msg(wind)
         req.ascent_only = ascent_only
         if ascent_only:
             req.separation_trigger = SimulateTrajectory.Request.TRIGGER_DYNAMIC_PRESSURE
             req.separation_value = float(self.s.target_q_pa)
-        return req
+        return req, wind
 
     def fingerprint(self) -> str:
         if self._rocket_id is None:
-            req = self._request(85.0, 0.0, None, ascent_only=True)
+            req, wind = self._request(85.0, 0.0, None, ascent_only=True)
             req.separation_trigger = SimulateTrajectory.Request.TRIGGER_TIME
             req.separation_value = 1.0
-            self._call(req)
+            self._call(req, wind)
         return self._rocket_id or "unknown"
 
     def at_target_q(self, elev: float, az: float, env: Environment | None) -> dict:
-        resp = self._call(self._request(elev, az, env, ascent_only=True))
+        resp = self._call(*self._request(elev, az, env, ascent_only=True))
         s = resp.summary
         if not resp.success or math.isnan(s.separation_altitude_m):
             return {"altitude_m": math.nan, "gamma_deg": math.nan, "psi_deg": math.nan}
@@ -199,13 +234,13 @@ class ServiceEvaluator:
                 "gamma_deg": s.separation_flight_path_deg, "psi_deg": s.separation_heading_deg}
 
     def impact(self, elev: float, az: float, env: Environment | None) -> np.ndarray:
-        resp = self._call(self._request(elev, az, env, ascent_only=False))
+        resp = self._call(*self._request(elev, az, env, ascent_only=False))
         p = (resp.summary.sonde_landing if self.s.impact_body == "sonde"
              else resp.summary.motor_landing)
         return np.array([p.east_m, p.north_m])
 
     def mission(self, elev: float, az: float, env: Environment):
-        return self._call(self._request(elev, az, env, ascent_only=False))
+        return self._call(*self._request(elev, az, env, ascent_only=False))
 
 
 class WindCompensator(Node):
@@ -387,6 +422,7 @@ class WindCompensator(Node):
             raise Cancelled("cancelled")
         self.pub.publish(out)
         self.status.requests_served += 1
+        self.status.values["winds resent (unknown to the simulator)"] = str(ev.winds_resent)
         state = Status.STALE if self._stale else Status.OK
         self.status.set("solved", f"elevation {res.elevation_deg:.4f} deg, azimuth "
                         f"{res.azimuth_deg:.3f} deg, residual {res.residual_m:.2f} m, "
