@@ -210,6 +210,23 @@ def test_rail_slide_matches_work_energy(paper):
     assert rr.velocity_mps[i] == pytest.approx(math.sqrt(2 * acc * l1), rel=1e-4)
 
 
+@pytest.mark.parametrize("name", ["paper", "calisto"])
+def test_the_rail_phase_converges_with_its_step(name):
+    """The default RK4 step on the rail against a 50x finer one (a finer-step
+    reference): the rail exit, its speed and the sinking angle agree to 1e-7."""
+    rocket = load_rocket(name)
+    env = Environment(site=SITE)
+    rails = [simulate(rocket, env, elevation_deg=85.0, options=FlightOptions(
+        stop="apogee", t_max_s=2.0, **kw)).rail for kw in ({}, {"rail_step_s": 1e-5})]
+    a, b = rails
+    assert FlightOptions().rail_step_s >= 50 * 1e-5
+    assert a.exit_time_s == pytest.approx(b.exit_time_s, abs=1e-6)
+    assert a.front_exit_time_s == pytest.approx(b.front_exit_time_s, abs=1e-6)
+    assert a.exit_velocity_mps == pytest.approx(b.exit_velocity_mps, rel=1e-7)
+    assert a.exit_sinking_angle_deg == pytest.approx(b.exit_sinking_angle_deg, abs=1e-7)
+    assert a.exit_sinking_rate_deg_s == pytest.approx(b.exit_sinking_rate_deg_s, abs=1e-6)
+
+
 def test_wgs84_and_flat_agree_near_the_pad(paper):
     """Earth rotation and curvature matter downrange, not in the first seconds."""
     a = simulate(paper, Environment(site=SITE, earth="wgs84"),

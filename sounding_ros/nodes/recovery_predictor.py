@@ -18,8 +18,9 @@ installed). Names are relative to the node's namespace. The action
 feedback of the samples done, the ETA and the running statistics (mean, covariance,
 ellipses, CEP of each body so far), and can be cancelled. Progress goes
 out on ``~/status``; a newer
-solution cancels the run in progress and starts over. The samples run on all cores, or
-on a Dask cluster when ``scheduler`` names one.
+solution cancels the run in progress and starts over. The samples run on all cores (a
+pool of worker processes started with the node and kept), or on a Dask cluster when
+``scheduler`` names one.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
                                          Status)
 
 from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
+from sounding_ros.planning.dispersion.runner import shutdown_pools, warm_pool
 from sounding_ros.report.exports import to_geojson
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
@@ -132,6 +134,10 @@ class RecoveryPredictor(Node):
         self._cancel: threading.Event | None = None
         self._job: threading.Thread | None = None
         self._last: LaunchSolution | None = None
+        if not self.p["scheduler"]:
+            # the worker processes start now and stay, so that no dispersion waits for
+            # them (~1.3 s a worker, each time, before)
+            warm_pool(self.p["workers"] or None)
         self._goal_gate = OneGoalAtATime(self, "disperse")
         self._action = ActionServer(
             self, Disperse, "recovery/disperse",
@@ -328,6 +334,7 @@ class RecoveryPredictor(Node):
                 self._cancel.set()
         if self._job is not None:
             self._job.join(timeout=8.0)   # in-flight chunks finish in ~1 s
+        shutdown_pools()
         super().destroy_node()
 
 

@@ -62,7 +62,8 @@ class FlightOptions:
     atol_quaternion: float = 1e-7
     atol_rate_radps: float = 1e-6
     max_step_s: float = 2.0
-    rail_step_s: float = 1e-4
+    rail_step_s: float = 5e-4      # RK4 on the rail (eqs 1-2): within 1e-7 of a 1e-5 s
+                                   # step's exit (test_flight.py); 1e-4 cost 5x
     q_crossings_pa: tuple[float, ...] = (20.0, 10.0, 5.0)
     stop: str = "impact"             # "apogee" or "impact"
     t_max_s: float = 3600.0

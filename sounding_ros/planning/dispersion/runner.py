@@ -4,13 +4,16 @@ describes the method)."""
 
 from __future__ import annotations
 
+import hashlib
 import math
 import multiprocessing
 import os
+import pickle
 import signal
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
 import numpy as np
@@ -19,6 +22,7 @@ from sounding_ros.sim.ascent import FlightOptions, simulate
 from sounding_ros.sim.mission import MissionOptions, simulate_mission
 from sounding_ros.vehicle.rocket import Rocket
 from sounding_ros.env.environment import Environment
+from sounding_ros.env.site import LaunchSite
 from sounding_ros.planning.dispersion.result import DispersionResult
 from sounding_ros.planning.dispersion.sample import OUTPUTS, _Base, _freeze, _run_items
 from sounding_ros.planning.dispersion.sampling import sample_inputs
@@ -26,7 +30,8 @@ from sounding_ros.planning.dispersion.statistics import (BODIES, _clean,
                                                            landing_statistics)
 from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, UncertaintyModel
 
-__all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT", "MAX_SAMPLES"]
+__all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT", "MAX_SAMPLES",
+           "warm_pool", "worker_pool", "shutdown_pools"]
 
 #: samples of one run at most: drawing 20,000 takes ~160 MB at its peak (measured, 199 wind
 #: levels); a larger study is several runs with other seeds
@@ -46,19 +51,82 @@ MAX_SAMPLES = 20_000
 # -- one sample ------------------------------------------------------------------------
 
 
-_WORKER_BASE: _Base | None = None
+# -- the process pool, kept between runs ------------------------------------------------
+
+#: pools by worker count, started once per process and reused by every run: a spawned
+#: worker takes ~1.3 s to start (imports, the kernels from numba's cache), which a run of
+#: a few hundred samples would otherwise pay every time (bench/bench_dispersion_scaling.py)
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+#: in a worker: the bases of the last runs, by the content key of their pickle
+_WORKER_BASES: dict[str, _Base] = {}
 
 
-def _init_worker(base: _Base) -> None:
-    global _WORKER_BASE
+def _init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's to handle
-    _freeze(base)
-    _WORKER_BASE = base
 
 
-def _pool_chunk(items: list) -> list[dict]:
-    assert _WORKER_BASE is not None, "worker not initialised"
-    return _run_items(_WORKER_BASE, items)
+def _warm_worker() -> int:
+    """Import what a sample needs and load its compiled kernels from numba's cache: one
+    nominal mission of the paper's rocket with the samples' options (the kernels are the
+    same for every rocket)."""
+    from sounding_ros.vehicle.rocket import load_rocket
+    simulate_mission(load_rocket("paper"), Environment.standard(LaunchSite()),
+                     options=default_options())
+    return os.getpid()
+
+
+def _pool_chunk(key: str, blob: bytes, items: list) -> list[dict]:
+    base = _WORKER_BASES.get(key)
+    if base is None:
+        base = pickle.loads(blob)
+        _freeze(base)
+        if len(_WORKER_BASES) >= 2:
+            _WORKER_BASES.pop(next(iter(_WORKER_BASES)))
+        _WORKER_BASES[key] = base
+    return _run_items(base, items)
+
+
+def worker_pool(n_workers: int) -> ProcessPoolExecutor:
+    """The process pool of ``n_workers`` spawned workers, kept for the next runs."""
+    with _POOLS_LOCK:
+        pool = _POOLS.get(n_workers)
+        if pool is None:
+            pool = ProcessPoolExecutor(max_workers=n_workers,
+                                       mp_context=multiprocessing.get_context("spawn"),
+                                       initializer=_init_worker)
+            _POOLS[n_workers] = pool
+        return pool
+
+
+def _discard_pool(n_workers: int, pool: ProcessPoolExecutor) -> None:
+    """Forget a broken pool (a worker died): the next run starts a fresh one."""
+    with _POOLS_LOCK:
+        if _POOLS.get(n_workers) is pool:
+            del _POOLS[n_workers]
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def warm_pool(n_workers: int | None = None) -> ProcessPoolExecutor | None:
+    """Start the pool's workers now and load their kernels, so that the first run does
+    not wait for them (returns at once; None for one worker: it runs in-process)."""
+    n = int(n_workers) if n_workers else _default_workers()
+    if n < 2:
+        return None
+    pool = worker_pool(n)
+    for _ in range(n):
+        pool.submit(_warm_worker)
+    return pool
+
+
+def shutdown_pools() -> None:
+    """Stop every kept pool's workers (a node shutting down)."""
+    with _POOLS_LOCK:
+        pools = list(_POOLS.values())
+        _POOLS.clear()
+    for pool in pools:
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _dask_chunk(base: _Base, items: list) -> list[dict]:
@@ -286,39 +354,52 @@ def _chunk_failed(chunk, exc) -> list[dict]:
 
 
 def _run_pool(base, chunks, n_workers, progress, cancel, records, total) -> bool:
-    ctx = multiprocessing.get_context("spawn")
+    """The chunks on the kept pool of ``n_workers`` (:func:`worker_pool`); the run's base
+    goes with each chunk as one pickle, unpickled once per worker (keyed by content)."""
+    blob = pickle.dumps(base, protocol=pickle.HIGHEST_PROTOCOL)
+    key = hashlib.sha256(blob).hexdigest()
+    pool = worker_pool(n_workers)
     done = 0
     cancelled = False
+    broken = False
     pending = list(reversed(chunks))
     window = 2 * n_workers
-    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx,
-                             initializer=_init_worker, initargs=(base,)) as pool:
-        running: dict = {}
-        while pending or running:
-            if cancel is not None and cancel.is_set() and not cancelled:
-                cancelled = True
-                pending.clear()
-                for f in list(running):
-                    if f.cancel():          # not started yet: its samples stay not_run
-                        del running[f]
-            while pending and len(running) < window:
-                chunk = pending.pop()
-                running[pool.submit(_pool_chunk, chunk)] = chunk
-            if not running:
-                break
-            finished, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
-            for f in finished:
-                chunk = running.pop(f)
-                if f.cancelled():
-                    continue
-                try:
-                    res = f.result()
-                except Exception as exc:    # noqa: BLE001 - a dead worker, recorded
-                    res = _chunk_failed(chunk, exc)
-                for r in res:
+    running: dict = {}
+    while pending or running:
+        if cancel is not None and cancel.is_set() and not cancelled:
+            cancelled = True
+            pending.clear()
+            for f in list(running):
+                if f.cancel():          # not started yet: its samples stay not_run
+                    del running[f]
+        while pending and len(running) < window:
+            chunk = pending.pop()
+            try:
+                running[pool.submit(_pool_chunk, key, blob, chunk)] = chunk
+            except BrokenProcessPool as exc:     # a worker died: these fail, said so
+                broken = True
+                for r in _chunk_failed(chunk, exc):
                     records[r["index"]] = r
-                done += len(res)
+                done += len(chunk)
                 _report(progress, done, total)
+        if not running:
+            break
+        finished, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
+        for f in finished:
+            chunk = running.pop(f)
+            if f.cancelled():
+                continue
+            try:
+                res = f.result()
+            except Exception as exc:    # noqa: BLE001 - a dead worker, recorded
+                broken = broken or isinstance(exc, BrokenProcessPool)
+                res = _chunk_failed(chunk, exc)
+            for r in res:
+                records[r["index"]] = r
+            done += len(res)
+            _report(progress, done, total)
+    if broken:
+        _discard_pool(n_workers, pool)
     return cancelled
 
 

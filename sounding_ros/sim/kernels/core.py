@@ -956,7 +956,9 @@ def _rail_rhs(t, s, out, rail, burn_t, burn_tab, mach_tab, aero_tab, par, atm):
 
 @njit(cache=True, nogil=True)
 def integrate_rail(rail, dt, burn_t, burn_tab, mach_tab, aero_tab, par, atm):
-    """RK4 on the rail with exact steps onto the front- and aft-button exits.
+    """RK4 on the rail with exact steps onto the front- and aft-button exits and onto
+    the burn table's knots (the thrust is piecewise linear: a step across a knot would
+    lose RK4's order there).
 
     Returns (ts, states, t_front_exit): the history of [travel, V_x, theta, omega] up
     to the aft button leaving the rail (last row), and the time the front button left.
@@ -980,7 +982,13 @@ def integrate_rail(rail, dt, burn_t, burn_tab, mach_tab, aero_tab, par, atm):
     t_front = math.nan
     target = l1
     h = dt
+    nk = burn_t.shape[0]
+    knot = 0
     for _ in range(10_000_000):
+        while knot < nk and burn_t[knot] <= t + 1e-12:
+            knot += 1
+        if knot < nk and burn_t[knot] - t < h:
+            h = burn_t[knot] - t
         _rail_rhs(t, s, k1, rail, burn_t, burn_tab, mach_tab, aero_tab, par, atm)
         tmp[:] = s + 0.5 * h * k1
         _rail_rhs(t + 0.5 * h, tmp, k2, rail, burn_t, burn_tab, mach_tab, aero_tab, par,
