@@ -17,8 +17,9 @@ under ``build/stamps`` holds the hash of what the step consumed):
    ``.venv/bin``);
 6. compile every numba kernel once (``python -m sounding_ros.app.warmup``), so that the
    first command after set-up starts at once instead of compiling for a minute;
-7. with ``--test``: tcpdump and chromium (apt) and colcon (``build/colcon-venv``) for the
-   test suite.
+7. with ``--test``: tcpdump and chromium (apt), colcon (``build/colcon-venv``) and a
+   workspace ``build/colcon-ws`` with this repository in ``src/`` built by a plain
+   ``colcon build`` (~100 s; ``test/test_colcon.py`` checks it and runs a node from it).
 
 Only the standard library is used: this runs on the machine's bare Python.
 """
@@ -244,6 +245,55 @@ def step_colcon() -> None:
     mark("colcon", key)
 
 
+COLCON_WS = BUILD / "colcon-ws"
+
+#: what the colcon build of this repository reads: a change to any of them rebuilds it
+COLCON_SOURCES = ("CMakeLists.txt", "package.xml", "setup.py", "setup.cfg", "resource",
+                  "interfaces", "msg", "srv", "action", "sounding_ros", "config", "launch")
+
+
+def colcon_key() -> str:
+    """The content key of the colcon build's inputs (the test checks the workspace
+    against it: a workspace built from other sources is stale)."""
+    return digest([ROOT / s for s in COLCON_SOURCES],
+                  extra=(ROOT / "requirements-colcon.txt").read_text())
+
+
+def colcon_underlay_env() -> dict[str, str]:
+    """A fresh shell's environment with the pip ROS 2 wheels in .venv as the underlay
+    (what `source /opt/ros/jazzy/setup.bash` sets on a full install)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH",
+                        "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH",
+                        "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "VIRTUAL_ENV")}
+    env.update(VIRTUAL_ENV=str(VENV), AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
+               PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    return env
+
+
+def step_colcon_workspace() -> None:
+    """A workspace with this repository in src/, built by a plain `colcon build` (the
+    colcon test checks what it installed and runs a node from it; ``--test`` only)."""
+    key = colcon_key()
+    if up_to_date("colcon-ws", key) and (COLCON_WS / "install" / "setup.bash").exists():
+        return
+    (STAMPS / "colcon-ws").unlink(missing_ok=True)
+    link = COLCON_WS / "src" / "sounding_ros"
+    if not (link.is_symlink() and link.resolve() == ROOT):
+        shutil.rmtree(COLCON_WS, ignore_errors=True)
+        link.parent.mkdir(parents=True)
+        link.symlink_to(ROOT)
+    t0 = time.monotonic()
+    log_path = COLCON_WS / "build.log"
+    log_path.unlink(missing_ok=True)
+    # incremental when the workspace exists (rosidl reruns only for changed interfaces)
+    run([str(COLCON_VENV / "bin" / "colcon"), "build"],
+        f"colcon build of this repository in {COLCON_WS} (log: {log_path})",
+        log_path=log_path, cwd=COLCON_WS, env=colcon_underlay_env())
+    log(f"colcon build finished in {time.monotonic() - t0:.1f} s")
+    mark("colcon-ws", key)
+
+
 def main() -> int:
     t0 = time.monotonic()
     if "--test" in sys.argv[1:]:
@@ -257,6 +307,7 @@ def main() -> int:
     step_warmup()
     if "--test" in sys.argv[1:]:
         step_colcon()
+        step_colcon_workspace()
     log(f"environment ready in {time.monotonic() - t0:.1f} s ({VENV})")
     return 0
 

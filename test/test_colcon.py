@@ -1,14 +1,18 @@
 """The repository in a colcon workspace: a plain ``colcon build`` and a node started from
 the install space, where ``ros2 run`` looks (``install/<pkg>/lib/<pkg>/``).
 
-The workspace is ``<tmp>/ws/src/sounding_ros`` (a link to this checkout); the underlay is
-the pip ROS 2 wheels in ``.venv`` (what ``source /opt/ros/jazzy/setup.bash`` is on a full
-install: ``AMENT_PREFIX_PATH``, ``CMAKE_PREFIX_PATH`` and the interpreter on ``PATH``).
-colcon comes from ``build/colcon-venv`` (``scripts/bootstrap.py --test``).
+The README's test command builds the workspace in its set-up (``scripts/bootstrap.py
+--test``: ``build/colcon-ws/src/sounding_ros`` is a link to this checkout, the underlay
+the pip ROS 2 wheels in ``.venv`` — what ``source /opt/ros/jazzy/setup.bash`` is on a
+full install —, colcon from ``build/colcon-venv``, the build's whole output in
+``build/colcon-ws/build.log``), so that its ~100 s of compiling stay out of the suite.
+These tests check that build against the sources (a workspace built from other sources
+fails them) and what it installed, and run a node from it.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -22,23 +26,16 @@ from sounding_ros.app.processes import ProcessGraph, local_dds_env
 from harness import next_domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
-COLCON = ROOT / "build" / "colcon-venv" / "bin" / "colcon"
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros]
 
 
-def _underlay_env() -> dict[str, str]:
-    venv = Path(sys.prefix)
-    # a fresh shell's: nothing of this test process's ROS set-up (the wheels' start-up
-    # hook sets LD_LIBRARY_PATH in each interpreter unless its guard says it has)
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH",
-                        "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH",
-                        "_ROS_WHEELS_BOOTSTRAP_COMPLETE")}
-    env.update(VIRTUAL_ENV=str(venv), AMENT_PREFIX_PATH=str(venv),
-               CMAKE_PREFIX_PATH=str(venv),
-               PATH=f"{venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
-    return env
+def _bootstrap():
+    spec = importlib.util.spec_from_file_location("bootstrap", ROOT / "scripts" /
+                                                  "bootstrap.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def _sourced(ws: Path, env: dict[str, str]) -> dict[str, str]:
@@ -49,26 +46,29 @@ def _sourced(ws: Path, env: dict[str, str]) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def workspace(tmp_path_factory):
-    if not COLCON.exists():
-        pytest.fail(f"colcon is not installed at {COLCON}: run the README's test command "
-                    "(its set-up, scripts/bootstrap.py --test, installs it)", pytrace=False)
-    ws = tmp_path_factory.mktemp("colcon") / "ws"
-    (ws / "src").mkdir(parents=True)
-    (ws / "src" / "sounding_ros").symlink_to(ROOT)
-    env = _underlay_env()
-    listed = subprocess.run([str(COLCON), "list"], cwd=ws, env=env, capture_output=True,
-                            text=True, check=True).stdout
-    build = subprocess.run([str(COLCON), "build"], cwd=ws, env=env, capture_output=True,
-                           text=True, timeout=900)
-    assert build.returncode == 0, (build.stdout + build.stderr)[-6000:]
-    return ws, env, listed, build.stdout
+def workspace():
+    boot = _bootstrap()
+    ws = boot.COLCON_WS
+    stamp = boot.STAMPS / "colcon-ws"
+    if not (ws / "install" / "setup.bash").exists() or not stamp.exists():
+        pytest.fail(f"no colcon workspace at {ws}: the README's test command builds it "
+                    "(bash scripts/dev.sh test; its set-up runs scripts/bootstrap.py "
+                    "--test)", pytrace=False)
+    if stamp.read_text() != boot.colcon_key():
+        pytest.fail(f"the colcon workspace {ws} was built from other sources than this "
+                    "checkout's: run scripts/bootstrap.py --test", pytrace=False)
+    env = boot.colcon_underlay_env()
+    listed = subprocess.run([str(boot.COLCON_VENV / "bin" / "colcon"), "list"], cwd=ws,
+                            env=env, capture_output=True, text=True, check=True).stdout
+    return ws, env, listed, (ws / "build.log").read_text()
 
 
 def test_a_plain_colcon_build_installs_both_packages(workspace):
-    ws, env, listed, out = workspace
+    ws, env, listed, log = workspace
+    assert (ws / "src" / "sounding_ros").resolve() == ROOT
     assert listed.split() == ["sounding_ros", "src/sounding_ros", "(ros.ament_cmake)"]
-    assert "Summary: 1 package finished" in out
+    assert "$ " + str(_bootstrap().COLCON_VENV / "bin" / "colcon") + " build\n" in log
+    assert "Summary: 1 package finished" in log
     prefix = ws / "install" / "sounding_ros"
     exes = sorted(p.name for p in (prefix / "lib" / "sounding_ros").iterdir())
     assert exes == sorted(["mission_recorder", "recovery_predictor", "sounding",

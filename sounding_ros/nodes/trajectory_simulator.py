@@ -12,7 +12,7 @@ introspection publishes every request and response on
 ``/trajectory/simulate/_service_event`` so that the recorder keeps them.
 
 The wind crosses the process boundary once per solution: every response names the wind
-it flew by ``wind_id`` (a hash of the wind message's serialized content), the simulator
+it flew by ``wind_id`` (a hash of the wind message's field values), the simulator
 keeps the last ``WIND_CACHE_SIZE`` winds it was sent (as parsed environments), and a
 request may name a ``wind_id`` instead of carrying the wind. A request naming one it does
 not keep (after a restart, say) is answered ``unknown_wind``: the caller sends the wind.
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import struct
 import sys
 import threading
 import time
@@ -30,7 +31,6 @@ from collections import OrderedDict
 import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.serialization import serialize_message
 from rclpy.service_introspection import ServiceIntrospectionState
 from sounding_ros_interfaces.msg import Status
 from sounding_ros_interfaces.srv import SimulateTrajectory
@@ -69,9 +69,37 @@ PARAMS = [
 WIND_CACHE_SIZE = 256
 
 
+def _feed(h, value) -> None:
+    """Every field value of a message, in field order, into the hash (not its CDR bytes:
+    Fast CDR leaves alignment padding unset, so equal messages may serialize apart)."""
+    if hasattr(value, "get_fields_and_field_types"):
+        for name in value.get_fields_and_field_types():
+            _feed(h, getattr(value, name))
+    elif isinstance(value, (list, tuple)):
+        h.update(struct.pack("<Q", len(value)))
+        for v in value:
+            _feed(h, v)
+    elif isinstance(value, float):
+        h.update(struct.pack("<d", value))
+    elif isinstance(value, bool):
+        h.update(b"\x01" if value else b"\x00")
+    elif isinstance(value, int):
+        h.update(struct.pack("<q", value))
+    elif isinstance(value, str):
+        b = value.encode()
+        h.update(struct.pack("<Q", len(b)) + b)
+    elif isinstance(value, bytes):
+        h.update(struct.pack("<Q", len(value)) + value)
+    else:                                   # array.array, numpy arrays
+        b = bytes(memoryview(value))
+        h.update(struct.pack("<Q", len(b)) + b)
+
+
 def wind_id(msg) -> str:
-    """The content id of a WindProfile message: SHA-256 of its CDR serialization."""
-    return hashlib.sha256(serialize_message(msg)).hexdigest()[:32]
+    """The content id of a WindProfile message: SHA-256 of its field values."""
+    h = hashlib.sha256()
+    _feed(h, msg)
+    return h.hexdigest()[:32]
 
 
 _TRIGGERS = {
