@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from sounding_ros.env.environment import AboveTop, Environment
+from sounding_ros.env.environment import EARTH_NAMES, AboveTop, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.io.winds import load_environment
 from sounding_ros.planning.dispersion import MAX_SAMPLES
@@ -21,7 +21,9 @@ def add_environment_options(sp, *, wind_default: str = "calm") -> None:
                     f"name (default: {wind_default})")
     sp.add_argument("--site", default=None,
                     help="launch-site YAML (default: config/site.yaml)")
-    sp.add_argument("--earth", choices=("wgs84", "flat"), default="wgs84")
+    sp.add_argument("--earth", choices=EARTH_NAMES, default="wgs84",
+                    help="wgs84 (rotating ellipsoid, J2), flat (constant g), sphere "
+                    "(mean radius, GM/r^2, rotating) or sphere_inertial (not rotating)")
     sp.add_argument("--sounding-heights", choices=("msl", "agl"), default="msl",
                     help="a sounding measured elsewhere keeps its heights above sea level "
                     "(msl) or above the ground (agl); reported either way")

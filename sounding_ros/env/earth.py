@@ -70,6 +70,8 @@ __all__ = [
     "enu_to_ecef_kernel", "ecef_to_enu_kernel", "enu_to_geodetic_kernel",
     "gravity_enu_kernel", "centrifugal_enu_kernel", "earth_rate_enu", "gravity_flat",
     "enu_to_geodetic", "geodetic_to_enu", "normal_gravity_mps2",
+    "sphere_site_frame", "sphere_position_kernel", "sphere_enu_to_latlon",
+    "gravity_sphere_enu_kernel",
 ]
 
 # --- constants -------------------------------------------------------------------------
@@ -334,6 +336,63 @@ def geodetic_to_enu(site: np.ndarray, lat_deg, lon_deg,
     out = np.empty((3, lat.size))
     _geodetic_to_enu_into(np.asarray(site, dtype=np.float64), lat, lon, h, out)
     return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
+
+
+# --- the round Earth: a sphere of MEAN_RADIUS_M, inverse-square gravity ----------------
+
+def sphere_site_frame(lat_deg: float, lon_deg: float, h_m: float) -> np.ndarray:
+    """The site array (layout of :func:`site_frame`) of a launcher at (geocentric)
+    latitude/longitude (deg) and height ``h_m`` above the sphere of ``MEAN_RADIUS_M``."""
+    if not (math.isfinite(lon_deg) and math.isfinite(h_m) and -90.0 <= lat_deg <= 90.0):
+        raise ValueError(f"site ({lat_deg!r}, {lon_deg!r}, {h_m!r}): latitude must be "
+                         "within [-90, 90] deg, longitude and height finite")
+    site = site_frame(lat_deg, lon_deg, h_m)      # the same ENU axes at that lat/lon
+    lat, lon = math.radians(lat_deg), math.radians(lon_deg)
+    r = MEAN_RADIUS_M + float(h_m)
+    site[SITE_ORIGIN_ECEF:SITE_ORIGIN_ECEF + 3] = (r * math.cos(lat) * math.cos(lon),
+                                                   r * math.cos(lat) * math.sin(lon),
+                                                   r * math.sin(lat))
+    return site
+
+
+@njit(cache=True)
+def sphere_position_kernel(site: np.ndarray, e_m: float, n_m: float,
+                           u_m: float) -> tuple[float, float, float, float, float, float]:
+    """(latitude, longitude (rad), height above the sphere (m), ECEF x, y, z) of a point
+    in the site's ENU frame (a :func:`sphere_site_frame`)."""
+    x_m, y_m, z_m = enu_to_ecef_kernel(site, e_m, n_m, u_m)
+    r_m = math.sqrt(x_m * x_m + y_m * y_m + z_m * z_m)
+    return (math.asin(z_m / r_m), math.atan2(y_m, x_m), r_m - MEAN_RADIUS_M, x_m, y_m,
+            z_m)
+
+
+@njit(cache=True)
+def _sphere_enu_to_latlon_into(site: np.ndarray, e_m: np.ndarray, n_m: np.ndarray,
+                               u_m: np.ndarray, out: np.ndarray) -> None:
+    for i in range(e_m.size):
+        lat, lon, h, _, _, _ = sphere_position_kernel(site, e_m[i], n_m[i], u_m[i])
+        out[0, i], out[1, i], out[2, i] = lat, lon, h
+
+
+def sphere_enu_to_latlon(site: np.ndarray, east_m, north_m,
+                         up_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Geocentric latitude, longitude (deg) and height above the sphere (m) of ENU
+    points of a :func:`sphere_site_frame` (inputs broadcast, as :func:`enu_to_geodetic`)."""
+    shape, (e, n, u) = _flat_float_arrays(east_m, north_m, up_m)
+    out = np.empty((3, e.size))
+    _sphere_enu_to_latlon_into(np.asarray(site, dtype=np.float64), e, n, u, out)
+    lat_deg, lon_deg = np.degrees(out[:2])
+    return lat_deg.reshape(shape), lon_deg.reshape(shape), out[2].reshape(shape)
+
+
+@njit(cache=True)
+def gravity_sphere_enu_kernel(site: np.ndarray, x_m: float, y_m: float,
+                              z_m: float) -> tuple[float, float, float]:
+    """Inverse-square gravitation ``-GM r / r^3`` (m/s^2) at an ECEF point, in the site's
+    ENU axes (no centrifugal term)."""
+    r2 = x_m * x_m + y_m * y_m + z_m * z_m
+    k = -GM_M3PS2 / (r2 * math.sqrt(r2))
+    return ecef_vector_to_enu(site, k * x_m, k * y_m, k * z_m)
 
 
 def normal_gravity_mps2(lat_deg, h_m=0.0) -> np.ndarray:

@@ -34,6 +34,8 @@ from enum import Enum
 import numpy as np
 
 from sounding_ros.env.atmosphere import Atmosphere
+from sounding_ros.env.earth import (enu_to_geodetic, site_frame, sphere_enu_to_latlon,
+                                    sphere_site_frame)
 from sounding_ros.env.site import LaunchSite, geodesic_distance_m
 from sounding_ros.env.sounding import Sounding
 from sounding_ros.env.wind import WindError, WindProfile
@@ -57,14 +59,23 @@ class EarthModel(str, Enum):
 
     WGS84 = "wgs84"   # WGS-84 ellipsoid, J2 gravitation, rotating (Coriolis, centrifugal)
     FLAT = "flat"     # flat, non-rotating, constant gravity
+    SPHERE = "sphere"  # sphere of the mean radius, inverse-square gravity GM/r^2, rotating
+    #                    (Coriolis, centrifugal) or not; latitudes on it are geocentric
+
+
+#: the names :meth:`Earth.named` takes (the CLI's and the nodes' ``earth`` values)
+EARTH_NAMES = ("wgs84", "flat", "sphere", "sphere_inertial")
 
 
 @dataclass(frozen=True)
 class Earth:
-    """The Earth model; ``gravity_mps2`` is the flat Earth's constant gravity."""
+    """The Earth model; ``gravity_mps2`` is the flat Earth's constant gravity;
+    ``rotating`` says whether the sphere turns (the WGS-84 Earth always does, the flat
+    one never)."""
 
     model: EarthModel = EarthModel.WGS84
     gravity_mps2: float = 9.80665
+    rotating: bool = True
 
     def __post_init__(self) -> None:
         try:
@@ -75,13 +86,34 @@ class Earth:
         if not (math.isfinite(self.gravity_mps2) and 0.0 <= self.gravity_mps2 < 100.0):
             raise ValueError(f"gravity_mps2 = {self.gravity_mps2!r}: must be in [0, 100) "
                              "(0: a torque- and gravity-free check case)")
+        if self.model is EarthModel.FLAT:
+            object.__setattr__(self, "rotating", False)
+        elif self.model is EarthModel.WGS84 and not self.rotating:
+            raise ValueError("rotating = False: the WGS-84 Earth always rotates; a "
+                             "non-rotating round Earth is Earth('sphere', rotating=False)")
 
     @classmethod
     def flat(cls, gravity_mps2: float = 9.80665) -> Earth:
         return cls(EarthModel.FLAT, gravity_mps2)
 
+    @classmethod
+    def sphere(cls, rotating: bool = True) -> Earth:
+        return cls(EarthModel.SPHERE, rotating=rotating)
+
+    @classmethod
+    def named(cls, name: str | EarthModel) -> Earth:
+        """``wgs84``, ``flat``, ``sphere`` (rotating) or ``sphere_inertial``."""
+        if name == "sphere_inertial":
+            return cls.sphere(rotating=False)
+        try:
+            return cls(EarthModel(name))
+        except ValueError:
+            raise ValueError(f"earth {name!r}: must be one of {list(EARTH_NAMES)}") from None
+
     @property
     def name(self) -> str:
+        if self.model is EarthModel.SPHERE and not self.rotating:
+            return "sphere_inertial"
         return self.model.value
 
 
@@ -153,7 +185,7 @@ class Environment:
         if self.atmosphere is None:
             object.__setattr__(self, "atmosphere", Atmosphere.standard())
         if isinstance(self.earth, (str, EarthModel)):
-            object.__setattr__(self, "earth", Earth(self.earth))
+            object.__setattr__(self, "earth", Earth.named(self.earth))
 
     # -- constructors ----------------------------------------------------------------
     @classmethod
@@ -161,7 +193,7 @@ class Environment:
                  wind: WindProfile | None = None) -> Environment:
         """US 1976 over the site (the default site when None), calm unless a wind."""
         return cls(site=site or LaunchSite.default(), wind=wind,
-                   earth=Earth(earth) if isinstance(earth, (str, EarthModel))
+                   earth=Earth.named(earth) if isinstance(earth, (str, EarthModel))
                    else (earth or Earth()))
 
     @classmethod
@@ -215,7 +247,7 @@ class Environment:
         wind = sounding.wind.shifted(dh) if dh else sounding.wind
         atmosphere = sounding.atmosphere(blend_m=above_top.blend_m) or Atmosphere.standard()
         return cls(site=site, wind=wind, atmosphere=atmosphere,
-                   earth=Earth(earth) if isinstance(earth, (str, EarthModel))
+                   earth=Earth.named(earth) if isinstance(earth, (str, EarthModel))
                    else (earth or Earth()),
                    above_top=above_top, notes=tuple(notes))
 
@@ -227,10 +259,27 @@ class Environment:
         return replace(self, site=site)
 
     def with_earth(self, earth: Earth | str) -> Environment:
-        return replace(self, earth=Earth(earth) if isinstance(earth, (str, EarthModel))
-                       else earth)
+        return replace(self, earth=Earth.named(earth)
+                       if isinstance(earth, (str, EarthModel)) else earth)
 
     # -- queries ---------------------------------------------------------------------
+    def site_frame(self) -> np.ndarray:
+        """The launcher's frame array for the kernels, on this Earth (the sphere's site
+        sits on the sphere at the site's latitude, longitude and height)."""
+        s = self.site
+        if self.earth.model is EarthModel.SPHERE:
+            return sphere_site_frame(s.latitude_deg, s.longitude_deg, s.altitude_m)
+        return site_frame(s.latitude_deg, s.longitude_deg, s.altitude_m)
+
+    def enu_to_latlon(self, east_m, north_m, up_m):
+        """(lat_deg, lon_deg, height_m) of launcher-ENU points on this Earth: geodetic
+        on WGS-84 (and on the flat Earth, whose ENU plane is the launcher's tangent
+        plane), geocentric latitude and the height above the sphere on the sphere."""
+        sf = self.site_frame()
+        if self.earth.model is EarthModel.SPHERE:
+            return sphere_enu_to_latlon(sf, east_m, north_m, up_m)
+        return enu_to_geodetic(sf, east_m, north_m, up_m)
+
     def fingerprint(self) -> str:
         """Content hash of everything a flight in this environment depends on."""
         return fingerprint((self.site.latitude_deg, self.site.longitude_deg,

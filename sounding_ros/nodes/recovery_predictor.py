@@ -59,7 +59,8 @@ from sounding_ros.env.wind import WindError
 PARAMS = [
     Param("rocket", "paper", "Rocket YAML or built-in name (the simulator's).",
           read_only=True),
-    Param("earth", "wgs84", "Earth model of every sample: wgs84 or flat (the "
+    Param("earth", "wgs84", "Earth model of every sample: wgs84, flat, sphere or "
+          "sphere_inertial (the "
           "simulator's).", read_only=True),
     Param("samples", 200, "Monte Carlo samples per solution.", (1, 20_000)),
     Param("seed", 1, "Random seed (the same seed gives the same samples).", (0, 2**31 - 1)),

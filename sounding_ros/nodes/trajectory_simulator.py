@@ -46,14 +46,15 @@ from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import SERVICE, SERVICE_EVENTS, SIMULATE_SERVICE
 from sounding_ros.ros.status import StatusReporter
-from sounding_ros.env.environment import Earth, Environment
+from sounding_ros.env.environment import EARTH_NAMES, Earth, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindError
 
 PARAMS = [
     Param("rocket", "paper", "Rocket: a YAML file or a built-in name (paper, calisto).",
           read_only=True),
-    Param("earth", "wgs84", "Earth model: wgs84 (rotating, J2) or flat.", read_only=True),
+    Param("earth", "wgs84", "Earth model: wgs84 (rotating, J2), flat, sphere (rotating, "
+          "GM/r^2) or sphere_inertial (not rotating).", read_only=True),
     Param("rtol", 1e-7, "Relative integration tolerance.", (1e-12, 1e-3), read_only=True),
     Param("threads", 2, "Requests computed at once.", (1, 64), read_only=True),
     Param("queue_depth", 16, "Requests that may wait for a free thread; one more is "
@@ -115,8 +116,9 @@ class TrajectorySimulator(Node):
     def __init__(self) -> None:
         super().__init__("trajectory_simulator")
         self.p = declare_parameters(self, PARAMS)
-        if self.p["earth"] not in ("wgs84", "flat"):
-            raise ConfigError("must be wgs84 or flat", field="earth", value=self.p["earth"])
+        if self.p["earth"] not in EARTH_NAMES:
+            raise ConfigError(f"must be one of {', '.join(EARTH_NAMES)}", field="earth",
+                              value=self.p["earth"])
         if self.p["descent_model"] not in DESCENT_MODELS:
             raise ConfigError(f"must be one of {DESCENT_MODELS}", field="descent_model",
                               value=self.p["descent_model"])
@@ -131,7 +133,7 @@ class TrajectorySimulator(Node):
         self._winds: OrderedDict[str, Environment] = OrderedDict()   # wind_id -> env
         self.wind_counts = {"winds_received": 0, "winds_reused": 0, "winds_unknown": 0}
         t0 = time.perf_counter()
-        self.earth = Earth(self.p["earth"])
+        self.earth = Earth.named(self.p["earth"])
         simulate(self.rocket, Environment.standard(LaunchSite(), earth=self.earth),
                  options=self._options(True))  # compile / warm the core
         self.get_logger().info(f"rocket {self.rocket.name!r} ready "

@@ -29,10 +29,10 @@ from sounding_ros.env.environment import EarthModel, Environment
 from sounding_ros.sim.events import Event, EventSpec, IntegrationStatus, integrate
 from sounding_ros.sim.frames import attitude_dcm, dcm_from_quaternions, quaternion_from_dcm
 from sounding_ros.env.earth import (
+    GM_M3PS2,
+    MEAN_RADIUS_M,
     OMEGA_EARTH_RADPS,
-    enu_to_geodetic,
     normal_gravity_mps2,
-    site_frame,
 )
 from sounding_ros.sim.tables import atmosphere_table, burn_table
 from sounding_ros.vehicle.rocket import Rocket
@@ -188,12 +188,14 @@ def _context(rocket: Rocket, env: Environment) -> _Context:
     par[core.PAR_DRAGONLY] = 1.0 if rocket.aero.drag_only else 0.0
     par[core.PAR_HSITE] = site.altitude_m
     par[core.PAR_G0] = env.earth.gravity_mps2
-    sf = site_frame(site.latitude_deg, site.longitude_deg, site.altitude_m)
-    if env.earth.model is EarthModel.WGS84:
-        par[core.PAR_EARTH] = core.EARTH_WGS84
-        lat = math.radians(site.latitude_deg)
-        par[core.PAR_OMEGA:core.PAR_OMEGA + 3] = (0.0, OMEGA_EARTH_RADPS * math.cos(lat),
-                                                   OMEGA_EARTH_RADPS * math.sin(lat))
+    sf = env.site_frame()
+    if env.earth.model is not EarthModel.FLAT:
+        par[core.PAR_EARTH] = (core.EARTH_WGS84 if env.earth.model is EarthModel.WGS84
+                               else core.EARTH_SPHERE)
+        if env.earth.rotating:
+            lat = math.radians(site.latitude_deg)
+            par[core.PAR_OMEGA:core.PAR_OMEGA + 3] = (
+                0.0, OMEGA_EARTH_RADPS * math.cos(lat), OMEGA_EARTH_RADPS * math.sin(lat))
     else:
         par[core.PAR_EARTH] = core.EARTH_FLAT
     atm, h0, dh = atmosphere_table(env.atmosphere)
@@ -275,10 +277,8 @@ class FlightResult:
         return np.einsum("nij,nj->ni", c, self.state[:, 3:6])
 
     def geodetic(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(lat_deg, lon_deg, h_m) of every sample."""
-        sf = site_frame(self.site.latitude_deg, self.site.longitude_deg,
-                        self.site.altitude_m)
-        return enu_to_geodetic(sf, self.east_m, self.north_m, self.up_m)
+        """(lat_deg, lon_deg, h_m) of every sample (on the environment's Earth)."""
+        return self.environment.enu_to_latlon(self.east_m, self.north_m, self.up_m)
 
     def event(self, name: str) -> Event | None:
         for ev in self.events:
@@ -318,9 +318,8 @@ class FlightResult:
         if ev is None:
             return {"time_s": None, "east_m": None, "north_m": None, "lat_deg": None,
                     "lon_deg": None}
-        sf = site_frame(self.site.latitude_deg, self.site.longitude_deg,
-                        self.site.altitude_m)
-        lat, lon, _ = enu_to_geodetic(sf, ev.state[0], ev.state[1], ev.state[2])
+        lat, lon, _ = self.environment.enu_to_latlon(ev.state[0], ev.state[1],
+                                                     ev.state[2])
         return {"time_s": ev.time_s, "east_m": float(ev.state[0]),
                 "north_m": float(ev.state[1]), "lat_deg": float(lat),
                 "lon_deg": float(lon)}
@@ -388,6 +387,11 @@ def _run_rail(rocket: Rocket, ctx: _Context, env: Environment, elevation_deg: fl
     st = env.atmosphere.at(site.altitude_m)
     if env.earth.model is EarthModel.WGS84:
         g = float(normal_gravity_mps2(site.latitude_deg, site.altitude_m))
+    elif env.earth.model is EarthModel.SPHERE:
+        # the radial component of gravitation less the centrifugal term, on the rail
+        r = MEAN_RADIUS_M + site.altitude_m
+        w = OMEGA_EARTH_RADPS if env.earth.rotating else 0.0
+        g = GM_M3PS2 / (r * r) - w * w * r * math.cos(math.radians(site.latitude_deg)) ** 2
     else:
         g = ctx.par[core.PAR_G0]
     arr = np.array([math.radians(elevation_deg), rail.travel_to_front_exit_m(length),

@@ -30,7 +30,6 @@ from enum import Enum
 
 import numpy as np
 
-from sounding_ros.env.earth import enu_to_geodetic, site_frame
 from sounding_ros.env.environment import Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.sim.ascent import (FlightOptions, FlightResult, dcm_from_quaternions, simulate)
@@ -181,10 +180,8 @@ class MissionResult:
         track = {"motor": self.motor, "sonde": self.sonde}[body]
         if track is None or not track.landed:
             return None
-        sf = site_frame(self.site.latitude_deg, self.site.longitude_deg,
-                        self.site.altitude_m)
         p = track.position_enu_m[-1]
-        lat, lon, _ = enu_to_geodetic(sf, p[0], p[1], p[2])
+        lat, lon, _ = self.environment.enu_to_latlon(p[0], p[1], p[2])
         return Landing(float(track.time_s[-1]), float(p[0]), float(p[1]), float(lat),
                        float(lon))
 

@@ -41,10 +41,16 @@ import numpy as np
 from numba import njit
 
 from sounding_ros.env.earth import (
+    MEAN_RADIUS_M,
+    OMEGA_EARTH_RADPS,
+    SITE_R_ENU_TO_ECEF,
     centrifugal_enu_kernel,
+    ecef_vector_to_enu,
+    enu_to_ecef_kernel,
     enu_to_geodetic_kernel,
     gravity_enu_kernel,
-    SITE_R_ENU_TO_ECEF,
+    gravity_sphere_enu_kernel,
+    sphere_position_kernel,
 )
 
 # -- models, earth ---------------------------------------------------------------------
@@ -55,6 +61,7 @@ MODEL_DESCENT = 3
 
 EARTH_FLAT = 0   # flat, non-rotating, constant g = par[PAR_G0]
 EARTH_WGS84 = 1  # WGS-84 ellipsoid, J2 gravitation, rotating (Coriolis, centrifugal)
+EARTH_SPHERE = 2  # sphere of the mean radius, GM/r^2; rotating when par[PAR_OMEGA] != 0
 
 # -- scalar parameters (par) -----------------------------------------------------------
 PAR_SREF = 0          # reference area, m^2
@@ -67,7 +74,7 @@ PAR_TDIR = 6          # 6, 7, 8: thrust direction in body axes (unit)
 PAR_CANT = 9          # fin cant, rad
 PAR_CASCALE = 10      # axial force scale
 PAR_DRAGONLY = 11     # 1: drag opposes the airspeed (sphere), no moments from it
-PAR_EARTH = 12        # EARTH_FLAT or EARTH_WGS84
+PAR_EARTH = 12        # EARTH_FLAT, EARTH_WGS84 or EARTH_SPHERE
 PAR_OMEGA = 13        # 13, 14, 15: Earth rate in ENU, rad/s
 PAR_HSITE = 16        # site altitude, m (flat Earth: altitude = h_site + up)
 PAR_ATM_H0 = 17       # atmosphere table: first altitude, m
@@ -229,6 +236,11 @@ def _position_frame(par, site, e, n, u):
         un = site[r0 + 1] * nx + site[r0 + 4] * ny + site[r0 + 7] * nz
         uu = site[r0 + 2] * nx + site[r0 + 5] * ny + site[r0 + 8] * nz
         return h, lat, lon, ue, un, uu
+    if par[PAR_EARTH] == EARTH_SPHERE:
+        lat, lon, h, x, y, z = sphere_position_kernel(site, e, n, u)
+        r = h + MEAN_RADIUS_M
+        ue, un, uu = ecef_vector_to_enu(site, x / r, y / r, z / r)   # radial up
+        return h, lat, lon, ue, un, uu
     return par[PAR_HSITE] + u, math.nan, math.nan, 0.0, 0.0, 1.0
 
 
@@ -236,7 +248,7 @@ def _position_frame(par, site, e, n, u):
 def local_to_site(par, site, lat, lon, ve, vn, vu):
     """A vector given in the local ENU axes of the point (lat, lon), resolved in the
     site's ENU frame (unchanged on the flat Earth)."""
-    if par[PAR_EARTH] != EARTH_WGS84:
+    if par[PAR_EARTH] == EARTH_FLAT:
         return ve, vn, vu
     sl, cl = math.sin(lat), math.cos(lat)
     so, co = math.sin(lon), math.cos(lon)
@@ -270,6 +282,18 @@ def _gravity(par, site, e, n, u, ve, vn, vu):
         ce, cn, cu = centrifugal_enu_kernel(site, e, n, u)
         ox, oy, oz = par[PAR_OMEGA], par[PAR_OMEGA + 1], par[PAR_OMEGA + 2]
         # Coriolis: -2 Omega x v
+        ke = -2.0 * (oy * vu - oz * vn)
+        kn = -2.0 * (oz * ve - ox * vu)
+        ku = -2.0 * (ox * vn - oy * ve)
+        return ge + ce + ke, gn + cn + kn, gu + cu + ku
+    if par[PAR_EARTH] == EARTH_SPHERE:
+        x, y, z = enu_to_ecef_kernel(site, e, n, u)
+        ge, gn, gu = gravity_sphere_enu_kernel(site, x, y, z)
+        ox, oy, oz = par[PAR_OMEGA], par[PAR_OMEGA + 1], par[PAR_OMEGA + 2]
+        if ox == 0.0 and oy == 0.0 and oz == 0.0:
+            return ge, gn, gu                       # not rotating: an inertial frame
+        w2 = OMEGA_EARTH_RADPS * OMEGA_EARTH_RADPS  # about ECEF z, as the WGS-84 Earth
+        ce, cn, cu = ecef_vector_to_enu(site, w2 * x, w2 * y, 0.0)
         ke = -2.0 * (oy * vu - oz * vn)
         kn = -2.0 * (oz * ve - ox * vu)
         ku = -2.0 * (ox * vn - oy * ve)
@@ -420,7 +444,7 @@ def rhs_6dof(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, win
 
     # body rate relative to the Earth-fixed (ENU) frame
     ox, oy, oz = par[PAR_OMEGA], par[PAR_OMEGA + 1], par[PAR_OMEGA + 2]
-    if par[PAR_EARTH] != EARTH_WGS84:
+    if par[PAR_EARTH] == EARTH_FLAT:
         ox = oy = oz = 0.0
     rx = wx - (c00 * ox + c10 * oy + c20 * oz)
     ry = wy - (c01 * ox + c11 * oy + c21 * oz)
