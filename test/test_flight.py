@@ -16,6 +16,7 @@ from sounding_ros.config import ConfigError
 from sounding_ros.sim.ascent import (
     FlightOptions,
     InitialState,
+    _context,
     attitude_dcm,
     quaternion_from_dcm,
     simulate,
@@ -295,3 +296,72 @@ def test_a_soundings_atmosphere_feeds_the_flight(paper):
     assert abs(same.event("apogee").altitude_m - base.event("apogee").altitude_m) < 2.0
     # warmer air at the same pressure is thinner: less drag, a higher apogee
     assert warm.event("apogee").altitude_m > base.event("apogee").altitude_m + 50.0
+
+
+# -- per-axis damping -----------------------------------------------------------------------
+
+def _damping_only(paper, inertia, cmq: float, cnr: float | None, clp: float):
+    """The paper rocket with no static aerodynamics (C_A = C_Nalpha = 0, no fin cant) and
+    the given damping and burnout inertia: in zero gravity it coasts at constant speed and
+    height, so the damping moments 1/4 rho V S d^2 C act alone."""
+    n = paper.aero.mach.size
+    z = np.zeros(n)
+    aero = dataclasses.replace(
+        paper.aero, axial_power_off=z, axial_power_on=z, normal_slope_per_rad=z,
+        roll_forcing_per_rad=z, fin_cant_deg=0.0, pitch_damping_cmq=np.full(n, cmq),
+        roll_damping_clp=np.full(n, clp),
+        yaw_damping_cnr=None if cnr is None else np.full(n, cnr))
+    mass = dataclasses.replace(paper.mass, inertia_burnout_kgm2=np.diag(inertia),
+                               inertia_liftoff_kgm2=np.diag(inertia))
+    rocket = dataclasses.replace(paper, aero=aero, mass=mass)
+    env = Environment(site=SITE, earth=Earth.flat(0.0))
+    ctx = _context(rocket, env)
+    h = 20_000.0
+    rho = float(env.atmosphere.at(h).density_kgpm3)
+    return ctx, rho, h
+
+
+def _coast(ctx, h: float, speed: float, rates, t0: float = 1000.0, span: float = 6.0):
+    y0 = np.array([0.0, 0.0, h - SITE.altitude_m, speed, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+                   *rates])
+    ts, ys, *_ = core.integrate(
+        core.MODEL_6DOF, t0, y0, t0 + span, 1e-11, np.full(13, 1e-12), 0.05, 1e-3,
+        np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64),
+        np.zeros(0, np.int64), np.zeros(0, np.bool_), 1_000_000, *ctx.args())
+    return ts - t0, ys
+
+
+def test_pitch_and_yaw_damp_at_their_own_rates(paper):
+    """An axisymmetric body (I_y = I_z, no roll) with C_mq != C_nr: q and r decay as
+    exp(1/4 rho V S d^2 C t / I), each with its own coefficient (Euler's equations
+    decouple); left out, C_nr is C_mq and both decay alike."""
+    speed, d, s = 300.0, paper.diameter_m, paper.reference_area_m2
+    for cnr in (-450.0, None):
+        ctx, rho, h = _damping_only(paper, (0.4, 62.0, 62.0), -150.0, cnr, -4.0)
+        t, ys = _coast(ctx, h, speed, (0.0, 0.2, -0.1))
+        k = 0.25 * rho * speed * s * d * d / 62.0
+        np.testing.assert_allclose(ys[:, 11], 0.2 * np.exp(-150.0 * k * t), rtol=1e-7)
+        np.testing.assert_allclose(ys[:, 12], -0.1 * np.exp((cnr or -150.0) * k * t),
+                                   rtol=1e-7)
+        np.testing.assert_allclose(ys[:, 10], 0.0, atol=1e-12)
+        assert np.linalg.norm(ys[-1, 3:6]) == pytest.approx(speed, rel=1e-9)
+
+
+def test_asymmetric_body_with_per_axis_damping_follows_eulers_equations(paper):
+    """I_x != I_y != I_z, damping on all three axes: the rates against scipy's solution of
+    the damped Euler equations I w' = D w - w x (I w), D = 1/4 rho V S d^2 diag(C_lp,
+    C_mq, C_nr) (the body coasts at constant speed: no forces)."""
+    from scipy.integrate import solve_ivp
+    inertia = np.array([5.0, 40.0, 70.0])
+    c = np.array([-40.0, -150.0, -450.0])
+    speed = 250.0
+    ctx, rho, h = _damping_only(paper, tuple(inertia), c[1], c[2], c[0])
+    t, ys = _coast(ctx, h, speed, (1.5, 0.3, -0.2), span=4.0)
+    damp = 0.25 * rho * speed * paper.reference_area_m2 * paper.diameter_m ** 2 * c
+
+    def euler(_t, w):
+        return (damp * w - np.cross(w, inertia * w)) / inertia
+    ref = solve_ivp(euler, (0.0, 4.0), [1.5, 0.3, -0.2], t_eval=t, rtol=1e-12,
+                    atol=1e-14, method="DOP853")
+    np.testing.assert_allclose(ys[:, 10:13], ref.y.T, rtol=1e-7, atol=1e-10)
+    assert abs(ys[-1, 10]) < 1.5 and abs(ys[-1, 12]) < 0.2      # it did damp

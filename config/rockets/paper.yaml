@@ -43,6 +43,8 @@ aerodynamics:
   center_of_pressure_from_nose_m:
     [2.45, 2.45, 2.47, 2.50, 2.52, 2.50, 2.47, 2.42, 2.38, 2.35, 2.33, 2.30, 2.28, 2.27]
   pitch_damping_coefficient: -150.0
+  # yaw_damping_coefficient: C_nr, same convention (per rad of r d / 2V), a number or
+  # one per mach entry; left out it is the pitch damping (an axisymmetric rocket)
   roll_damping_coefficient: -4.0
   roll_forcing_coefficient_per_rad: 2.0
   fin_cant_deg: 0.2

@@ -138,7 +138,7 @@ def _aero_arrays(rocket: Rocket) -> tuple[np.ndarray, np.ndarray]:
     a = rocket.aero
     tab = np.vstack([a.axial_power_off, a.axial_power_on, a.normal_slope_per_rad,
                      a.cp_from_nose_m, a.pitch_damping_cmq, a.roll_damping_clp,
-                     a.roll_forcing_per_rad])
+                     a.roll_forcing_per_rad, a.yaw_damping()])
     return np.ascontiguousarray(a.mach), np.ascontiguousarray(tab)
 
 

@@ -157,6 +157,14 @@ class Aerodynamics:
     fin_cant_deg: float = 0.0
     axial_scale: float = 1.0
     drag_only: bool = False   # a body whose drag opposes the airspeed (spheres, NESC)
+    #: yaw damping C_nr against Mach (the C_mq convention: per rad of r d / 2V); None:
+    #: the pitch damping (an axisymmetric body)
+    yaw_damping_cnr: np.ndarray | None = None
+
+    def yaw_damping(self) -> np.ndarray:
+        """C_nr against Mach: the yaw table, or the pitch table when none is given."""
+        return self.pitch_damping_cmq if self.yaw_damping_cnr is None else \
+            self.yaw_damping_cnr
 
 
 @dataclass(frozen=True)
@@ -311,6 +319,8 @@ def _aero(sec: Section, cm_ref: float) -> Aerodynamics:
         normal_slope_per_rad=_ro(_table(sec, "normal_force_slope_per_rad", n, min=0.0)),
         cp_from_nose_m=_ro(_table(sec, "center_of_pressure_from_nose_m", n)),
         pitch_damping_cmq=_ro(_table(sec, "pitch_damping_coefficient", n, 0.0)),
+        yaw_damping_cnr=(_ro(_table(sec, "yaw_damping_coefficient", n))
+                         if "yaw_damping_coefficient" in sec else None),
         roll_damping_clp=_ro(_table(sec, "roll_damping_coefficient", n, 0.0)),
         roll_forcing_per_rad=_ro(_table(sec, "roll_forcing_coefficient_per_rad", n, 0.0)),
         fin_cant_deg=sec.float("fin_cant_deg", 0.0, min=-10.0, max=10.0),

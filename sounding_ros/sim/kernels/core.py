@@ -112,7 +112,8 @@ AERO_XCP = 3
 AERO_CMQ = 4
 AERO_CLP = 5
 AERO_CLD = 6
-N_AERO = 7
+AERO_CNR = 7    # yaw damping (the pitch table for an axisymmetric body)
+N_AERO = 8
 
 # -- atmosphere table rows ----------------------------------------------------------------
 ATM_T = 0
@@ -400,6 +401,7 @@ def rhs_6dof(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, win
         cna = _aero_value(mach_tab, aero_tab, AERO_CNA, i, f)
         xcp = _aero_value(mach_tab, aero_tab, AERO_XCP, i, f)
         cmq = _aero_value(mach_tab, aero_tab, AERO_CMQ, i, f)
+        cnr = _aero_value(mach_tab, aero_tab, AERO_CNR, i, f)
         clp = _aero_value(mach_tab, aero_tab, AERO_CLP, i, f)
         cld = _aero_value(mach_tab, aero_tab, AERO_CLD, i, f)
         fx = -ca * qd * s_ref * cos_a
@@ -416,9 +418,9 @@ def rhs_6dof(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, win
         qr = wy - (c01 * ox + c11 * oy + c21 * oz)
         rr = wz - (c02 * ox + c12 * oy + c22 * oz)
         damp = 0.25 * rho * vair * s_ref * d_ref * d_ref
-        mx += damp * clp * pr
+        mx += damp * clp * pr       # per axis: roll C_lp, pitch C_mq, yaw C_nr
         my += damp * cmq * qr
-        mz += damp * cmq * rr
+        mz += damp * cnr * rr
         mx += cld * par[PAR_CANT] * qd * s_ref * d_ref
 
     thrust = 0.0
