@@ -9,9 +9,10 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 
 get_filename_component(_defs "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
-file(GLOB _msgs RELATIVE "${_defs}" "${_defs}/msg/*.msg")
-file(GLOB _srvs RELATIVE "${_defs}" "${_defs}/srv/*.srv")
-file(GLOB _actions RELATIVE "${_defs}" "${_defs}/action/*.action")
+# CONFIGURE_DEPENDS: an incremental build (colcon) sees an added or removed definition
+file(GLOB _msgs CONFIGURE_DEPENDS RELATIVE "${_defs}" "${_defs}/msg/*.msg")
+file(GLOB _srvs CONFIGURE_DEPENDS RELATIVE "${_defs}" "${_defs}/srv/*.srv")
+file(GLOB _actions CONFIGURE_DEPENDS RELATIVE "${_defs}" "${_defs}/action/*.action")
 list(SORT _msgs)
 list(SORT _srvs)
 list(SORT _actions)

@@ -101,6 +101,8 @@ def venv_site_packages() -> Path:
 def step_venv() -> None:
     if VENV_PY.exists():
         return
+    # a new environment holds nothing the stamps say was installed: forget them all
+    shutil.rmtree(STAMPS, ignore_errors=True)
     run([sys.executable, "-m", "venv", str(VENV)], "creating the virtual environment .venv")
 
 
@@ -175,11 +177,11 @@ def step_foxglove() -> None:
     build is installed already."""
     source = ROOT / "interfaces" / "foxglove_msgs"
     key = digest([source, ROOT / "requirements-build.txt"])
-    if up_to_date("foxglove", key):
+    if up_to_date("foxglove", key) and (VENV / "share" / "foxglove_msgs").exists():
         return
-    marker = VENV / "share" / "ament_index" / "resource_index" / "packages" / "foxglove_msgs"
-    if marker.exists() and not (STAMPS / "foxglove").exists():
-        log("foxglove_msgs is installed already: using it")
+    installed = VENV / "share" / "foxglove_msgs" / "package.xml"
+    if installed.exists() and "sounding_ros" not in installed.read_text():
+        log("foxglove_msgs is installed already (not ours): using it")
         return
     _cmake_install(source, BUILD / "foxglove_msgs", "foxglove_msgs/msg/GeoJSON")
     mark("foxglove", key)
@@ -255,8 +257,9 @@ COLCON_SOURCES = ("CMakeLists.txt", "package.xml", "setup.py", "setup.cfg", "res
 def colcon_key() -> str:
     """The content key of the colcon build's inputs (the test checks the workspace
     against it: a workspace built from other sources is stale)."""
-    return digest([ROOT / s for s in COLCON_SOURCES],
-                  extra=(ROOT / "requirements-colcon.txt").read_text())
+    return digest([ROOT / s for s in COLCON_SOURCES]
+                  + [ROOT / "requirements.txt", ROOT / "requirements-build.txt"],
+                  extra=(ROOT / "requirements-colcon.txt").read_text() + sys.version)
 
 
 def colcon_underlay_env() -> dict[str, str]:

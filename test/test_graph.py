@@ -317,6 +317,37 @@ def test_simulator_killed_mid_mission_then_restarted(ros_graph, tmp_path):
     assert sol.success and abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
 
 
+def test_a_wind_the_simulator_no_longer_keeps_is_sent_again(ros_graph, tmp_path):
+    """A simulator that keeps one wind only: the weighting curve's winds evict each
+    other, requests naming an evicted wind are answered unknown_wind, the compensator
+    sends those winds again, and the solution is still right."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sounding_ros.ros.qos import DIAGNOSTICS
+    diagnostics = ros_graph.probe.subscribe(DiagnosticArray, "/diagnostics", DIAGNOSTICS)
+    ros_graph.start("trajectory_simulator", name="trajectory_simulator",
+                    params={"wind_cache_size": 1})
+    ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
+                    params={"wind": "profile_b"})
+    ros_graph.start("wind_compensator", name="wind_compensator",   # the curve is flown
+                    env={"SOUNDING_CACHE_DIR": str(tmp_path / "fresh-cache")})
+    sol = take_solution(ros_graph, timeout=240)
+    assert sol.success and abs(sol.altitude_at_target_q_after_m - TARGET_M) < 1.0
+
+    def values(name, key):
+        def get(arr):
+            st = next((s for s in arr.status if s.name == name), None)
+            kv = {v.key: v.value for v in st.values} if st is not None else {}
+            return kv if key in kv else None
+        return get
+    resent_key = "winds resent (unknown to the simulator)"
+    comp = values("/wind_compensator", resent_key)
+    kv = comp(ros_graph.take(diagnostics, timeout=30, where=comp))
+    assert int(kv[resent_key]) >= 1
+    sim = values("/trajectory_simulator", "winds_unknown")
+    kv = sim(ros_graph.take(diagnostics, timeout=30, where=sim))
+    assert int(kv["winds_unknown"]) >= 1
+
+
 def test_four_clients_25_requests_each_all_answered(ros_graph):
     from sounding_ros.ros.convert import wind_to_msg
     from sounding_ros.app.probe import GraphProbe

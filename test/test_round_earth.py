@@ -139,11 +139,26 @@ def test_a_rocket_flies_the_whole_mission_on_both_spheres():
                               a["north_m"] - b["north_m"]) < 0.1 * drift + 2000.0, body
     rot, fix = out["sphere"]["motor_landing"], out["sphere_inertial"]["motor_landing"]
     assert math.hypot(rot["east_m"] - fix["east_m"], rot["north_m"] - fix["north_m"]) > 200
-    # the landing's latitude/longitude are the sphere's (geocentric) coordinates
-    site = Environment(site=SITE, earth="sphere").site_frame()
-    lat, lon, h = sphere_enu_to_latlon(site, 0.0, 0.0, 0.0)
-    assert float(lat) == pytest.approx(SITE.latitude_deg, abs=1e-12)
-    assert float(h) == pytest.approx(0.0, abs=1e-6)
+    # the landing's latitude/longitude are the sphere's: the ENU point taken from the
+    # site on the sphere (built here from its definition) and its geocentric latitude,
+    # not the WGS-84 geodetic one of the same ENU point (~0.002 deg apart out there)
+    env = Environment(site=SITE, earth="sphere")
+    land = out["sphere"]["motor_landing"]
+    m = simulate_mission(rocket, env)
+    e, n, u = m.motor.position_enu_m[-1]
+    phi, lam = math.radians(SITE.latitude_deg), math.radians(SITE.longitude_deg)
+    east = np.array([-math.sin(lam), math.cos(lam), 0.0])
+    north = np.array([-math.sin(phi) * math.cos(lam), -math.sin(phi) * math.sin(lam),
+                      math.cos(phi)])
+    up = np.array([math.cos(phi) * math.cos(lam), math.cos(phi) * math.sin(lam),
+                   math.sin(phi)])
+    x = (MEAN_RADIUS_M + SITE.altitude_m) * up + e * east + n * north + u * up
+    lat = math.degrees(math.asin(x[2] / np.linalg.norm(x)))
+    lon = math.degrees(math.atan2(x[1], x[0]))
+    assert land["lat_deg"] == pytest.approx(lat, abs=1e-9)
+    assert land["lon_deg"] == pytest.approx(lon, abs=1e-9)
+    geodetic = Environment(site=SITE).enu_to_latlon(e, n, u)
+    assert abs(float(geodetic[0]) - lat) > 1e-4
 
 
 def test_vacuum_ballistics_of_a_rocket_on_the_flat_limit():

@@ -13,7 +13,7 @@ introspection publishes every request and response on
 
 The wind crosses the process boundary once per solution: every response names the wind
 it flew by ``wind_id`` (a hash of the wind message's field values), the simulator
-keeps the last ``WIND_CACHE_SIZE`` winds it was sent (as parsed environments), and a
+keeps the last ``wind_cache_size`` winds it was sent (as parsed environments), and a
 request may name a ``wind_id`` instead of carrying the wind. A request naming one it does
 not keep (after a restart, say) is answered ``unknown_wind``: the caller sends the wind.
 """
@@ -50,6 +50,13 @@ from sounding_ros.env.environment import EARTH_NAMES, Earth, Environment
 from sounding_ros.env.site import LaunchSite
 from sounding_ros.env.wind import WindError
 
+#: the default of ``wind_cache_size``, the winds kept for requests that name them by
+#: ``wind_id``: a few solutions' worth (a solution sends its own wind once; a weighting
+#: curve flown afresh sends 2 per layer + 5 standard-air winds, 69 with the default
+#: layers); one kept is a few kB
+WIND_CACHE_SIZE = 256
+
+
 PARAMS = [
     Param("rocket", "paper", "Rocket: a YAML file or a built-in name (paper, calisto).",
           read_only=True),
@@ -62,12 +69,10 @@ PARAMS = [
     Param("max_history_points", 2000, "Samples of the time history sent back when a "
           "request asks for it (decimated).", (10, 1_000_000), live=True),
     Param("descent_model", "point_mass", "Sonde descent: point_mass or two_body."),
+    Param("wind_cache_size", WIND_CACHE_SIZE, "Winds kept for requests that name them by wind_id "
+          "(one kept is a few kB).", (1, 65536), read_only=True),
 ]
 
-#: winds kept for requests that name them by ``wind_id``: a few solutions' worth (a
-#: solution sends its own wind once; a weighting curve flown afresh sends 2 per layer + 5
-#: standard-air winds, 69 with the default layers); one kept is a few kB
-WIND_CACHE_SIZE = 256
 
 
 def _feed(h, value) -> None:
@@ -299,8 +304,8 @@ class TrajectorySimulator(Node):
             if env is None:
                 resp.unknown_wind = True
                 return None, (f"unknown wind_id {req.wind_id!r}: this simulator keeps the "
-                              f"last {WIND_CACHE_SIZE} winds it was sent (and none from "
-                              "before a restart); send the wind itself")
+                              f"last {self.p['wind_cache_size']} winds it was sent (and "
+                              "none from before a restart); send the wind itself")
             resp.wind_id = req.wind_id
             return env, None
         try:
@@ -311,7 +316,7 @@ class TrajectorySimulator(Node):
         with self._lock:
             self._winds[key] = env
             self._winds.move_to_end(key)
-            while len(self._winds) > WIND_CACHE_SIZE:
+            while len(self._winds) > self.p["wind_cache_size"]:
                 self._winds.popitem(last=False)
             self.wind_counts["winds_received"] += 1
             self.status.values.update({k: str(v) for k, v in self.wind_counts.items()})

@@ -92,6 +92,9 @@ def worker_pool(n_workers: int) -> ProcessPoolExecutor:
     """The process pool of ``n_workers`` spawned workers, kept for the next runs."""
     with _POOLS_LOCK:
         pool = _POOLS.get(n_workers)
+        if pool is not None and getattr(pool, "_broken", False):
+            pool.shutdown(wait=False, cancel_futures=True)   # a worker died while idle
+            pool = None
         if pool is None:
             pool = ProcessPoolExecutor(max_workers=n_workers,
                                        mp_context=multiprocessing.get_context("spawn"),
@@ -255,11 +258,12 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
             raise ValueError(f"workers = {workers!r}: must be >= 1")
         size = chunk_size or _chunk_size(samples, n_workers)
         chunks = [items[k:k + size] for k in range(0, samples, size)]
+        pool_size = n_workers           # the kept pool of that size, whatever the run
         n_workers = min(n_workers, len(chunks))
         if n_workers == 1:
             cancelled = _run_serial(base, chunks, progress, cancel, records, samples)
         else:
-            cancelled = _run_pool(base, chunks, n_workers, progress, cancel, records,
+            cancelled = _run_pool(base, chunks, pool_size, progress, cancel, records,
                                   samples)
 
     status = np.full(samples, "not_run", dtype=object)
@@ -365,39 +369,49 @@ def _run_pool(base, chunks, n_workers, progress, cancel, records, total) -> bool
     pending = list(reversed(chunks))
     window = 2 * n_workers
     running: dict = {}
-    while pending or running:
-        if cancel is not None and cancel.is_set() and not cancelled:
-            cancelled = True
-            pending.clear()
-            for f in list(running):
-                if f.cancel():          # not started yet: its samples stay not_run
-                    del running[f]
-        while pending and len(running) < window:
-            chunk = pending.pop()
-            try:
-                running[pool.submit(_pool_chunk, key, blob, chunk)] = chunk
-            except BrokenProcessPool as exc:     # a worker died: these fail, said so
-                broken = True
-                for r in _chunk_failed(chunk, exc):
+    try:
+        while pending or running:
+            if cancel is not None and cancel.is_set() and not cancelled:
+                cancelled = True
+                pending.clear()
+                for f in list(running):
+                    if f.cancel():          # not started yet: its samples stay not_run
+                        del running[f]
+            while pending and len(running) < window:
+                chunk = pending.pop()
+                try:
+                    running[pool.submit(_pool_chunk, key, blob, chunk)] = chunk
+                except (BrokenProcessPool, RuntimeError) as exc:
+                    # a worker died, or the pool was shut down (the node is stopping):
+                    # these samples fail, and say why
+                    broken = broken or isinstance(exc, BrokenProcessPool)
+                    for r in _chunk_failed(chunk, exc):
+                        records[r["index"]] = r
+                    done += len(chunk)
+                    _report(progress, done, total)
+            if not running:
+                break
+            finished, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in finished:
+                chunk = running.pop(f)
+                if f.cancelled():
+                    if cancelled:
+                        continue            # ours: its samples stay not_run
+                    res = _chunk_failed(chunk, RuntimeError(
+                        "the worker pool was shut down before this chunk ran"))
+                else:
+                    try:
+                        res = f.result()
+                    except Exception as exc:    # noqa: BLE001 - a dead worker, recorded
+                        broken = broken or isinstance(exc, BrokenProcessPool)
+                        res = _chunk_failed(chunk, exc)
+                for r in res:
                     records[r["index"]] = r
-                done += len(chunk)
+                done += len(res)
                 _report(progress, done, total)
-        if not running:
-            break
-        finished, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
-        for f in finished:
-            chunk = running.pop(f)
-            if f.cancelled():
-                continue
-            try:
-                res = f.result()
-            except Exception as exc:    # noqa: BLE001 - a dead worker, recorded
-                broken = broken or isinstance(exc, BrokenProcessPool)
-                res = _chunk_failed(chunk, exc)
-            for r in res:
-                records[r["index"]] = r
-            done += len(res)
-            _report(progress, done, total)
+    finally:
+        for f in running:                   # left by an exception: free the workers
+            f.cancel()
     if broken:
         _discard_pool(n_workers, pool)
     return cancelled
