@@ -74,6 +74,11 @@ def render() -> str:
 #   {mp['rail_length_m']} - (nozzle - upper button) = {mp['rail_length_m'] - (mp['length_m'] - aft):.4f} m. Ours ends the rail when the aft button
 #   leaves: the aft button is RocketPy's upper button, the front one 1 mm ahead (no
 #   pivot phase), no button offset, no friction (RocketPy models none).
+# - recovery: RocketPy's drogue (apogee) and main (800 m above ground), each 1.5 s after
+#   its trigger, opening at once (no inflation time, as RocketPy's); the main cuts the
+#   drogue away (RocketPy flies the last parachute's cd_s alone), no body drag under a
+#   canopy, and RocketPy's apparent mass of each canopy (a hemispheroid of its radius
+#   and height times the porosity's added-mass coefficient).
 name: calisto
 description: RocketPy's Calisto example, mapped for the peer cross-check (bench/)
 geometry:
@@ -115,8 +120,37 @@ rail:
   aft_button_from_nose_m: {aft:.6g}
   button_offset_m: 0.0
   friction_coefficient: 0.0
-"""
+{_recovery(mp)}"""
     return head
+
+
+def _recovery(mp: dict) -> str:
+    """RocketPy's drogue and main as drag devices on the whole vehicle. RocketPy's
+    parachute phase is a point mass of the dry mass under the drag of the last
+    parachute opened alone (its cd_s replaces the previous one's: the main releases the
+    drogue here), with no drag of the body (body_drag_area_m2 0), and the apparent mass
+    k_a rho (2/3) pi R^2 h of that canopy; a float trigger is a height above ground
+    level on the way down."""
+    chutes = {p["name"]: p for p in mp["parachutes"]}
+    order = sorted(chutes.values(), key=lambda p: 0 if p["trigger"] == "apogee" else 1)
+    lines = ["recovery:",
+             "  # RocketPy's parachute phase has no body drag: only the canopy's cd_s",
+             "  body_drag_area_m2: 0.0",
+             "  devices:"]
+    names = [p["name"] for p in order]
+    for i, p in enumerate(order):
+        trig = ("apogee" if p["trigger"] == "apogee" else
+                f"{{kind: height_above_ground, value: {float(p['trigger']):.6g}}}")
+        lines += [f"    - name: {p['name']}",
+                  f"      drag_area_m2: {p['cd_s']:.6g}",
+                  f"      trigger: {trig}",
+                  f"      lag_s: {p['lag_s']:.6g}",
+                  "      added_mass: {canopy_radius_m: %.6g, canopy_height_m: %.6g, "
+                  "coefficient: %.6g}" % (p["radius_m"], p["height_m"],
+                                         p["added_mass_coefficient"])]
+        if i > 0:
+            lines.append(f"      releases: [{', '.join(names[:i])}]")
+    return "\n".join(lines) + "\n"
 
 
 def main() -> int:

@@ -115,6 +115,37 @@ def calisto():
     return rocket
 
 
+# RocketPy's Calisto example's parachutes ("First simulation"): the drogue opens at apogee,
+# the main at 800 m above ground, each 1.5 s after its trigger; sampled at 105 Hz with a
+# pressure noise (0, 8.3 Pa, 0.5) that the apogee and height triggers do not read.
+CALISTO_PARACHUTES = (
+    dict(name="main", cd_s=10.0, trigger=800, sampling_rate=105, lag=1.5,
+         noise=(0, 8.3, 0.5)),
+    dict(name="drogue", cd_s=1.0, trigger="apogee", sampling_rate=105, lag=1.5,
+         noise=(0, 8.3, 0.5)),
+)
+
+
+def calisto_with_parachutes():
+    """The Calisto example with its drogue and main (RocketPy's published example)."""
+    rocket = calisto()
+    for p in CALISTO_PARACHUTES:
+        rocket.add_parachute(**p)
+    return rocket
+
+
+def parachute_mapping(rocket) -> list[dict]:
+    """Each RocketPy parachute as our drag device: drag area, trigger, lag and the
+    apparent-mass hemispheroid RocketPy derives (radius, height, coefficient)."""
+    out = []
+    for p in rocket.parachutes:
+        out.append({"name": p.name, "cd_s": float(p.cd_s), "trigger": p.trigger,
+                    "lag_s": float(p.lag), "radius_m": float(p.radius),
+                    "height_m": float(p.height),
+                    "added_mass_coefficient": float(p.added_mass_coefficient)})
+    return out
+
+
 def calisto_mapping(rocket=None) -> dict:
     """Every number of config/rockets/calisto.yaml, read off RocketPy's objects."""
     from rocketpy.rocket.aero_surface import TrapezoidalFins
@@ -176,6 +207,8 @@ def calisto_mapping(rocket=None) -> dict:
         "cna": cna.tolist(), "xcp": xcp.tolist(), "cmq": cmq.tolist(),
         "roll_forcing": roll_forcing.tolist(), "roll_damping": roll_damping.tolist(),
         "fin_cant_deg": math.degrees(float(cant_rad)),
+        "parachutes": parachute_mapping(calisto_with_parachutes()),
+        "dry_mass_kg": float(r.dry_mass),
     }
 
 

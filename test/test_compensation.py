@@ -148,14 +148,19 @@ def test_an_unreachable_altitude_is_refused_or_failed(paper, curve):
 
 
 @pytest.mark.parametrize("rocket, wind", [("paper", "profile_b"), ("paper", "shear"),
-                                          ("calisto", "profile_a")])
+                                          ("calisto_ballistic", "profile_a")])
 def test_impact_compensation_by_newton_lands_where_calm_air_would(rocket, wind):
     """The impact objective as a 2-D root: a full mission flown at the returned setting
     in the wind lands the motor where the nominal setting lands it in calm air (within
     the acceptable miss), in a few simulations (the pattern search took 273 on
-    profile B)."""
+    profile B). Calisto flies without its parachutes here: under them its landing is
+    the canopies' wind drift, which the weighting preliminary does not know (README,
+    known limits)."""
+    import dataclasses
     from sounding_ros.sim.ascent import FlightOptions, simulate
-    r = load_rocket(rocket)
+    r = load_rocket(rocket.replace("_ballistic", ""))
+    if rocket.endswith("_ballistic"):
+        r = dataclasses.replace(r, recovery=None)
     env = load_environment(wind, SITE)
     s = CompensationSettings(objective="impact")
     res = compensate(r, env, s)

@@ -25,6 +25,11 @@
 #   5.2 - (nozzle - upper button) = 3.8632 m. Ours ends the rail when the aft button
 #   leaves: the aft button is RocketPy's upper button, the front one 1 mm ahead (no
 #   pivot phase), no button offset, no friction (RocketPy models none).
+# - recovery: RocketPy's drogue (apogee) and main (800 m above ground), each 1.5 s after
+#   its trigger, opening at once (no inflation time, as RocketPy's); the main cuts the
+#   drogue away (RocketPy flies the last parachute's cd_s alone), no body drag under a
+#   canopy, and RocketPy's apparent mass of each canopy (a hemispheroid of its radius
+#   and height times the porosity's added-mass coefficient).
 name: calisto
 description: RocketPy's Calisto example, mapped for the peer cross-check (bench/)
 geometry:
@@ -266,3 +271,18 @@ rail:
   aft_button_from_nose_m: 1.1962
   button_offset_m: 0.0
   friction_coefficient: 0.0
+recovery:
+  # RocketPy's parachute phase has no body drag: only the canopy's cd_s
+  body_drag_area_m2: 0.0
+  devices:
+    - name: drogue
+      drag_area_m2: 1
+      trigger: apogee
+      lag_s: 1.5
+      added_mass: {canopy_radius_m: 0.476827, canopy_height_m: 0.476827, coefficient: 0.999999}
+    - name: main
+      drag_area_m2: 10
+      trigger: {kind: height_above_ground, value: 800}
+      lag_s: 1.5
+      added_mass: {canopy_radius_m: 1.50786, canopy_height_m: 1.50786, coefficient: 0.999999}
+      releases: [drogue]

@@ -68,13 +68,27 @@ def format_summary(s: dict) -> str:
                      f"{'increases only' if md is None else f'{md:.2f} m'}  "
                      f"inflation {_num(inf.get('duration_s'), '.3f', ' s')}  opening load "
                      f"{_num(inf.get('opening_load_n'), '.0f', ' N')}")
-    for key, label in (("sonde_landing", "sonde lands"), ("motor_landing", "motor lands"),
+    for body, recs in (s.get("devices") or {}).items():
+        for d in recs:
+            when = ("not deployed" if d["triggered_s"] is None else
+                    f"triggered t {d['triggered_s']:.2f} s at {d['triggered_altitude_m']:,.0f} m"
+                    + ("" if d["opened_s"] is None else
+                       f", opens t {d['opened_s']:.2f} s") +
+                    ("" if d["released_s"] is None else
+                     f", cut away t {d['released_s']:.2f} s"))
+            lines.append(f"  {body} {d['name']:<8} ({d['trigger']})  {when}")
+    whole = s.get("recovered_whole")
+    for key, label in (("sonde_landing", "sonde lands"),
+                       ("rocket_landing" if whole else "motor_landing",
+                        "rocket lands" if whole else "motor lands"),
                        ("impact", "impact")):
         imp = s.get(key) or {}
         if imp.get("time_s") is not None and (key != "impact" or "motor_landing" not in s):
             lines.append(f"  {label:<11} t {imp['time_s']:.1f} s  east {imp['east_m']:,.0f} m"
                          f"  north {imp['north_m']:,.0f} m  ({imp['lat_deg']:.5f}, "
                          f"{imp['lon_deg']:.5f})")
+    for w in s.get("warnings") or ():
+        lines.append(f"  WARNING: {w}")
     if s.get("failure_reason"):
         lines.append(f"  FAILURE: {s['failure_reason']}")
     lines.append(f"  computed in {s['wall_time_s'] * 1000:.1f} ms "
@@ -87,7 +101,11 @@ def _separation(args, rocket):
     from dataclasses import replace
 
     from sounding_ros.vehicle.recovery_system import Separation
-    base = rocket.recovery.separation if rocket.recovery else Separation()
+    wanted = (args.separation == "apogee" or args.separation_q_pa is not None
+              or args.separation_altitude_m is not None or args.separation_time_s is not None)
+    if not wanted:
+        return None
+    base = getattr(rocket.recovery, "separation", None) or Separation()
     if args.separation == "apogee":
         return replace(base, trigger="apogee", value=0.0)
     if args.separation_q_pa is not None:
@@ -150,9 +168,7 @@ def cmd_simulate(args) -> int:
 
 def _write_mission_tracks(mission, json_path: Path) -> None:
     """Sonde and motor tracks, and the rocket-sonde distance, beside the summary."""
-    for name, track in (("sonde", mission.sonde), ("motor", mission.motor)):
-        if track is None:
-            continue
+    for name, track in mission.bodies.items():
         path = json_path.with_name(json_path.stem + f"_{name}.csv")
         with atomic_output(path, "w", newline="") as fh:
             w = csv.writer(fh)

@@ -122,7 +122,7 @@ def _setting(args, rocket, env) -> tuple[float, float]:
     if args.elevation_deg is not None or args.azimuth_deg is not None:
         return (85.0 if args.elevation_deg is None else args.elevation_deg,
                 0.0 if args.azimuth_deg is None else args.azimuth_deg)
-    if rocket.recovery is None:      # nothing separates: refused by the dispersion itself
+    if not hasattr(rocket.recovery, "separation"):   # refused by the dispersion itself
         return 85.0, 0.0
     from sounding_ros.planning.compensation import CompensationSettings, compensate
     res = compensate(rocket, env, CompensationSettings())

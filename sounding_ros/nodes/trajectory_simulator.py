@@ -39,7 +39,8 @@ from sounding_ros.planning.compensation import rocket_fingerprint
 from sounding_ros.config import ConfigError
 from sounding_ros.sim.ascent import MAX_Q_CROSSINGS, FlightOptions, simulate
 from sounding_ros.sim.mission import DESCENT_MODELS, MissionOptions, simulate_mission
-from sounding_ros.vehicle.recovery_system import Separation, q_min_pa
+from sounding_ros.vehicle.recovery_system import (DeviceRecovery, RecoverySystem, Separation,
+                                                  q_min_pa)
 from sounding_ros.vehicle.rocket import load_rocket
 from sounding_ros.ros.convert import environment_from_msg, summary_to_msg
 from sounding_ros.ros.params import Param, declare_parameters
@@ -164,8 +165,7 @@ class TrajectorySimulator(Node):
                              separation_trigger=trig,
                              separation_value=separation.value if trig else float("nan"))
 
-    @staticmethod
-    def _check(req: SimulateTrajectory.Request) -> str | None:
+    def _check(self, req: SimulateTrajectory.Request) -> str | None:
         if not (math.isfinite(req.elevation_deg) and 0.0 < req.elevation_deg <= 90.0):
             return f"elevation_deg = {req.elevation_deg!r}: must be in (0, 90]"
         if not math.isfinite(req.azimuth_deg):
@@ -179,6 +179,11 @@ class TrajectorySimulator(Node):
         if req.separation_trigger not in (SimulateTrajectory.Request.TRIGGER_DEFAULT,
                                           *_TRIGGERS):
             return f"separation_trigger = {req.separation_trigger}: unknown trigger"
+        if req.separation_trigger != SimulateTrajectory.Request.TRIGGER_DEFAULT and \
+                isinstance(self.rocket.recovery, DeviceRecovery) and not req.ascent_only:
+            return (f"separation_trigger = {req.separation_trigger}: rocket "
+                    f"{self.rocket.name!r} is recovered whole under its drag devices, it "
+                    "has no separation to override")
         if req.separation_trigger in (SimulateTrajectory.Request.TRIGGER_DYNAMIC_PRESSURE,
                                       SimulateTrajectory.Request.TRIGGER_ALTITUDE,
                                       SimulateTrajectory.Request.TRIGGER_TIME) and not (
@@ -189,7 +194,8 @@ class TrajectorySimulator(Node):
 
     def _separation(self, req) -> Separation | None:
         rec = self.rocket.recovery
-        if req.separation_trigger == SimulateTrajectory.Request.TRIGGER_DEFAULT or rec is None:
+        if req.separation_trigger == SimulateTrajectory.Request.TRIGGER_DEFAULT or \
+                not isinstance(rec, RecoverySystem):
             return None
         trig = _TRIGGERS[req.separation_trigger]
         return Separation(trigger=trig, value=float(req.separation_value),
@@ -247,7 +253,8 @@ class TrajectorySimulator(Node):
                     summary = res.summary()
                     resp.success = res.status == "event"
                     resp.message = "" if resp.success else f"flight ended by {res.status}"
-                    if summary.get("separation") and self.rocket.recovery is not None:
+                    if summary.get("separation") and isinstance(self.rocket.recovery,
+                                                                 RecoverySystem):
                         qmin = q_min_pa(self.rocket.recovery)
                         summary["separation"]["q_min_pa"] = qmin
                         summary["separation"]["condition_ok"] = \

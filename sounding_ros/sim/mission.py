@@ -14,6 +14,14 @@
   (``descent_model="point_mass"``: the wind plus the local terminal rate, quasi-steady)
   or the 9-DoF parachute-sonde system of eqs 16-22 (``descent_model="two_body"``).
 
+A vehicle recovered **whole** (``recovery.devices``: a drogue and a main, RocketPy's
+Calisto) flies the 6-DoF ascent to apogee, then comes down as one body, the
+``"rocket"``, a point mass under its drag devices (``sim.phases.DeviceDescent``:
+triggers, lags, inflation, reefing, releases). Its landing is also the spent motor's
+(``landing("motor")``: the motor is inside it); there is no sonde. Drag devices on the
+spent motor of the sonde system (``recovery.motor_devices``) fly the same phase after
+the separation.
+
 The separation condition (eqs 23-25): the canopy can fill only if its drag exceeds the
 weight of the parachute system, D = k_s (CA)_s q >= G_s, i.e. q >= q_min = G_s/(k_s
 (CA)_s) (eq 25), v >= v_min = sqrt(2 G_s/(k_s rho (CA)_s)) (eq 24). A plan whose
@@ -35,12 +43,13 @@ from sounding_ros.env.site import LaunchSite
 from sounding_ros.sim.ascent import (FlightOptions, FlightResult, dcm_from_quaternions, simulate)
 from sounding_ros.sim.events import Event
 from sounding_ros.sim.kernels import core
-from sounding_ros.sim.phases import (BodyState, DeploymentRecord, Inflation,
+from sounding_ros.sim.phases import (BodyState, DeploymentRecord, DeviceDescent,
+                                     DeviceRecord, Inflation,
                                      InflationRecord, LinesFirstDeployment,
                                      OpeningTransient, QuasiSteadyDescent, Segment, Track,
                                      TumblingFall, TwoBodyDescent, TwoBodyRecord, fly_chain)
-from sounding_ros.vehicle.recovery_system import (RecoverySystem, Separation, q_min_pa,
-                                                  v_min_mps)
+from sounding_ros.vehicle.recovery_system import (DeviceRecovery, RecoverySystem,
+                                                  Separation, q_min_pa, v_min_mps)
 from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["MissionOptions", "MissionResult", "MissionStatus", "FailureKind", "Failure",
@@ -80,6 +89,7 @@ class FailureKind(str, Enum):
 
     SEPARATION_NOT_REACHED = "separation_not_reached"   # came down unseparated
     INFLATION_CONDITION = "inflation_condition"         # eq 25: q below q_min
+    DESCENT_INCOMPLETE = "descent_incomplete"           # a body did not reach the ground
 
     def __str__(self) -> str:
         return self.value
@@ -157,6 +167,22 @@ class MissionResult:
     wall_time_s: float
     two_body: TwoBodyRecord | None = None
     segments: dict[str, tuple[Segment, ...]] = field(default_factory=dict, repr=False)
+    devices: dict[str, tuple[DeviceRecord, ...]] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def recovered_whole(self) -> bool:
+        """The vehicle came down in one piece under its devices (no separation)."""
+        return isinstance(self.recovery, DeviceRecovery)
+
+    @property
+    def bodies(self) -> dict[str, Track]:
+        """The bodies that came down, by name: "rocket" (a vehicle recovered whole), or
+        "sonde" and "motor"."""
+        if self.recovered_whole:
+            return {} if self.motor is None else {"rocket": self.motor}
+        return {k: v for k, v in (("sonde", self.sonde), ("motor", self.motor))
+                if v is not None}
 
     @property
     def site(self) -> LaunchSite:
@@ -173,11 +199,14 @@ class MissionResult:
 
     def phases(self, body: str) -> list[str]:
         """The phases a body flew ("motor", "sonde"), in order."""
+        if self.recovered_whole and body in ("motor", "rocket"):
+            body = "rocket"
         return [s.phase for s in self.segments.get(body, ())]
 
     def landing(self, body: str) -> Landing | None:
         """Where ``body`` ("motor", "sonde") landed; None when it did not."""
-        track = {"motor": self.motor, "sonde": self.sonde}[body]
+        track = {"motor": self.motor, "sonde": self.sonde, "rocket": (
+            self.motor if self.recovered_whole else None)}[body]
         if track is None or not track.landed:
             return None
         p = track.position_enu_m[-1]
@@ -199,11 +228,19 @@ class MissionResult:
         s["inflation"] = self.inflation.to_json()
         s["descent_model"] = self.descent_model
         s["phases"] = {body: self.phases(body) for body in ("motor", "sonde")}
+        s["bodies"] = list(self.bodies)
+        s["recovered_whole"] = self.recovered_whole
+        s["devices"] = {body: [d.to_json() for d in recs]
+                        for body, recs in self.devices.items()}
+        s["warnings"] = list(self.warnings)
         if self.two_body is not None:
             s["two_body_descent"] = self.two_body.to_json()
         for body in ("sonde", "motor"):
             land = self.landing(body)
             s[f"{body}_landing"] = dict(_NO_LANDING) if land is None else land.to_json()
+        if self.recovered_whole:
+            land = self.landing("rocket")
+            s["rocket_landing"] = dict(_NO_LANDING) if land is None else land.to_json()
         s["impact"] = s["motor_landing"]
         s["failure_reason"] = self.failure_reason
         s["failure_kind"] = None if self.failure is None else self.failure.kind.value
@@ -223,6 +260,11 @@ def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float =
     if rocket.recovery is None:
         raise ValueError(f"rocket {rocket.name!r} has no recovery section")
     rec = rocket.recovery
+    if isinstance(rec, DeviceRecovery):
+        if options.separation is not None:
+            raise ValueError(f"rocket {rocket.name!r} is recovered whole under its drag "
+                             "devices: it has no separation to override")
+        return _mission_whole(rocket, env, elevation_deg, azimuth_deg, options, t_start)
     plan = options.separation or rec.separation
     fo = options.flight
     ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
@@ -262,7 +304,9 @@ def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float =
         motor_events=tuple(e for s in motor_segs for e in s.events),
         descent_model=options.descent_model, failure=failure,
         wall_time_s=time.perf_counter() - t_start, two_body=records.get(TwoBodyRecord),
-        segments={"motor": tuple(motor_segs), "sonde": tuple(sonde_segs)})
+        segments={"motor": tuple(motor_segs), "sonde": tuple(sonde_segs)},
+        devices={"motor": seg.record for seg in motor_segs
+                 if isinstance(seg.record, tuple)})
 
 
 def _separate(rocket: Rocket, kernel, env: Environment, ev: Event,
@@ -298,9 +342,84 @@ def _separate(rocket: Rocket, kernel, env: Environment, ev: Event,
     return record, motor, sonde
 
 
+def body_drag_area_m2(rocket: Rocket) -> float:
+    """A whole vehicle's own drag area as a point mass after apogee: the YAML's
+    ``recovery.body_drag_area_m2``, else its power-off axial force coefficient at the
+    lowest Mach of its table times the reference area (the body falling along its axis:
+    the least drag it can have)."""
+    rec = rocket.recovery
+    if isinstance(rec, DeviceRecovery) and rec.body_drag_area_m2 is not None:
+        return rec.body_drag_area_m2
+    return float(rocket.aero.axial_power_off[0]) * rocket.reference_area_m2
+
+
+def _mission_whole(rocket: Rocket, env: Environment, elevation_deg: float,
+                   azimuth_deg: float, options: MissionOptions,
+                   t_start: float) -> MissionResult:
+    """The vehicle recovered whole: the 6-DoF ascent to apogee, then one body under its
+    drag devices to the ground."""
+    rec: DeviceRecovery = rocket.recovery
+    fo = options.flight
+    ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
+                      options=replace(fo, separation_trigger="apogee",
+                                      separation_value=math.nan, stop="impact"))
+    ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
+    no_sep = SeparationRecord("none", math.nan, math.nan)
+    ev = ascent.event("apogee")
+    empty = dict(deployment=DeploymentRecord(None, None, math.nan),
+                 inflation=InflationRecord(None, None), distance_time_s=np.zeros(0),
+                 distance_m=np.zeros(0))
+    if ev is None:
+        return MissionResult(
+            ascent, env, rec, no_sep, None, None, motor_events=(),
+            descent_model=options.descent_model, failure=Failure(
+                FailureKind.SEPARATION_NOT_REACHED, "the ascent never reached apogee: "
+                "no drag device was deployed"),
+            wall_time_s=time.perf_counter() - t_start, **empty)
+    kernel = ascent.context
+    o = core.observe(core.MODEL_6DOF, np.array([ev.time_s]), ev.state[None, :],
+                     *kernel.args())[0]
+    c = dcm_from_quaternions(ev.state[None, 6:10])[0]
+    start = BodyState(ev.time_s, ev.state[0:3].copy(), c @ ev.state[3:6], ev.altitude_m)
+    refs = (("liftoff", 0.0), ("burnout", rocket.burn_time_s), ("apogee", ev.time_s),
+            ("handover", ev.time_s))
+    phase = DeviceDescent(kernel, rec.devices, float(o[core.OBS_MASS]),
+                          body_drag_area_m2(rocket), ground, env.site.altitude_m,
+                          t_max_s=fo.t_max_s + ev.time_s, rtol=options.descent_rtol,
+                          ref_times=refs)
+    track, segs = fly_chain([phase], start, env)
+    records = segs[-1].record or ()
+    warnings = tuple(
+        f"device {r.name!r}: its trigger ({r.trigger}) already held at apogee, where the "
+        "descent begins: it deployed there; a deployment on the way up is not modelled "
+        "(the ascent is flown without devices)"
+        for r in records if r.immediate and r.trigger != "at apogee")
+    failure = None if track.landed else Failure(
+        FailureKind.DESCENT_INCOMPLETE,
+        f"the descent under the drag devices did not reach the ground "
+        f"({segs[-1].status})")
+    return MissionResult(
+        ascent=ascent, environment=env, recovery=rec, separation=no_sep, motor=track,
+        sonde=None, motor_events=tuple(e for s in segs for e in s.events),
+        descent_model="point_mass", failure=failure,
+        wall_time_s=time.perf_counter() - t_start, segments={"rocket": tuple(segs)},
+        devices={"rocket": tuple(records)}, warnings=warnings, **empty)
+
+
 def _motor_phases(rocket: Rocket, kernel, o: MissionOptions, sep: SeparationRecord,
                   ground: float) -> list:
     rec = rocket.recovery
+    if rec.motor_devices:
+        return [DeviceDescent(
+            kernel, rec.motor_devices, sep.motor_mass_kg, rec.motor_tumbling_drag_area_m2,
+            ground, kernel.par[core.PAR_HSITE], t_max_s=o.flight.t_max_s + sep.time_s,
+            rtol=o.descent_rtol, ref_times=(
+                ("liftoff", 0.0), ("burnout", rocket.burn_time_s),
+                ("separation", sep.time_s), ("handover", sep.time_s)),
+            close_until_s=sep.time_s + o.close_approach_window_s,
+            close_step_s=o.close_approach_step_s,
+            q_crossings_pa=tuple(q for q in o.flight.q_crossings_pa
+                                 if q < sep.dynamic_pressure_pa))]
     return [TumblingFall(kernel, sep.motor_mass_kg, rec.motor_tumbling_drag_area_m2, ground,
                          close_until_s=sep.time_s + o.close_approach_window_s,
                          close_step_s=o.close_approach_step_s,

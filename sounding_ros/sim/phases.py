@@ -14,7 +14,9 @@ The phases of the paper's mission:
 * :class:`Inflation` -- eqs 12-15 with reefing stages, the opening load;
 * :class:`OpeningTransient` -- the full point mass under the open canopy;
 * :class:`QuasiSteadyDescent` -- the reduced point mass (wind + local terminal rate);
-* :class:`TwoBodyDescent` -- the 9-DoF parachute-sonde system, eqs 16-22.
+* :class:`TwoBodyDescent` -- the 9-DoF parachute-sonde system, eqs 16-22;
+* :class:`DeviceDescent` -- a body under N drag devices (drogue, main...) with their
+  triggers, lags, inflation and reefing: the whole vehicle, or the spent motor.
 
 Every phase flies the environment's one Earth, atmosphere and wind: ``kernel`` is the
 kernels' view of the vehicle in that environment (``sounding_ros.sim.ascent._context``),
@@ -24,7 +26,7 @@ compiled once by the driver and copied by each phase for its own parameters.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol, Sequence
 
 import numpy as np
@@ -33,11 +35,12 @@ from sounding_ros.env.environment import Environment
 from sounding_ros.sim.ascent import _Context
 from sounding_ros.sim.events import Event, EventSpec, Integration, IntegrationStatus, integrate
 from sounding_ros.sim.kernels import core
-from sounding_ros.vehicle.recovery_system import RecoverySystem
+from sounding_ros.vehicle.recovery_system import DragDevice, RecoverySystem
 
 __all__ = ["BodyState", "Segment", "Track", "Phase", "fly_chain", "TumblingFall",
            "LinesFirstDeployment", "Inflation", "OpeningTransient", "QuasiSteadyDescent",
-           "TwoBodyDescent", "DeploymentRecord", "InflationRecord", "TwoBodyRecord"]
+           "TwoBodyDescent", "DeploymentRecord", "InflationRecord", "TwoBodyRecord",
+           "DeviceDescent", "DeviceRecord"]
 
 #: absolute tolerances of the point-mass states (position m, velocity m/s)
 ATOL_POINT = np.array([1e-4] * 3 + [1e-6] * 3)
@@ -133,7 +136,7 @@ def fly_chain(phases: Sequence[Phase], state: BodyState,
 
 
 #: how the points of each phase are labelled in the joined track (the report's names)
-_TRACK_LABEL = {"tumbling_fall": "falling", "lines_first_deployment": "deployment",
+_TRACK_LABEL = {"tumbling_fall": "falling", "device_descent": "descent", "lines_first_deployment": "deployment",
                 "inflation": "inflation", "opening_transient": "descent",
                 "quasi_steady_descent": "descent", "two_body_descent": "descent"}
 
@@ -511,3 +514,273 @@ class TwoBodyDescent:
         return Segment(self.name, tb.time_s, tb.position_enu_m, tb.velocity_enu_mps,
                        tb.altitude_m, end, bool(tb.landed), True, status, (), record)
 
+
+
+# -- drag devices ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DeviceRecord:
+    """What one drag device did (times since ignition; None: it did not happen before
+    the body landed): triggered, opening started (trigger + lag), fully open, cut away;
+    the altitude and airspeed at the opening, the body's peak drag force while it
+    filled (its opening load)."""
+
+    name: str
+    trigger: str
+    triggered_s: float | None = None
+    triggered_altitude_m: float | None = None
+    opened_s: float | None = None
+    opened_altitude_m: float | None = None
+    opened_airspeed_mps: float | None = None
+    inflated_s: float | None = None
+    released_s: float | None = None
+    opening_load_n: float | None = None
+    immediate: bool = False     # its condition already held when the body began watching
+
+    def to_json(self) -> dict:
+        return {k: getattr(self, k) for k in (
+            "name", "trigger", "triggered_s", "triggered_altitude_m", "opened_s",
+            "opened_altitude_m", "opened_airspeed_mps", "inflated_s", "released_s",
+            "opening_load_n", "immediate")}
+
+
+def _device_spec(dev: DragDevice, mass_kg: float, site_alt_m: float,
+                 g: float) -> EventSpec | None:
+    """The integrator's event for a device's trigger (None: time triggers, which are
+    breakpoints)."""
+    tr, name = dev.trigger, f"device:{dev.name}"
+    if tr.kind == "apogee":
+        return EventSpec(name, core.OBS_VUP, 0.0, -1, core.COND_NONE)
+    if tr.kind == "altitude":
+        return EventSpec(name, core.OBS_ALT, tr.value, -1, core.COND_DESCENDING)
+    if tr.kind == "height_above_ground":
+        return EventSpec(name, core.OBS_ALT, site_alt_m + tr.value, -1,
+                         core.COND_DESCENDING)
+    if tr.kind == "dynamic_pressure":
+        return EventSpec(name, core.OBS_Q, tr.value, -1, core.COND_NONE)
+    if tr.kind == "mach":
+        return EventSpec(name, core.OBS_MACH, tr.value, -1, core.COND_DESCENDING)
+    if tr.kind == "inflation_condition":
+        return EventSpec(name, core.OBS_Q, _q_min(dev, mass_kg, g), 1, core.COND_DESCENDING)
+    return None
+
+
+def _q_min(dev: DragDevice, mass_kg: float, g: float) -> float:
+    """Eq 25 for this device on this body: q_min = m g / (k_s C_D S)."""
+    return mass_kg * g / (dev.trigger.k_s * dev.drag_area_m2)
+
+
+def _holds(dev: DragDevice, obs: np.ndarray, t: float, ref_times: dict, mass_kg: float,
+           site_alt_m: float, g: float) -> bool:
+    """Whether the device's trigger condition holds in this state (observables ``obs``)."""
+    tr = dev.trigger
+    down = obs[core.OBS_VUP] <= 0.0
+    if tr.kind == "apogee":
+        return bool(down)
+    if tr.kind == "altitude":
+        return bool(down and obs[core.OBS_ALT] <= tr.value)
+    if tr.kind == "height_above_ground":
+        return bool(down and obs[core.OBS_ALT] <= site_alt_m + tr.value)
+    if tr.kind == "dynamic_pressure":
+        return bool(obs[core.OBS_Q] <= tr.value)
+    if tr.kind == "mach":
+        return bool(down and obs[core.OBS_MACH] <= tr.value)
+    if tr.kind == "inflation_condition":
+        return bool(down and obs[core.OBS_Q] >= _q_min(dev, mass_kg, g))
+    ref = ref_times.get(tr.after)
+    return ref is not None and t >= ref + tr.value - 1e-9
+
+
+@dataclass(frozen=True)
+class DeviceDescent:
+    """A body as a point mass with its own drag area plus its drag devices', from the
+    handover (apogee for the whole vehicle, the separation for the spent motor) to the
+    ground. Each device is triggered by its :class:`~sounding_ros.vehicle.
+    recovery_system.Trigger` (located by the integrator, or at once when the condition
+    already holds at the handover), starts opening ``lag_s`` later, fills over its
+    inflation time (eq 15's power law; reefed stages in turn) and cuts away the devices
+    it ``releases``. Every change of the drag area is a breakpoint of the integration;
+    while two devices fill at once their summed area is followed by linear pieces. The
+    apparent mass of the open canopies (``added_mass_volume_m3``) is carried with the
+    body. Its apogee and the listed q crossings are reported, as :class:`TumblingFall`
+    does."""
+
+    kernel: _Context
+    devices: tuple[DragDevice, ...]
+    mass_kg: float
+    body_drag_area_m2: float
+    ground_m: float
+    site_altitude_m: float
+    t_max_s: float
+    rtol: float
+    ref_times: tuple[tuple[str, float], ...] = ()   # (event, time): liftoff, burnout...
+    close_until_s: float = -math.inf
+    close_step_s: float = 0.01
+    q_crossings_pa: tuple[float, ...] = ()
+    g_mps2: float = 9.80665
+    name: str = "device_descent"
+
+    # -- the drag-area schedule ------------------------------------------------------
+    @staticmethod
+    def _area(ramps, t: float) -> tuple[float, int]:
+        """(summed device drag area at t, how many devices are filling at t)."""
+        total, filling = 0.0, 0
+        for dev_ramps, n, released in ramps:
+            if t >= released:
+                continue
+            area = 0.0
+            for ta, tb, pa, pb in dev_ramps:
+                if t < ta:
+                    break
+                if tb > ta and t < tb:
+                    area = pa + (pb - pa) * ((t - ta) / (tb - ta)) ** n
+                    filling += 1
+                    break
+                area = pb
+            total += area
+        return total, filling
+
+    def _configure(self, ctx, ramps, t0: float, t1: float) -> list[tuple[float, float]]:
+        """Set ``ctx`` for the drag area on [t0, t1] (no breakpoint inside); returns the
+        sub-intervals to integrate (several only while two devices fill at once)."""
+        body = self.body_drag_area_m2
+        tm = 0.5 * (t0 + t1)
+        active = []
+        for dev_ramps, n, released in ramps:
+            if tm >= released:
+                continue
+            for ta, tb, pa, pb in dev_ramps:
+                if ta <= tm < tb:
+                    active.append((ta, tb, pa, pb, n))
+        if not active:
+            ctx.par[core.PAR_INF_T1] = ctx.par[core.PAR_INF_T2] = 0.0
+            ctx.par[core.PAR_CDA] = body + self._area(ramps, tm)[0]
+            return [(t0, t1)]
+        if len(active) == 1:
+            ta, tb, pa, pb, n = active[0]
+            rest = self._area(ramps, tm)[0] - (pa + (pb - pa) * ((tm - ta) / (tb - ta)) ** n)
+            ctx.par[core.PAR_INF_T1], ctx.par[core.PAR_INF_T2] = ta, tb
+            ctx.par[core.PAR_INF_PSI1] = body + rest + pa
+            ctx.par[core.PAR_INF_PSI2] = body + rest + pb
+            ctx.par[core.PAR_INF_N] = n
+            return [(t0, t1)]
+        # several fill at once: linear pieces of the exact sum (set per piece by run())
+        edges = np.linspace(t0, t1, 17)
+        return [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+    def run(self, state: BodyState, env: Environment) -> Segment:
+        devices = {d.name: d for d in self.devices}
+        ctx = point_context(self.kernel, self.mass_kg, self.body_drag_area_m2)
+        ctx.par[core.PAR_MA_VOL] = 0.0
+        refs = dict(self.ref_times)
+        recs = {d.name: DeviceRecord(d.name, d.trigger.describe()) for d in self.devices}
+        pending = list(self.devices)
+        ramps: dict[str, list] = {}        # name -> [ramps, index n, released time]
+        open_at: dict[str, float] = {}
+        watch = ([EventSpec.apogee(False)] if "apogee" not in refs else []) + \
+            [EventSpec.q_crossing(q) for q in self.q_crossings_pa]
+        ground = EventSpec.ground(self.ground_m)
+        t, y = state.time_s, state.y6
+        runs, events, landed, first = [], [], False, True
+        peak: dict[str, float] = {}
+
+        def observe(tt, yy):
+            return core.observe(core.MODEL_POINT, np.array([tt]), yy[None, :],
+                                *ctx.args())[0]
+
+        def fire(dev: DragDevice, tt: float, o, immediate: bool) -> None:
+            pending.remove(dev)
+            t_open = tt + dev.lag_s
+            open_at[dev.name] = t_open
+            ramps[dev.name] = [dev.ramps(t_open), dev.inflation_index, math.inf]
+            recs[dev.name] = replace(recs[dev.name], triggered_s=tt,
+                                     triggered_altitude_m=float(o[core.OBS_ALT]),
+                                     opened_s=t_open, immediate=immediate)
+
+        while True:
+            o = observe(t, y)
+            for dev in list(pending):
+                if _holds(dev, o, t, refs, self.mass_kg, self.site_altitude_m, self.g_mps2):
+                    fire(dev, t, o, first)
+            first = False
+            # openings that start now: the opening record, the releases, the time refs
+            for name, t_open in open_at.items():
+                if abs(t_open - t) <= 1e-9 and recs[name].opened_airspeed_mps is None:
+                    recs[name] = replace(recs[name], opened_altitude_m=float(o[core.OBS_ALT]),
+                                         opened_airspeed_mps=float(o[core.OBS_AIRSPEED]))
+                    refs.setdefault(name, t_open)
+                    for r in devices[name].releases:
+                        if r in ramps and ramps[r][2] == math.inf:
+                            ramps[r][2] = t_open
+                            recs[r] = replace(recs[r], released_s=t_open)
+                        elif devices[r] in pending:     # cut away before it deployed
+                            pending.remove(devices[r])
+                            recs[r] = replace(recs[r], released_s=t_open)
+            if landed or t >= self.t_max_s:
+                break
+            # the next breakpoint: an opening, a ramp's start or end, a release, a time
+            # trigger, the end of the close-approach window
+            cands = [self.t_max_s, *open_at.values()]
+            for dev_ramps, _n, rel in ramps.values():
+                cands += [x for ta, tb, _a, _b in dev_ramps for x in (ta, tb)] + [rel]
+            for dev in pending:
+                if dev.trigger.kind == "time" and dev.trigger.after in refs:
+                    cands.append(refs[dev.trigger.after] + dev.trigger.value)
+            if self.close_until_s > t:
+                cands.append(self.close_until_s)
+            t_next = min(c for c in cands if c > t + 1e-9)
+            specs = [s for s in (_device_spec(d, self.mass_kg, self.site_altitude_m,
+                                              self.g_mps2) for d in pending) if s]
+            specs += watch + [ground]
+            ma = sum(devices[nm].added_mass_volume_m3 for nm, (_r, _n, rel) in ramps.items()
+                     if open_at[nm] <= t + 1e-9 and t < rel)
+            ctx.par[core.PAR_MA_VOL] = ma
+            pieces = self._configure(ctx, list(ramps.values()), t, t_next)
+            failed = False
+            for a, b in pieces:
+                if len(pieces) > 1:     # linear in the exact summed area
+                    ctx.par[core.PAR_INF_T1], ctx.par[core.PAR_INF_T2] = a, b
+                    ctx.par[core.PAR_INF_PSI1] = self.body_drag_area_m2 + \
+                        self._area(list(ramps.values()), a)[0]
+                    ctx.par[core.PAR_INF_PSI2] = self.body_drag_area_m2 + \
+                        self._area(list(ramps.values()), b)[0]
+                    ctx.par[core.PAR_INF_N] = 1.0
+                close = t < self.close_until_s
+                h_max = self.close_step_s if close else 30.0
+                if self._area(list(ramps.values()), 0.5 * (a + b))[1]:
+                    h_max = min(h_max, max((b - a) / 20.0, 1e-4))   # resolve the filling
+                run = integrate(core.MODEL_POINT, ctx, t, y, b, specs,
+                                1e-9 if close else self.rtol,
+                                ATOL_POINT if close else ATOL_POINT * 10, h_max,
+                                min(1e-3 if close else 1e-2, h_max))
+                runs.append(run)
+                obs = core.observe(core.MODEL_POINT, run.time_s, run.state, *ctx.args())
+                for nm, t_open in open_at.items():
+                    m = (run.time_s >= t_open) & (run.time_s <= ramps[nm][0][-1][1] + 1.0)
+                    if m.any():
+                        peak[nm] = max(peak.get(nm, 0.0),
+                                       float(np.max(obs[m, core.OBS_AUX])))
+                t, y = float(run.time_s[-1]), run.state[-1].copy()
+                for e in _events_found(run, specs, core.MODEL_POINT, ctx):
+                    if e.name.startswith("device:"):
+                        dev = devices[e.name[len("device:"):]]
+                        if dev in pending:
+                            fire(dev, e.time_s, observe(e.time_s, e.state), False)
+                    else:
+                        events.append(e)
+                        if e.name == "apogee":
+                            refs.setdefault("apogee", e.time_s)
+                landed = landed or run.found(specs, "ground")
+                failed = run.status not in (IntegrationStatus.TIME_LIMIT,
+                                            IntegrationStatus.EVENT)
+                if run.ended_by_event or failed:
+                    break
+            if failed:
+                break       # the integrator gave up: the segment is not completed
+        for nm, (dev_ramps, _n, _rel) in ramps.items():
+            full = dev_ramps[-1][1]
+            recs[nm] = replace(recs[nm], inflated_s=full if full <= t else None,
+                               opening_load_n=peak.get(nm))
+        record = tuple(recs[d.name] for d in self.devices)
+        return _segment(self.name, core.MODEL_POINT, ctx, runs, landed=landed,
+                        completed=landed, events=events, record=record)

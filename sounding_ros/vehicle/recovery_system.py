@@ -1,4 +1,16 @@
-"""The recovery system as data: separation plan, parachute, sonde (paper eqs 23-25)."""
+"""The recovery system as data.
+
+Two kinds of recovery, both immutable values read from the rocket's YAML ``recovery``:
+
+* the paper's **sonde system** (:class:`RecoverySystem`): a separation plan, the
+  lines-first parachute of the sonde (eqs 9-15, 23-25) and the spent motor's tumbling
+  drag, optionally with drag devices on the spent motor (``motor_devices``);
+* **drag devices on the whole vehicle** (:class:`DeviceRecovery`): no separation; the
+  vehicle comes down in one piece under N parachutes or drag devices (a drogue at apogee
+  and a main at 800 m above ground, RocketPy's Calisto), each a :class:`DragDevice` with
+  a :class:`Trigger`, a lag, an inflation time and reefing stages
+  (``sounding_ros.sim.phases.DeviceDescent`` flies them).
+"""
 
 from __future__ import annotations
 
@@ -62,6 +74,10 @@ class RecoverySystem:
     sonde_mass_kg: float = 0.8
     sonde_drag_area_m2: float = 0.012      # C_f S_f
     motor_tumbling_drag_area_m2: float = 0.4
+    motor_devices: tuple["DragDevice", ...] = ()   # on the spent motor after separation
+
+    def __post_init__(self) -> None:
+        _check_devices(self.motor_devices, "recovery.motor_devices")
 
     @property
     def system_mass_kg(self) -> float:
@@ -78,8 +94,24 @@ def v_min_mps(rec: RecoverySystem, rho_kgpm3: float, g_mps2: float = 9.80665) ->
     return math.sqrt(2.0 * q_min_pa(rec, g_mps2) / rho_kgpm3)
 
 
-def recovery_from_section(sec: Section) -> RecoverySystem:
-    from sounding_ros.vehicle.recovery_system import SEPARATION_TRIGGERS
+def recovery_from_section(sec: Section) -> "RecoverySystem | DeviceRecovery":
+    """``recovery``: the paper's sonde system (``separation``, ``parachute``, the sonde
+    and the spent motor, with optional ``motor_devices``), or ``devices`` on the whole
+    vehicle (no separation; with an optional ``body_drag_area_m2``)."""
+    if "devices" in sec:
+        paper_keys = [k for k in sec.keys() if k not in ("devices", "body_drag_area_m2")]
+        if paper_keys:
+            raise sec.error(paper_keys[0], "recovery.devices brings the whole vehicle down "
+                            "in one piece: it cannot be combined with the sonde system's "
+                            "fields (for devices on the spent motor after a separation, "
+                            "use recovery.motor_devices)", sec.raw(paper_keys[0]))
+        devices = devices_from_sections(sec.sections("devices"), sec, "devices")
+        if not devices:
+            raise sec.error("devices", "needs at least one device", [])
+        body = (sec.float("body_drag_area_m2", min=0.0, max=100.0)
+                if "body_drag_area_m2" in sec else None)
+        sec.finish()
+        return DeviceRecovery(devices, body)
     ss = sec.section("separation", {})
     trig = ss.str("trigger", "dynamic_pressure", choices=SEPARATION_TRIGGERS)
     sep = Separation(trigger=trig,
@@ -113,9 +145,204 @@ def recovery_from_section(sec: Section) -> RecoverySystem:
         separation=sep, parachute=para,
         sonde_mass_kg=sec.float("sonde_mass_kg", 0.8, gt=0.0),
         sonde_drag_area_m2=sec.float("sonde_drag_area_m2", 0.012, min=0.0),
-        motor_tumbling_drag_area_m2=sec.float("motor_tumbling_drag_area_m2", 0.4, gt=0.0))
+        motor_tumbling_drag_area_m2=sec.float("motor_tumbling_drag_area_m2", 0.4, gt=0.0),
+        motor_devices=devices_from_sections(sec.sections("motor_devices", []), sec,
+                                            "motor_devices"))
     sec.finish()
     return rec
 
 
-SEPARATION_TRIGGERS = ("dynamic_pressure", "altitude", "time", "apogee")
+# -- drag devices --------------------------------------------------------------------------
+
+#: what can deploy a drag device (``Trigger.kind``):
+#: apogee; altitude (m above MSL, falling through it on the way down); height_above_ground
+#: (m above the launch site, on the way down); time (s after ``Trigger.after``);
+#: dynamic_pressure (Pa, q falling through it); mach (falling through it on the way
+#: down); inflation_condition (the paper's eq 25 for this device: q >= q_min =
+#: m g / (k_s C_D S) on the way down)
+TRIGGER_KINDS = ("apogee", "altitude", "height_above_ground", "time", "dynamic_pressure",
+                 "mach", "inflation_condition")
+#: the events a time trigger can count from (besides another device's name: its opening)
+TIME_REFERENCES = ("liftoff", "burnout", "apogee", "separation", "handover")
+
+
+@dataclass(frozen=True)
+class Trigger:
+    """When a device is deployed. A condition that already holds when the body starts
+    watching it (its ``handover``: apogee for a whole vehicle, separation for the spent
+    motor) fires at once; otherwise the crossing is located by the integrator."""
+
+    kind: str
+    value: float = math.nan
+    after: str = "liftoff"      # time triggers: the event the delay counts from
+    k_s: float = 1.0 / 12.0     # inflation_condition: eq 23's drag correction
+
+    def __post_init__(self) -> None:
+        if self.kind not in TRIGGER_KINDS:
+            raise ValueError(f"trigger kind {self.kind!r}: must be one of "
+                             f"{', '.join(TRIGGER_KINDS)}")
+        v = float(self.value)
+        if self.kind in ("apogee", "inflation_condition"):
+            return
+        if not math.isfinite(v):
+            raise ValueError(f"{self.kind} trigger value = {self.value!r}: must be finite")
+        if self.kind in ("time", "height_above_ground") and v < 0.0:
+            raise ValueError(f"{self.kind} trigger value = {v!r}: must be >= 0")
+        if self.kind in ("dynamic_pressure", "mach") and v <= 0.0:
+            raise ValueError(f"{self.kind} trigger value = {v!r}: must be > 0")
+
+    def describe(self) -> str:
+        if self.kind == "apogee":
+            return "at apogee"
+        if self.kind == "inflation_condition":
+            return f"once q >= q_min (eq 25, k_s = {self.k_s:.4f})"
+        return {"altitude": f"altitude {self.value:g} m MSL on the way down",
+                "height_above_ground": f"{self.value:g} m above ground on the way down",
+                "time": f"{self.value:g} s after {self.after}",
+                "dynamic_pressure": f"q below {self.value:g} Pa",
+                "mach": f"Mach below {self.value:g} on the way down"}[self.kind]
+
+
+@dataclass(frozen=True)
+class DragDevice:
+    """A parachute or drag device: its drag area when open, what deploys it, the lag
+    from the trigger to the start of the opening, the time it takes to fill (its drag
+    area grows as paper eq 15, psi1 + (psi2 - psi1) x^n; 0 s: it opens at once, as
+    RocketPy's parachutes do), reefing stages (drag-area ratio, disreef time after the
+    opening; each stage fills in ``inflation_time_s`` sqrt(ratio step), eq 14's
+    scaling), its apparent mass (rho * ``added_mass_volume_m3``) and the devices it
+    cuts away when it opens."""
+
+    name: str
+    drag_area_m2: float
+    trigger: Trigger
+    lag_s: float = 0.0
+    inflation_time_s: float = 0.0
+    inflation_index: float = 2.0
+    reefing: tuple[tuple[float, float], ...] = ()
+    added_mass_volume_m3: float = 0.0
+    releases: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for key in ("drag_area_m2", "lag_s", "inflation_time_s", "inflation_index",
+                    "added_mass_volume_m3"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"device {self.name!r}: {key} = {v!r} must be >= 0")
+        if self.drag_area_m2 <= 0.0:
+            raise ValueError(f"device {self.name!r}: drag_area_m2 must be > 0")
+        last = 0.0
+        for ratio, t in self.reefing:
+            if not (0.0 < ratio < 1.0) or not (t > 0.0) or t <= last:
+                raise ValueError(f"device {self.name!r}: reefing stage ({ratio!r}, {t!r}): "
+                                 "the ratio must lie in (0, 1) and the disreef times "
+                                 "increase")
+            last = t
+
+    def ramps(self, t_open: float) -> list[tuple[float, float, float, float]]:
+        """(t_start, t_end, drag area from, to) of its opening at ``t_open``: each
+        reefed stage, then the full area."""
+        out, area, t = [], 0.0, t_open
+        for ratio, t_dis in self.reefing:
+            psi = ratio * self.drag_area_m2
+            tm = self.inflation_time_s * math.sqrt(max(ratio - area / self.drag_area_m2,
+                                                       0.0))
+            out.append((t, t + tm, area, psi))
+            area, t = psi, max(t_open + t_dis, t + tm)
+        tm = self.inflation_time_s * math.sqrt(1.0 - area / self.drag_area_m2)
+        out.append((t, t + tm, area, self.drag_area_m2))
+        return out
+
+
+@dataclass(frozen=True)
+class DeviceRecovery:
+    """The whole vehicle recovered in one piece under ``devices`` (no separation);
+    ``body_drag_area_m2`` is its own drag as a point mass after apogee (None: its axial
+    force coefficient at the lowest Mach of its table times the reference area)."""
+
+    devices: tuple[DragDevice, ...]
+    body_drag_area_m2: float | None = None
+
+    def __post_init__(self) -> None:
+        _check_devices(self.devices, "recovery.devices")
+
+
+def _check_devices(devices, where: str) -> None:
+    names = [d.name for d in devices]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{where}: device names must be unique, got {names}")
+    refs = set(TIME_REFERENCES)
+    for d in devices:
+        if d.trigger.kind == "time" and d.trigger.after not in refs | set(names):
+            raise ValueError(f"{where}: device {d.name!r} counts its time from "
+                             f"{d.trigger.after!r}: not an event ({', '.join(refs)}) nor "
+                             "a device")
+        if d.trigger.kind == "time" and d.trigger.after == d.name:
+            raise ValueError(f"{where}: device {d.name!r} counts its time from itself")
+        for r in d.releases:
+            if r not in names or r == d.name:
+                raise ValueError(f"{where}: device {d.name!r} releases {r!r}: not another "
+                                 "device of this body")
+
+
+def device_from_section(sec: Section) -> DragDevice:
+    name = sec.str("name")
+    if "drag_area_m2" in sec:
+        area = sec.float("drag_area_m2", gt=0.0, max=2000.0)
+    else:
+        cd = sec.float("drag_coefficient", gt=0.0, max=3.0)
+        d0 = sec.float("nominal_diameter_m", gt=0.0, max=100.0)
+        area = cd * math.pi * d0 ** 2 / 4.0
+    tr = sec.raw("trigger")
+    if isinstance(tr, str):
+        ts = Section({"kind": tr}, sec.source, sec._field("trigger"))
+    else:
+        ts = sec.section("trigger")
+    kind = ts.str("kind", choices=TRIGGER_KINDS)
+    if kind in ("apogee", "inflation_condition"):
+        value = math.nan
+    else:
+        value = ts.float("value", min=0.0 if kind in ("time", "height_above_ground")
+                         else None, gt=0.0 if kind in ("dynamic_pressure", "mach")
+                         else None)
+    after = ts.str("after", "liftoff") if kind == "time" else "liftoff"
+    k_s = (ts.float("k_s", 1.0 / 12.0, min=1.0 / 16.0, max=1.0 / 10.0)
+           if kind == "inflation_condition" else 1.0 / 12.0)
+    ts.finish()
+    reef = []
+    for r in sec.sections("reefing", []):
+        reef.append((r.float("drag_area_ratio", gt=0.0, lt=1.0),
+                     r.float("disreef_time_s", gt=0.0)))
+        r.finish()
+    volume = 0.0
+    if "added_mass" in sec:
+        am = sec.section("added_mass")
+        radius = am.float("canopy_radius_m", gt=0.0, max=50.0)
+        height = am.float("canopy_height_m", radius, gt=0.0, max=50.0)
+        coef = am.float("coefficient", 1.0, min=0.0, max=3.0)
+        am.finish()
+        volume = coef * (2.0 / 3.0) * math.pi * radius ** 2 * height
+    releases = sec.raw("releases", [])
+    if not isinstance(releases, list) or not all(isinstance(x, str) for x in releases):
+        raise sec.error("releases", "must be a list of device names", releases)
+    try:
+        dev = DragDevice(
+            name=name, drag_area_m2=area, trigger=Trigger(kind, value, after, k_s),
+            lag_s=sec.float("lag_s", 0.0, min=0.0, max=600.0),
+            inflation_time_s=sec.float("inflation_time_s", 0.0, min=0.0, max=600.0),
+            inflation_index=sec.float("inflation_index", 2.0, gt=0.0, max=10.0),
+            reefing=tuple(sorted(reef, key=lambda x: x[1])),
+            added_mass_volume_m3=volume, releases=tuple(releases))
+    except ValueError as exc:
+        raise sec.error("name", str(exc), name) from None
+    sec.finish()
+    return dev
+
+
+def devices_from_sections(sections, where_sec: Section, key: str) -> tuple[DragDevice, ...]:
+    devices = tuple(device_from_section(s) for s in sections)
+    try:
+        _check_devices(devices, where_sec._field(key))
+    except ValueError as exc:
+        raise where_sec.error(key, str(exc)) from None
+    return devices

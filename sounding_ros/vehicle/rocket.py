@@ -196,7 +196,9 @@ class Rocket:
     aero: Aerodynamics
     rail: Rail
     motor: Motor | None = None
-    recovery: "RecoverySystem | None" = None  # noqa: F821 - sounding_ros.sim.mission
+    # the paper's sonde system (RecoverySystem) or devices on the whole vehicle
+    # (DeviceRecovery), both in sounding_ros.vehicle.recovery_system; None: no recovery
+    recovery: "RecoverySystem | DeviceRecovery | None" = None  # noqa: F821
     # where it was read from and what it is: names, not physics (left out of its
     # fingerprint, so the same rocket from two files shares every cache entry)
     source: str = field(default="", metadata={"fingerprint": False})
@@ -420,7 +422,7 @@ def rocket_from_section(sec: Section) -> Rocket:
     if "recovery" in sec:
         from sounding_ros.vehicle.recovery_system import recovery_from_section  # it builds on this module
         recovery = recovery_from_section(sec.section("recovery"))
-        if recovery.system_mass_kg >= m1:
+        if hasattr(recovery, "system_mass_kg") and recovery.system_mass_kg >= m1:
             raise sec.error("recovery.sonde_mass_kg", "sonde and parachute must weigh "
                             f"less than the burnout mass {m1:g} kg",
                             recovery.sonde_mass_kg)

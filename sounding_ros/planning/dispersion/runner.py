@@ -19,6 +19,7 @@ from typing import Callable
 import numpy as np
 
 from sounding_ros.sim.ascent import FlightOptions, simulate
+from sounding_ros.vehicle.recovery_system import RecoverySystem
 from sounding_ros.sim.mission import MissionOptions, simulate_mission
 from sounding_ros.vehicle.rocket import Rocket
 from sounding_ros.env.environment import Environment
@@ -204,6 +205,11 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
     if rocket.recovery is None:
         raise ValueError(f"rocket {rocket.name!r} has no recovery section: nothing to "
                          "disperse")
+    if not isinstance(rocket.recovery, RecoverySystem):
+        raise ValueError(f"rocket {rocket.name!r} is recovered whole under drag devices "
+                         "(recovery.devices): the dispersion disperses the sonde and the "
+                         "spent motor of a separation and cannot disperse that one body "
+                         "yet; fly it with `sounding simulate` or `sounding mission`")
     if not (isinstance(samples, int) and 1 <= samples <= MAX_SAMPLES):
         raise ValueError(f"samples = {samples!r}: must be a whole number in [1, "
                          f"{MAX_SAMPLES:,}] (the draws of every sample are held in "

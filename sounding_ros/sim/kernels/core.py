@@ -94,7 +94,8 @@ PAR_DEP_RHOL = 30     # cord/canopy linear density rho_l, kg/m
 PAR_DEP_L = 31        # length drawn out at line stretch, m
 PAR_DEP_CFSF = 32     # sonde drag area C_f S_f, m^2
 PAR_DEP_CBSB = 33     # pilot chute drag area C_b S_b, m^2
-N_PAR = 34
+PAR_MA_VOL = 34       # point mass: apparent (added) mass per air density, m^3 (0: none)
+N_PAR = 35
 
 # -- burn table columns (burn_tab[:, k]) ------------------------------------------------
 BURN_MASS = 0
@@ -533,9 +534,19 @@ def rhs_point(t, y, dy, par, site, atm, wind_h, wind_v, obs):
     dy[0] = ve
     dy[1] = vn
     dy[2] = vu
-    dy[3] = k * ae + ge
-    dy[4] = k * an + gn
-    dy[5] = k * au + gu
+    if par[PAR_MA_VOL] > 0.0:
+        # the canopy's apparent mass m_a = rho V_a is accelerated with the body: the
+        # drag and the weight act on m + m_a (RocketPy's parachute model); the terminal
+        # rate is unchanged, the transients are slower. The Coriolis and centrifugal
+        # terms inside (ge, gn, gu) are scaled with them: < 1e-3 m/s^2 under a canopy.
+        f = par[PAR_MASS] / (par[PAR_MASS] + rho * par[PAR_MA_VOL])
+        dy[3] = f * (k * ae + ge)
+        dy[4] = f * (k * an + gn)
+        dy[5] = f * (k * au + gu)
+    else:
+        dy[3] = k * ae + ge
+        dy[4] = k * an + gn
+        dy[5] = k * au + gu
     _point_obs(obs, t, h, lat, lon, upe, upn, upu, ve, vn, vu, vair, qd, a_snd,
                par[PAR_MASS], 0.0, qd * cda)
 
