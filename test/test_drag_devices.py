@@ -224,3 +224,44 @@ def test_bad_device_yaml_names_file_field_and_value(data, field, words):
         recovery_from_section(Section(data, "rocket.yaml", "recovery"))
     text = str(err.value)
     assert "rocket.yaml" in text and field in text and words in text, text
+
+
+@pytest.fixture(scope="module")
+def paper_env():
+    return load_rocket("paper"), Environment(site=LaunchSite(40.0, 100.0, 1000.0))
+
+
+def _air_at(m, env, t):
+    """(q Pa, Mach) of the motor at time t, recomputed from its track and the air."""
+    tr = m.motor
+    k = int(np.argmin(abs(tr.time_s - t)))
+    assert abs(tr.time_s[k] - t) < 1e-6
+    h = tr.altitude_m[k]
+    air = env.atmosphere.at(h)
+    v = tr.velocity_enu_mps[k] - env.wind_enu(h)
+    speed = float(np.linalg.norm(v))
+    return 0.5 * air.density_kgpm3 * speed ** 2, speed / air.speed_of_sound_mps
+
+
+@pytest.mark.parametrize("trigger", [Trigger("mach", 0.9), Trigger("dynamic_pressure", 3.0),
+                                     Trigger("inflation_condition")])
+def test_q_mach_and_inflation_condition_triggers_fire_at_their_values(paper_env, trigger):
+    """On the spent motor falling from 66 km: Mach falls through 0.9 only in the dense
+    air on the way down; q falls through 3 Pa on the way up after the 10 Pa
+    separation; eq 25's condition, q >= m g / (k_s C_D S), is met on the way down. Each
+    fires where the air (recomputed from the track and the atmosphere) says so."""
+    paper, env = paper_env
+    dev = DragDevice("motor_chute", 3.0, trigger)
+    rec = dataclasses.replace(paper.recovery, motor_devices=(dev,))
+    m = simulate_mission(dataclasses.replace(paper, recovery=rec), env)
+    d = m.devices["motor"][0]
+    assert d.triggered_s is not None and not d.immediate
+    q, mach = _air_at(m, env, d.triggered_s)
+    apogee = m.summary()["apogee_time_s"]
+    if trigger.kind == "mach":
+        assert mach == pytest.approx(0.9, rel=1e-4) and d.triggered_s > apogee
+    elif trigger.kind == "dynamic_pressure":
+        assert q == pytest.approx(3.0, rel=1e-4) and d.triggered_s < apogee
+    else:
+        qmin = m.separation.motor_mass_kg * G / (trigger.k_s * 3.0)
+        assert q == pytest.approx(qmin, rel=1e-3) and d.triggered_s > apogee

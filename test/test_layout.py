@@ -150,7 +150,7 @@ def test_every_mission_phase_has_the_phase_interface():
     from sounding_ros.sim import ascent, phases
     classes = [ascent.RailPhase, ascent.RigidFlight, phases.TumblingFall,
                phases.LinesFirstDeployment, phases.Inflation, phases.OpeningTransient,
-               phases.QuasiSteadyDescent, phases.TwoBodyDescent]
+               phases.QuasiSteadyDescent, phases.TwoBodyDescent, phases.DeviceDescent]
     for cls in classes:
         assert "name" in cls.__dataclass_fields__, cls
         params = list(inspect.signature(cls.run).parameters)

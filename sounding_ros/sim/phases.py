@@ -669,107 +669,38 @@ class DeviceDescent:
         return [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:])]
 
     def run(self, state: BodyState, env: Environment) -> Segment:
-        devices = {d.name: d for d in self.devices}
         ctx = point_context(self.kernel, self.mass_kg, self.body_drag_area_m2)
         ctx.par[core.PAR_MA_VOL] = 0.0
-        refs = dict(self.ref_times)
-        recs = {d.name: DeviceRecord(d.name, d.trigger.describe()) for d in self.devices}
-        pending = list(self.devices)
-        ramps: dict[str, list] = {}        # name -> [ramps, index n, released time]
-        open_at: dict[str, float] = {}
-        watch = ([EventSpec.apogee(False)] if "apogee" not in refs else []) + \
+        sch = _DeviceSchedule(self, dict(self.ref_times))
+        watch = ([EventSpec.apogee(False)] if "apogee" not in sch.refs else []) + \
             [EventSpec.q_crossing(q) for q in self.q_crossings_pa]
-        ground = EventSpec.ground(self.ground_m)
         t, y = state.time_s, state.y6
         runs, events, landed, first = [], [], False, True
-        peak: dict[str, float] = {}
-
-        def observe(tt, yy):
-            return core.observe(core.MODEL_POINT, np.array([tt]), yy[None, :],
-                                *ctx.args())[0]
-
-        def fire(dev: DragDevice, tt: float, o, immediate: bool) -> None:
-            pending.remove(dev)
-            t_open = tt + dev.lag_s
-            open_at[dev.name] = t_open
-            ramps[dev.name] = [dev.ramps(t_open), dev.inflation_index, math.inf]
-            recs[dev.name] = replace(recs[dev.name], triggered_s=tt,
-                                     triggered_altitude_m=float(o[core.OBS_ALT]),
-                                     opened_s=t_open, immediate=immediate)
-
         while True:
-            o = observe(t, y)
-            for dev in list(pending):
-                if _holds(dev, o, t, refs, self.mass_kg, self.site_altitude_m, self.g_mps2):
-                    fire(dev, t, o, first)
+            o = _observe_point(ctx, t, y)
+            sch.fire_conditions(o, t, immediate=first)
             first = False
-            # openings that start now: the opening record, the releases, the time refs
-            for name, t_open in open_at.items():
-                if abs(t_open - t) <= 1e-9 and recs[name].opened_airspeed_mps is None:
-                    recs[name] = replace(recs[name], opened_altitude_m=float(o[core.OBS_ALT]),
-                                         opened_airspeed_mps=float(o[core.OBS_AIRSPEED]))
-                    refs.setdefault(name, t_open)
-                    for r in devices[name].releases:
-                        if r in ramps and ramps[r][2] == math.inf:
-                            ramps[r][2] = t_open
-                            recs[r] = replace(recs[r], released_s=t_open)
-                        elif devices[r] in pending:     # cut away before it deployed
-                            pending.remove(devices[r])
-                            recs[r] = replace(recs[r], released_s=t_open)
+            sch.start_openings(o, t)
             if landed or t >= self.t_max_s:
                 break
-            # the next breakpoint: an opening, a ramp's start or end, a release, a time
-            # trigger, the end of the close-approach window
-            cands = [self.t_max_s, *open_at.values()]
-            for dev_ramps, _n, rel in ramps.values():
-                cands += [x for ta, tb, _a, _b in dev_ramps for x in (ta, tb)] + [rel]
-            for dev in pending:
-                if dev.trigger.kind == "time" and dev.trigger.after in refs:
-                    cands.append(refs[dev.trigger.after] + dev.trigger.value)
-            if self.close_until_s > t:
-                cands.append(self.close_until_s)
-            t_next = min(c for c in cands if c > t + 1e-9)
-            specs = [s for s in (_device_spec(d, self.mass_kg, self.site_altitude_m,
-                                              self.g_mps2) for d in pending) if s]
-            specs += watch + [ground]
-            ma = sum(devices[nm].added_mass_volume_m3 for nm, (_r, _n, rel) in ramps.items()
-                     if open_at[nm] <= t + 1e-9 and t < rel)
-            ctx.par[core.PAR_MA_VOL] = ma
-            pieces = self._configure(ctx, list(ramps.values()), t, t_next)
+            t_next = sch.next_breakpoint(t)
+            specs = sch.specs() + watch + [EventSpec.ground(self.ground_m)]
+            ctx.par[core.PAR_MA_VOL] = sch.added_mass_volume(t)
+            pieces = self._configure(ctx, sch.ramp_list(), t, t_next)
             failed = False
             for a, b in pieces:
-                if len(pieces) > 1:     # linear in the exact summed area
-                    ctx.par[core.PAR_INF_T1], ctx.par[core.PAR_INF_T2] = a, b
-                    ctx.par[core.PAR_INF_PSI1] = self.body_drag_area_m2 + \
-                        self._area(list(ramps.values()), a)[0]
-                    ctx.par[core.PAR_INF_PSI2] = self.body_drag_area_m2 + \
-                        self._area(list(ramps.values()), b)[0]
-                    ctx.par[core.PAR_INF_N] = 1.0
-                close = t < self.close_until_s
-                h_max = self.close_step_s if close else 30.0
-                if self._area(list(ramps.values()), 0.5 * (a + b))[1]:
-                    h_max = min(h_max, max((b - a) / 20.0, 1e-4))   # resolve the filling
-                run = integrate(core.MODEL_POINT, ctx, t, y, b, specs,
-                                1e-9 if close else self.rtol,
-                                ATOL_POINT if close else ATOL_POINT * 10, h_max,
-                                min(1e-3 if close else 1e-2, h_max))
+                run = self._integrate(ctx, sch, specs, t, y, a, b, len(pieces) > 1)
                 runs.append(run)
-                obs = core.observe(core.MODEL_POINT, run.time_s, run.state, *ctx.args())
-                for nm, t_open in open_at.items():
-                    m = (run.time_s >= t_open) & (run.time_s <= ramps[nm][0][-1][1] + 1.0)
-                    if m.any():
-                        peak[nm] = max(peak.get(nm, 0.0),
-                                       float(np.max(obs[m, core.OBS_AUX])))
+                sch.track_peaks(run, ctx)
                 t, y = float(run.time_s[-1]), run.state[-1].copy()
                 for e in _events_found(run, specs, core.MODEL_POINT, ctx):
                     if e.name.startswith("device:"):
-                        dev = devices[e.name[len("device:"):]]
-                        if dev in pending:
-                            fire(dev, e.time_s, observe(e.time_s, e.state), False)
+                        sch.fire_event(e.name[len("device:"):], e.time_s,
+                                       _observe_point(ctx, e.time_s, e.state))
                     else:
                         events.append(e)
                         if e.name == "apogee":
-                            refs.setdefault("apogee", e.time_s)
+                            sch.refs.setdefault("apogee", e.time_s)
                 landed = landed or run.found(specs, "ground")
                 failed = run.status not in (IntegrationStatus.TIME_LIMIT,
                                             IntegrationStatus.EVENT)
@@ -777,10 +708,130 @@ class DeviceDescent:
                     break
             if failed:
                 break       # the integrator gave up: the segment is not completed
-        for nm, (dev_ramps, _n, _rel) in ramps.items():
-            full = dev_ramps[-1][1]
-            recs[nm] = replace(recs[nm], inflated_s=full if full <= t else None,
-                               opening_load_n=peak.get(nm))
-        record = tuple(recs[d.name] for d in self.devices)
         return _segment(self.name, core.MODEL_POINT, ctx, runs, landed=landed,
-                        completed=landed, events=events, record=record)
+                        completed=landed, events=events, record=sch.records(t))
+
+    def _integrate(self, ctx, sch, specs, t, y, a: float, b: float, linear: bool):
+        """One integration from (t, y) to b (a piece [a, b] of the drag-area schedule)."""
+        if linear:      # two devices fill at once: linear in the exact summed area
+            ramps = sch.ramp_list()
+            ctx.par[core.PAR_INF_T1], ctx.par[core.PAR_INF_T2] = a, b
+            ctx.par[core.PAR_INF_PSI1] = self.body_drag_area_m2 + self._area(ramps, a)[0]
+            ctx.par[core.PAR_INF_PSI2] = self.body_drag_area_m2 + self._area(ramps, b)[0]
+            ctx.par[core.PAR_INF_N] = 1.0
+        close = t < self.close_until_s
+        h_max = self.close_step_s if close else 30.0
+        if self._area(sch.ramp_list(), 0.5 * (a + b))[1]:
+            h_max = min(h_max, max((b - a) / 20.0, 1e-4))   # resolve the filling
+        return integrate(core.MODEL_POINT, ctx, t, y, b, specs,
+                         1e-9 if close else self.rtol,
+                         ATOL_POINT if close else ATOL_POINT * 10, h_max,
+                         min(1e-3 if close else 1e-2, h_max))
+
+
+def _observe_point(ctx, t: float, y: np.ndarray) -> np.ndarray:
+    return core.observe(core.MODEL_POINT, np.array([t]), y[None, :], *ctx.args())[0]
+
+
+class _DeviceSchedule:
+    """The mutable bookkeeping of one :class:`DeviceDescent` run: which devices wait for
+    their trigger, when each opens, its drag-area ramps, releases and records."""
+
+    def __init__(self, phase: DeviceDescent, refs: dict) -> None:
+        self.phase = phase
+        self.devices = {d.name: d for d in phase.devices}
+        self.refs = refs
+        self.recs = {d.name: DeviceRecord(d.name, d.trigger.describe())
+                     for d in phase.devices}
+        self.pending = list(phase.devices)
+        self.ramps: dict[str, list] = {}     # name -> [ramps, index n, released time]
+        self.open_at: dict[str, float] = {}
+        self.peak: dict[str, float] = {}
+
+    def ramp_list(self) -> list:
+        return list(self.ramps.values())
+
+    def _fire(self, dev: DragDevice, t: float, o, immediate: bool) -> None:
+        self.pending.remove(dev)
+        t_open = t + dev.lag_s
+        self.open_at[dev.name] = t_open
+        self.ramps[dev.name] = [dev.ramps(t_open), dev.inflation_index, math.inf]
+        self.recs[dev.name] = replace(self.recs[dev.name], triggered_s=t,
+                                      triggered_altitude_m=float(o[core.OBS_ALT]),
+                                      opened_s=t_open, immediate=immediate)
+
+    def fire_conditions(self, o, t: float, immediate: bool) -> None:
+        """At the handover (``immediate``), trigger every waiting device whose condition
+        already holds; later, only the time triggers that are due (the others fire at
+        their crossings, which the integrator locates)."""
+        p = self.phase
+        for dev in list(self.pending):
+            if not immediate and dev.trigger.kind != "time":
+                continue
+            if _holds(dev, o, t, self.refs, p.mass_kg, p.site_altitude_m, p.g_mps2):
+                self._fire(dev, t, o, immediate)
+
+    def fire_event(self, name: str, t: float, o) -> None:
+        dev = self.devices[name]
+        if dev in self.pending:
+            self._fire(dev, t, o, False)
+
+    def start_openings(self, o, t: float) -> None:
+        """Openings that start at t: their record, the devices they cut away, the time
+        references to them."""
+        for name, t_open in self.open_at.items():
+            if abs(t_open - t) > 1e-9 or self.recs[name].opened_airspeed_mps is not None:
+                continue
+            self.recs[name] = replace(self.recs[name],
+                                      opened_altitude_m=float(o[core.OBS_ALT]),
+                                      opened_airspeed_mps=float(o[core.OBS_AIRSPEED]))
+            self.refs.setdefault(name, t_open)
+            for r in self.devices[name].releases:
+                if r in self.ramps and self.ramps[r][2] == math.inf:
+                    self.ramps[r][2] = t_open
+                    self.recs[r] = replace(self.recs[r], released_s=t_open)
+                elif self.devices[r] in self.pending:     # cut away before it deployed
+                    self.pending.remove(self.devices[r])
+                    self.recs[r] = replace(self.recs[r], released_s=t_open)
+
+    def next_breakpoint(self, t: float) -> float:
+        """The next change of the drag area or of what is watched: an opening, a ramp's
+        start or end, a release, a time trigger, the end of the close approach."""
+        p = self.phase
+        cands = [p.t_max_s, *self.open_at.values()]
+        for dev_ramps, _n, rel in self.ramps.values():
+            cands += [x for ta, tb, _a, _b in dev_ramps for x in (ta, tb)] + [rel]
+        for dev in self.pending:
+            if dev.trigger.kind == "time" and dev.trigger.after in self.refs:
+                cands.append(self.refs[dev.trigger.after] + dev.trigger.value)
+        if p.close_until_s > t:
+            cands.append(p.close_until_s)
+        return min(c for c in cands if c > t + 1e-9)
+
+    def specs(self) -> list[EventSpec]:
+        p = self.phase
+        return [s for s in (_device_spec(d, p.mass_kg, p.site_altitude_m, p.g_mps2)
+                            for d in self.pending) if s]
+
+    def added_mass_volume(self, t: float) -> float:
+        return sum(self.devices[nm].added_mass_volume_m3
+                   for nm, (_r, _n, rel) in self.ramps.items()
+                   if self.open_at[nm] <= t + 1e-9 and t < rel)
+
+    def track_peaks(self, run, ctx) -> None:
+        """The body's peak drag while each device fills (and 1 s after): its opening
+        load."""
+        obs = core.observe(core.MODEL_POINT, run.time_s, run.state, *ctx.args())
+        for nm, t_open in self.open_at.items():
+            m = (run.time_s >= t_open) & (run.time_s <= self.ramps[nm][0][-1][1] + 1.0)
+            if m.any():
+                self.peak[nm] = max(self.peak.get(nm, 0.0),
+                                    float(np.max(obs[m, core.OBS_AUX])))
+
+    def records(self, t_end: float) -> tuple[DeviceRecord, ...]:
+        for nm, (dev_ramps, _n, _rel) in self.ramps.items():
+            full = dev_ramps[-1][1]
+            self.recs[nm] = replace(self.recs[nm],
+                                    inflated_s=full if full <= t_end else None,
+                                    opening_load_n=self.peak.get(nm))
+        return tuple(self.recs[d.name] for d in self.phase.devices)
