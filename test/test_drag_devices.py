@@ -193,6 +193,12 @@ def test_motor_devices_after_separation():
         pytest.approx(6000.0, abs=1e-2)
 
 
+def test_the_two_body_descent_asked_of_a_whole_vehicle_is_a_warning(calisto):
+    m = simulate_mission(calisto, ENV, options=MissionOptions(descent_model="two_body"))
+    assert m.descent_model == "point_mass"
+    assert any("descends as a point mass" in w for w in m.warnings)
+
+
 def test_whole_vehicle_has_no_separation_to_override(calisto):
     from sounding_ros.vehicle.recovery_system import Separation
     with pytest.raises(ValueError, match="no separation to override"):

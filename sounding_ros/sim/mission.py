@@ -394,6 +394,10 @@ def _mission_whole(rocket: Rocket, env: Environment, elevation_deg: float,
         "descent begins: it deployed there; a deployment on the way up is not modelled "
         "(the ascent is flown without devices)"
         for r in records if r.immediate and r.trigger != "at apogee")
+    if options.descent_model == "two_body":
+        warnings += ("descent_model two_body is the sonde's 9-DoF parachute-sonde model "
+                     "(eqs 16-22): a vehicle under its drag devices descends as a point "
+                     "mass",)
     failure = None if track.landed else Failure(
         FailureKind.DESCENT_INCOMPLETE,
         f"the descent under the drag devices did not reach the ground "
