@@ -199,6 +199,13 @@ def test_the_two_body_descent_asked_of_a_whole_vehicle_is_a_warning(calisto):
     assert any("descends as a point mass" in w for w in m.warnings)
 
 
+def test_the_assumed_body_drag_area_is_said(calisto):
+    m = fly(calisto, [DragDevice("main", 10.0, Trigger("apogee"))], body_area=None)
+    assert any("body drag area after apogee assumed" in w for w in m.warnings)
+    assert not any("body drag" in w for w in fly(
+        calisto, [DragDevice("main", 10.0, Trigger("apogee"))]).warnings)
+
+
 def test_whole_vehicle_has_no_separation_to_override(calisto):
     from sounding_ros.vehicle.recovery_system import Separation
     with pytest.raises(ValueError, match="no separation to override"):

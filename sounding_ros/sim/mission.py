@@ -394,6 +394,11 @@ def _mission_whole(rocket: Rocket, env: Environment, elevation_deg: float,
         "descent begins: it deployed there; a deployment on the way up is not modelled "
         "(the ascent is flown without devices)"
         for r in records if r.immediate and r.trigger != "at apogee")
+    if rec.body_drag_area_m2 is None:
+        warnings += (f"body drag area after apogee assumed: the power-off axial force "
+                     f"coefficient at the lowest Mach times the reference area, "
+                     f"{body_drag_area_m2(rocket):.4g} m^2 (recovery.body_drag_area_m2 "
+                     "not given)",)
     if options.descent_model == "two_body":
         warnings += ("descent_model two_body is the sonde's 9-DoF parachute-sonde model "
                      "(eqs 16-22): a vehicle under its drag devices descends as a point "
