@@ -208,6 +208,77 @@ def test_a_stage_that_never_lights_is_a_warning():
     assert st["upper"].ignition_time_s is None
 
 
+def _coast_then_burn(res):
+    """(separation record, upper record) of a vertical vacuum flight of VEHICLE."""
+    st = {r.stage: r for r in res.staging}
+    return st["booster"], st["upper"]
+
+
+def _upper_burnout_speed(v_ign: float, ve: float = 500.0) -> float:
+    """The rocket equation with gravity loss over the upper stage's 5 s burn, lit full
+    (50 kg, 20 kg of propellant): the coast before its ignition must not burn any."""
+    return v_ign + ve * math.log(50.0 / 30.0) - G * 5.0
+
+
+def test_a_stage_lit_on_climbing_through_an_altitude():
+    """``after: altitude``: vertical, in vacuum, the stack coasts from the separation on
+    the parabola h(t) = h_s + v_s (t - t_s) - g (t - t_s)^2 / 2 and lights where it
+    crosses H; the burn from there follows the rocket equation with gravity loss."""
+    target = 1200.0
+    res = simulate(vehicle(ignition={"after": "altitude", "altitude_m": target}),
+                   vacuum_env(), elevation_deg=90.0,
+                   options=FlightOptions(stop="apogee", q_crossings_pa=()))
+    sep, up = _coast_then_burn(res)
+    h_s, v_s, t_s = (sep.separation_altitude_m, sep.separation_velocity_mps,
+                     sep.separation_time_s)
+    dt = (v_s - math.sqrt(v_s * v_s - 2 * G * (target - h_s))) / G
+    assert up.ignition_time_s == pytest.approx(t_s + dt, abs=1e-7)
+    assert up.ignition_altitude_m == pytest.approx(target, abs=1e-5)
+    assert up.burnout_time_s == pytest.approx(t_s + dt + 5.0, abs=1e-7)
+    assert up.burnout_velocity_mps == pytest.approx(
+        _upper_burnout_speed(v_s - G * dt), abs=1e-3)
+    assert res.event("ignition:upper").time_s == pytest.approx(t_s + dt, abs=1e-7)
+    assert not res.warnings
+    assert [e.name for e in res.events].count("ignition:upper") == 1
+
+
+def test_a_stage_lit_at_a_time_since_liftoff():
+    """``after: time``: lit at 7.5 s since lift-off, 3.5 s into the coast after the
+    separation at 4 s; the burnout speed then follows from the vacuum coast."""
+    res = simulate(vehicle(ignition={"after": "time", "time_s": 7.5}), vacuum_env(),
+                   elevation_deg=90.0, options=FlightOptions(stop="apogee",
+                                                             q_crossings_pa=()))
+    sep, up = _coast_then_burn(res)
+    assert up.ignition_time_s == 7.5
+    v_ign = sep.separation_velocity_mps - G * (7.5 - sep.separation_time_s)
+    assert up.burnout_velocity_mps == pytest.approx(_upper_burnout_speed(v_ign), abs=1e-3)
+    assert not res.warnings
+
+
+@pytest.mark.parametrize("ignition, words", [
+    ({"after": "time", "time_s": 2.0}, "had passed at the separation"),
+    ({"after": "altitude", "altitude_m": 100.0}, "above its ignition altitude"),
+])
+def test_an_ignition_already_passed_lights_at_the_separation_and_says_so(ignition,
+                                                                          words):
+    res = simulate(vehicle(ignition=ignition), vacuum_env(), elevation_deg=90.0,
+                   options=FlightOptions(stop="apogee", q_crossings_pa=()))
+    sep, up = _coast_then_burn(res)
+    assert up.ignition_time_s == sep.separation_time_s
+    assert any(words in w and "'upper'" in w for w in res.warnings), res.warnings
+
+
+def test_an_ignition_altitude_never_reached_is_a_warning():
+    res = simulate(vehicle(ignition={"after": "altitude", "altitude_m": 1e5}),
+                   vacuum_env(), elevation_deg=90.0,
+                   options=FlightOptions(stop="apogee", q_crossings_pa=()))
+    _, up = _coast_then_burn(res)
+    assert up.ignition_time_s is None and res.event("ignition:upper") is None
+    assert any("before its ignition" in w for w in res.warnings)
+    # the unlit upper stage kept its propellant: 50 kg after the separation
+    assert res.obs[-1, core.OBS_MASS] == pytest.approx(50.0, abs=1e-9)
+
+
 @pytest.mark.parametrize("changes, field, words", [
     ({"ignition": {"after": "liftoff"}}, "ignition.after", "hot staging"),
     ({"lower_stages__0__mass__cm_burnout_from_nose_m": 1.5},
@@ -224,6 +295,12 @@ def test_a_stage_that_never_lights_is_a_warning():
      "tumbling"),
     ({"lower_stages__0__spent": {"model": "tumbling"}},
      "lower_stages[0].spent.drag_area_m2", "missing"),
+    ({"ignition": {"after": "altitude"}}, "ignition.altitude_m", "missing"),
+    ({"ignition": {"after": "altitude", "altitude_m": 900.0, "delay_s": 1.0}},
+     "ignition.delay_s", "no delay"),
+    ({"ignition": {"after": "separation", "time_s": 9.0}}, "ignition.time_s",
+     "after: time"),
+    ({"ignition": {"after": "apogee"}}, "ignition.after", "one of"),
 ])
 def test_bad_stage_yaml_names_the_field(changes, field, words):
     with pytest.raises(ConfigError) as err:
@@ -248,7 +325,8 @@ def test_dispersion_gives_an_ellipse_for_each_body():
     assert s["rocket_name"] == rocket.name and s["rocket"]["count"] == 12
     from sounding_ros.app.dispersion_cmd import format_dispersion
     assert "booster" in format_dispersion(s)      # the printout of every body
-    assert any("upper stage only" in w for w in s["warnings"])
+    assert any("drawn independently" in w for w in s["warnings"])
+    assert "booster.motor.thrust_scale" in res.inputs
     for body in ("rocket", "booster"):
         assert s[body]["count"] == 12, res.failures()
         assert s[body]["ellipses"][0]["semi_major_m"] > 0.0
@@ -328,3 +406,31 @@ def test_nike_apache_yaml_is_what_its_generator_writes():
     out = subprocess.run([sys.executable, str(root / "bench" / "make_nike_apache_yaml.py"),
                           "--check"], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_each_stage_draws_its_own_motor_error():
+    """Vertical, vacuum, constant g, only the thrust levels dispersed: the booster's
+    and the upper stage's factors are drawn apart, and each sample's apogee comes at
+    t2 + v2/g with v2 = s_b 500 ln(150/90) + s_u 500 ln(50/30) - g t2 (t2 = 11 s: the
+    propellant is the same, so the exhaust velocity scales with the thrust)."""
+    from sounding_ros.planning.dispersion import run_dispersion
+    from sounding_ros.planning.dispersion.uncertainty import Distribution, UncertaintyModel
+
+    model = UncertaintyModel.none().with_distributions(
+        **{"motor.thrust_scale": Distribution.normal(1.0, 0.03)})
+    res = run_dispersion(vehicle(), vacuum_env(), elevation_deg=90.0, samples=6, seed=11,
+                         workers=1, model=model)
+    s_b = res.inputs["booster.motor.thrust_scale"]
+    s_u = res.inputs["motor.thrust_scale"]
+    assert np.all(res.status == "ok"), res.failures()
+    assert np.std(s_b) > 0.005 and np.max(np.abs(s_b - s_u)) > 0.005
+    v2 = s_b * 500.0 * math.log(150.0 / 90.0) + s_u * 500.0 * math.log(50.0 / 30.0) - 11 * G
+    # within the samples' integration tolerance (rtol 1e-5: 6 ms here), while the
+    # draws move the apogee by up to a second
+    np.testing.assert_allclose(res.outputs["apogee_time_s"], 11.0 + v2 / G, atol=1e-2)
+    assert np.ptp(res.outputs["apogee_time_s"]) > 0.5
+    # the unstaged draws keep their variates: the upper stage's column is the one a
+    # single-stage vehicle gets from the same seed
+    from sounding_ros.planning.dispersion import sample_inputs
+    alone, _, _ = sample_inputs(model, 11, 6, res.wind_grid_m)
+    np.testing.assert_array_equal(alone["motor.thrust_scale"], s_u)

@@ -42,15 +42,18 @@ __all__ = ["FlightOptions", "InitialState", "Event", "RailResult", "FlightResult
 
 def _flight_phases(rocket: Rocket, ctx: _Context, t0: float, options: FlightOptions,
                    ground_m: float) -> list[RigidFlight]:
-    """Powered flight until burnout (when the motor burns after t0), then the coast."""
+    """Powered flight until burnout (when the motor burns after t0), then the coast; the
+    powered flight in pieces between a cluster's motors lighting or burning out
+    (``Motor.breaks_s``: the thrust's slope jumps there)."""
     if not options.t_max_s > t0:
         raise ValueError(f"t_max_s = {options.t_max_s!r} must be later than the start "
                          f"time {t0!r} s")
     events = tuple(_events(options, ground_m))
     t_burn, t_max = rocket.burn_time_s, options.t_max_s
     if t0 < t_burn < t_max:
-        return [RigidFlight("powered", ctx, t_burn, events, options),
-                RigidFlight("coast", ctx, t_max, events, options)]
+        ends = [b for b in rocket.motor.breaks_s if t0 < b < t_burn] + [t_burn]
+        return [RigidFlight("powered", ctx, t, events, options) for t in ends] + [
+            RigidFlight("coast", ctx, t_max, events, options)]
     return [RigidFlight("powered" if t0 < t_burn else "coast", ctx, t_max, events,
                         options)]
 

@@ -11,8 +11,9 @@ aerodynamics and reference): configuration k is stage k and everything above it.
    rigid-body velocity of its own centre of mass, v + w x r (mass and momentum are
    conserved: the stack's centre of mass is the mass-weighted mean of the parts'), and
    the next configuration goes on from the same instant with its own centre of mass;
-3. each stage above coasts until its ignition (``ignition.delay_s`` after the
-   separation below), then burns; the upper stage then flies as a single-stage rocket
+3. each stage above coasts until its ignition (``ignition.after``: a delay after the
+   separation below, the climb through an altitude, or a time since lift-off; one
+   already passed at the separation lights it there, with a warning), then burns; the upper stage then flies as a single-stage rocket
    does (``sounding_ros.sim.ascent``: burnout, the payload's separation, apogee,
    impact).
 
@@ -34,7 +35,7 @@ import numpy as np
 from sounding_ros.env.environment import Environment
 from sounding_ros.sim.rigid import (FlightOptions, FlightResult, RailPhase, RigidFlight,
                                      RigidState, _context, _events, _finish, _observe)
-from sounding_ros.sim.events import IntegrationStatus
+from sounding_ros.sim.events import EventSpec, IntegrationStatus
 from sounding_ros.sim.frames import dcm_from_quaternions
 from sounding_ros.sim.kernels import core
 from sounding_ros.sim.tables import stack_burn_table
@@ -43,6 +44,7 @@ from sounding_ros.vehicle.rocket import MassProperties, Rocket, stack_mass_state
 __all__ = ["StagingRecord", "Jettisoned", "fly_stack", "configuration"]
 
 UPPER = "upper"
+UNLIT_S = 1e30     # PAR_TIGN of a configuration whose ignition is still to be found
 
 
 @dataclass(frozen=True)
@@ -136,15 +138,22 @@ class _Flown:
 
 
 def _run(flown: _Flown, ctx, state: RigidState, t_end: float, label: str, events,
-         env: Environment) -> tuple[RigidState, bool, IntegrationStatus]:
-    """One rigid piece to ``t_end`` (at most the time limit): (its end state, whether it
-    got there, how its integration ended)."""
-    if t_end <= state.time_s:
+         env: Environment, until: EventSpec | None = None,
+         ) -> tuple[RigidState, bool, IntegrationStatus]:
+    """One rigid piece to ``t_end`` (at most the time limit), or to the terminal event
+    ``until`` (not reported among the flight's events): (its end state, whether it got
+    there, how its integration ended)."""
+    if until is None and t_end <= state.time_s:
         return state, True, IntegrationStatus.TIME_LIMIT
     t_max = flown.options.t_max_s
-    seg = RigidFlight(label, ctx, min(t_end, t_max), events, flown.options).run(state, env)
+    watch = tuple(events) + ((until,) if until is not None else ())
+    seg = RigidFlight(label, ctx, min(t_end, t_max), watch, flown.options).run(state, env)
+    if until is None:
+        ok = seg.status is IntegrationStatus.TIME_LIMIT and t_end <= t_max
+    else:
+        ok = any(e[0] == until.name for e in seg.events)
+        seg = replace(seg, events=tuple(e for e in seg.events if e[0] != until.name))
     flown.add(seg, ctx, label)
-    ok = seg.status is IntegrationStatus.TIME_LIMIT and t_end <= t_max
     return seg.end, ok, seg.status
 
 
@@ -202,8 +211,16 @@ def _stage(seq: _Sequence, k: int, cfg: Rocket, ctx, state: RigidState, t_ign: f
     lower = seq.rocket.lower_stages
     name = lower[k].name if k < len(lower) else UPPER
     rec: dict = {"stage": name}
-    state, ok, status = _run(seq.flown, ctx, state, t_ign, f"{name} coast",
-                             events, seq.env)
+    if t_ign is None:          # lit on climbing through an altitude
+        ign = lower[k].ignition if k < len(lower) else seq.rocket.ignition
+        state, ok, status = _coast_to_altitude(seq, name, ign.altitude_m, ctx, state,
+                                               events)
+        t_ign = state.time_s
+        if ok:
+            ctx.par[core.PAR_TIGN] = t_ign
+    else:
+        state, ok, status = _run(seq.flown, ctx, state, t_ign, f"{name} coast",
+                                 events, seq.env)
     if not ok:
         seq.stopped(rec, "ignition", state, status)
         return state, False, status, rec
@@ -212,8 +229,11 @@ def _stage(seq: _Sequence, k: int, cfg: Rocket, ctx, state: RigidState, t_ign: f
                                                            ctx)[0]
     rec.update(ignition_time_s=float(t_ign), ignition_altitude_m=alt)
     t_bo = float(t_ign + cfg.motor.burn_time_s)
-    state, ok, status = _run(seq.flown, ctx, state, t_bo, f"{name} powered", events,
-                             seq.env)
+    for t_end in [t_ign + b for b in cfg.motor.breaks_s] + [t_bo]:   # a cluster's
+        state, ok, status = _run(seq.flown, ctx, state, t_end, f"{name} powered",
+                                 events, seq.env)
+        if not ok:
+            break
     if not ok:
         seq.stopped(rec, "burnout", state, status)
         return state, False, status, rec
@@ -274,8 +294,9 @@ def _separation(seq: _Sequence, k: int, rec: dict, cfg: Rocket, ctx, state: Rigi
         seq.stopped(rec, "separation", state, status)
         return state, False, status, cfg, ctx, None
     above = rocket.lower_stages[k + 1] if k + 1 < len(rocket.lower_stages) else rocket
-    t_ign = t_sep + above.ignition.delay_s
-    cfg_next, ctx_next = _configured(rocket, k + 1, seq.env, t_ign)
+    t_ign = _ignition_time(seq, above, t_sep)
+    cfg_next, ctx_next = _configured(rocket, k + 1, seq.env,
+                                     UNLIT_S if t_ign is None else t_ign)
     y_spent, y_rest = _separate(state.y, ctx, ctx_next, t_sep, st)
     seq.jettisoned.append(Jettisoned(st.name, t_sep, y_spent, st.dry_mass_kg, st))
     rest = RigidState(t_sep, y_rest, state.reported, 1e-3)
@@ -286,3 +307,36 @@ def _separation(seq: _Sequence, k: int, rec: dict, cfg: Rocket, ctx, state: Rigi
                remaining_mass_kg=m_rest)
     seq.records.append(StagingRecord(**rec))
     return rest, True, status, cfg_next, ctx_next, t_ign
+
+
+def _ignition_time(seq: _Sequence, above, t_sep: float) -> float | None:
+    """When the stage ``above`` a separation at ``t_sep`` lights, in s since lift-off;
+    None: when it climbs through its ``ignition.altitude_m`` (found by the coast)."""
+    ign = above.ignition
+    if ign.after == "altitude":
+        return None
+    if ign.after == "time" and ign.time_s < t_sep:
+        name = UPPER if above is seq.rocket else above.name
+        seq.warnings.append(f"stage {name!r}: its ignition time, {ign.time_s:g} s after "
+                            f"lift-off, had passed at the separation below it "
+                            f"(t = {t_sep:.2f} s): it lit at the separation")
+        return t_sep
+    return t_sep + ign.delay_s if ign.after == "separation" else float(ign.time_s)
+
+
+def _coast_to_altitude(seq: _Sequence, name: str, target: float, ctx, state: RigidState,
+                       events) -> tuple[RigidState, bool, IntegrationStatus]:
+    """The coast of stage ``name`` (its motor unlit) until it climbs through its
+    ignition altitude ``target`` (m above mean sea level); at once, with a warning, when
+    it is already above it."""
+    target = float(target)
+    o = core.observe(core.MODEL_6DOF, np.array([state.time_s]), state.y[None, :],
+                     *ctx.args())[0]
+    if o[core.OBS_ALT] >= target:
+        seq.warnings.append(f"stage {name!r}: already at {o[core.OBS_ALT]:.0f} m, above "
+                            f"its ignition altitude {target:g} m, at the separation below "
+                            f"it (t = {state.time_s:.2f} s): it lit at the separation")
+        return state, True, IntegrationStatus.TIME_LIMIT
+    until = EventSpec("ignite", core.OBS_ALT, target, 1, core.COND_ASCENDING, True)
+    return _run(seq.flown, ctx, state, seq.flown.options.t_max_s, f"{name} coast",
+                events, seq.env, until)

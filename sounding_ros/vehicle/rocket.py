@@ -109,10 +109,32 @@ class Motor:
     misalignment_deg: float = 0.0
     misalignment_azimuth_deg: float = 0.0
     name: str = ""
+    # the propellant's burn rate at ``time_s`` (any unit, linear between the points);
+    # None: proportional to the thrust (one motor: its propellant burns with its
+    # impulse). A cluster's (``cluster_motor``) is the sum of its motors' m_p F / I.
+    burn_rate_shape: np.ndarray | None = None
+    # the points of ``time_s`` where one of a cluster's motors lights or burns out
+    # inside the burn (the thrust's slope jumps there: the flight splits its powered
+    # phase at them, ``breaks_s``); indices, so that a scaled time axis keeps them
+    break_index: tuple = ()
 
     @property
     def burn_time_s(self) -> float:
         return float(self.time_s[-1])
+
+    @property
+    def breaks_s(self) -> tuple[float, ...]:
+        """The times since ignition inside the burn where a motor of the cluster lights
+        or burns out."""
+        return tuple(float(self.time_s[i]) for i in self.break_index)
+
+    def propellant_fraction(self, t) -> np.ndarray:
+        """Share of the propellant burned by time t (0 at ignition, 1 at burnout): the
+        impulse fraction, or for a cluster each motor's propellant burning with its own
+        impulse."""
+        if self.burn_rate_shape is None:
+            return self.impulse_fraction(t)
+        return _linear_integral_fraction(self.time_s, self.burn_rate_shape, t)
 
     @property
     def total_impulse_ns(self) -> float:
@@ -124,14 +146,63 @@ class Motor:
         The thrust is linear between the curve's points, so the impulse is quadratic
         there: integrated exactly, not interpolated.
         """
-        ts, fs = self.time_s, self.thrust_n
-        dt = np.diff(ts)
-        cum = np.concatenate([[0.0], np.cumsum(dt * 0.5 * (fs[1:] + fs[:-1]))])
-        t = np.clip(np.asarray(t, dtype=float), ts[0], ts[-1])
-        i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2)
-        tau = t - ts[i]
-        slope = (fs[i + 1] - fs[i]) / dt[i]
-        return (cum[i] + fs[i] * tau + 0.5 * slope * tau * tau) / cum[-1]
+        return _linear_integral_fraction(self.time_s, self.thrust_n, t)
+
+
+def _linear_integral_fraction(ts: np.ndarray, fs: np.ndarray, t) -> np.ndarray:
+    """int_0^t f / int_0^end f for f linear between the points (ts, fs): exact, the
+    integral being quadratic between them."""
+    dt = np.diff(ts)
+    cum = np.concatenate([[0.0], np.cumsum(dt * 0.5 * (fs[1:] + fs[:-1]))])
+    t = np.clip(np.asarray(t, dtype=float), ts[0], ts[-1])
+    i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2)
+    tau = t - ts[i]
+    slope = (fs[i + 1] - fs[i]) / dt[i]
+    return (cum[i] + fs[i] * tau + 0.5 * slope * tau * tau) / cum[-1]
+
+
+STEP_S = 1e-6   # a motor lit (or cut off) at full thrust inside a cluster's burn ramps
+                # over this time: the curves are linear between points
+
+
+def cluster_motor(parts) -> Motor:
+    """One motor for a stage's ``parts``, a sequence of (delay_s since the stage's
+    ignition, Motor): the thrusts add, each motor's propellant burns with its own impulse
+    (``burn_rate_shape``), the nozzle exit areas add with their test pressures averaged
+    over them (exact while they burn together: ``motors_from_sections`` refuses
+    otherwise). The motors share one thrust line: the first one's nozzle station and
+    misalignment."""
+    curves, inside = [], set()
+    end = max(d + m.burn_time_s for d, m in parts)
+    for d, m in parts:
+        t, f = d + np.asarray(m.time_s, float), np.asarray(m.thrust_n, float)
+        inside |= {float(t[0]), float(t[-1])}
+        if f[0] > 0.0 and t[0] > 0.0:         # lit at full thrust: a ramp before
+            t, f = np.concatenate([[t[0] - STEP_S], t]), np.concatenate([[0.0], f])
+            inside.add(float(t[0]))
+        if f[-1] > 0.0 and t[-1] < end:       # cut off at full thrust: a ramp after
+            t, f = np.concatenate([t, [t[-1] + STEP_S]]), np.concatenate([f, [0.0]])
+            inside.add(float(t[-1]))
+        curves.append((t, f, m.propellant_mass_kg / m.total_impulse_ns))
+    grid = np.unique(np.concatenate([[0.0]] + [c[0] for c in curves]))
+    thrust = sum(np.interp(grid, t, f, left=0.0, right=0.0) for t, f, _ in curves)
+    rate = sum(k * np.interp(grid, t, f, left=0.0, right=0.0) for t, f, k in curves)
+    area = sum(m.nozzle_exit_area_m2 for _, m in parts)
+    p_test = (sum(m.test_pressure_pa * m.nozzle_exit_area_m2 for _, m in parts) / area
+              if area > 0.0 else parts[0][1].test_pressure_pa)
+    first = parts[0][1]
+    # the flight splits at both ends of each ramp, so that no integration step samples
+    # one side of a jump for the other (a step's end points weigh on all of it)
+    breaks = tuple(sorted(int(np.searchsorted(grid, b)) for b in inside
+                          if 0.0 < b < end))
+    return Motor(time_s=_ro(grid), thrust_n=_ro(thrust),
+                 propellant_mass_kg=sum(m.propellant_mass_kg for _, m in parts),
+                 test_pressure_pa=p_test, nozzle_exit_area_m2=area,
+                 nozzle_from_nose_m=first.nozzle_from_nose_m,
+                 misalignment_deg=first.misalignment_deg,
+                 misalignment_azimuth_deg=first.misalignment_azimuth_deg,
+                 name=" + ".join(m.name or f"motor {i}" for i, (_, m) in enumerate(parts)),
+                 burn_rate_shape=_ro(rate), break_index=breaks)
 
 
 @dataclass(frozen=True)
@@ -305,10 +376,11 @@ class Rocket:
 def mass_state(motor: Motor | None, mass: MassProperties,
                t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(mass, CM from nose, inertia 3x3) at time(s) t since ignition: the propellant
-    burns with the delivered impulse, m(t) = m0 - m_p I(t)/I_total, and the CM and
+    burns with the delivered impulse, m(t) = m0 - m_p I(t)/I_total (a cluster: each
+    motor's with its own, ``Motor.propellant_fraction``), and the CM and
     inertia move linearly with the burned mass."""
     frac = (np.zeros_like(np.asarray(t, float)) if motor is None
-            else motor.impulse_fraction(t))
+            else motor.propellant_fraction(t))
     mp = mass
     m = mp.mass_liftoff_kg + (mp.mass_burnout_kg - mp.mass_liftoff_kg) * frac
     span = mp.mass_liftoff_kg - mp.mass_burnout_kg
@@ -540,6 +612,53 @@ def _motor(sec: Section, length_m: float) -> Motor:
     return motor
 
 
+def motors_from_sections(sec: Section, length_m: float) -> Motor | None:
+    """A stage's ``motor`` (one), or ``motors`` (several, each with its ``delay_s`` from
+    the stage's ignition: a cluster, or motors lit in sequence within one stage,
+    ``cluster_motor``); None without either."""
+    if "motor" in sec and "motors" in sec:
+        raise sec.error("motors", "give either motor (one) or motors (several), not both",
+                        sec.raw("motors"))
+    if "motors" not in sec:
+        return _motor(sec.section("motor"), length_m) if "motor" in sec else None
+    entries = sec.sections("motors")
+    if not entries:
+        raise sec.error("motors", "needs at least one motor (or use motor)", [])
+    parts = []
+    for es in entries:
+        delay = es.float("delay_s", 0.0, min=0.0, max=600.0)
+        parts.append((delay, _motor(es, length_m)))
+    delays = [d for d, _ in parts]
+    if min(delays) != 0.0:
+        raise sec.error("motors", "the stage lights with its first motor: one of them "
+                        "needs delay_s 0", delays)
+    d0, m0 = parts[0]
+    for i, (d, m) in enumerate(parts[1:], start=1):
+        for key in ("nozzle_from_nose_m", "misalignment_deg", "misalignment_azimuth_deg"):
+            if getattr(m, key) != getattr(m0, key):
+                raise sec.error(f"motors[{i}].{key}", "the motors of a stage share one "
+                                f"thrust line: must equal motors[0]'s {getattr(m0, key):g}",
+                                getattr(m, key))
+    pressure = [(i, d, m) for i, (d, m) in enumerate(parts) if m.nozzle_exit_area_m2 > 0.0]
+    for i, d, m in pressure[1:]:
+        _, d1, m1 = pressure[0]
+        if d != d1 or m.burn_time_s != m1.burn_time_s:
+            raise sec.error(f"motors[{i}].nozzle_exit_area_m2", "motors with a nozzle "
+                            "exit area (pressure thrust) must light and burn out together "
+                            f"(as motors[{pressure[0][0]}]: delay_s {d1:g}, burn "
+                            f"{m1.burn_time_s:g} s): the pressure thrust is applied while "
+                            "the stage burns", m.nozzle_exit_area_m2)
+    if pressure and len(pressure) < len(parts):
+        i, d, m = pressure[0]
+        end = max(dd + mm.burn_time_s for dd, mm in parts)
+        if d != 0.0 or d + m.burn_time_s != end:
+            raise sec.error(f"motors[{i}].nozzle_exit_area_m2", "a motor with a nozzle "
+                            "exit area must burn over the whole of the stage's burn "
+                            f"(0 to {end:g} s): the pressure thrust is applied while the "
+                            "stage burns", m.nozzle_exit_area_m2)
+    return cluster_motor(parts)
+
+
 def rocket_from_section(sec: Section) -> Rocket:
     name = sec.str("name")
     description = sec.str("description", "")
@@ -553,10 +672,10 @@ def rocket_from_section(sec: Section) -> Rocket:
     m0, m1 = mass.mass_liftoff_kg, mass.mass_burnout_kg
     cm0 = mass.cm_liftoff_from_nose_m
 
-    motor = _motor(sec.section("motor"), length) if "motor" in sec else None
+    motor = motors_from_sections(sec, length)
     if motor is not None and not math.isclose(motor.propellant_mass_kg, m0 - m1,
                                               rel_tol=0.02, abs_tol=1e-3):
-        raise sec.error("motor.propellant_mass_kg",
+        raise sec.error("motors" if "motors" in sec else "motor.propellant_mass_kg",
                         f"differs from mass.liftoff_kg - mass.burnout_kg = {m0 - m1:g} kg",
                         motor.propellant_mass_kg)
     if motor is None and m1 != m0:
@@ -618,7 +737,8 @@ def _stages(sec: Section, length: float, motor: Motor | None) -> tuple[tuple, Ig
     # read top-down: each stage's stations must lie aft of the stage above it
     for i, es in reversed(list(enumerate(entries))):
         st = stage_from_section(es, bottom=(i == 0), aero_reader=_aero,
-                                mass_reader=_mass, motor_reader=_motor, above_aft_m=above)
+                                mass_reader=_mass, motor_reader=motors_from_sections,
+                                above_aft_m=above)
         stages.append(st)
         above = st.aft_end_from_nose_m
     names = [s.name for s in stages]

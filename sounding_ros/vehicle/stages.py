@@ -10,15 +10,25 @@ station in every stack it belongs to.
 Each lower stage gives
 
 * its own mass properties, full and empty (``mass``: lift-off = loaded, burnout = dry),
-  and its motor (the propellant burns with the delivered impulse, as for one stage);
+  and its ``motor``, or several ``motors`` (a cluster, or motors lit in sequence, each
+  ``delay_s`` after the stage's ignition; ``sounding_ros.vehicle.rocket.cluster_motor``):
+  each motor's propellant burns with its own delivered impulse;
 * the aerodynamics of the **configuration flying with it at the bottom** (the stack from
   this stage up: its drag, normal-force slope and centre of pressure are not a sum of
   the stages'), with that configuration's length (``aft_end_from_nose_m``) and reference
   diameter;
-* its ignition: the bottom stage at lift-off; a stage above it a delay after the
-  separation of the stage below (``ignition.after: separation``, the usual drag or
-  timed separation of sounding rockets). Hot staging (a stage lighting while the spent
-  one is still attached) is not modelled: it is refused at load;
+* its ignition: the bottom stage at lift-off; a stage above it, once the stage below
+  has separated, on one of (``ignition.after``)
+
+  - ``separation``: ``delay_s`` after that separation (the usual drag or timed
+    separation of sounding rockets: burnout + ``separation.after_burnout_s`` +
+    ``delay_s``);
+  - ``altitude``: when it climbs through ``altitude_m`` (above mean sea level);
+  - ``time``: at ``time_s`` since lift-off (a sequencer timer).
+
+  Hot staging (a stage lighting while the spent one is still attached) is not
+  modelled: it is refused at load, and an altitude or time already passed at the
+  separation lights the stage at the separation, with a warning that says so;
 * its separation: ``separation.after_burnout_s`` after its own burnout;
 * how it falls once jettisoned (``spent``): ``tumbling`` (a point mass with a drag area,
   optionally under drag devices) or ``rigid`` (6-DoF with the aerodynamics of the spent
@@ -41,28 +51,42 @@ from dataclasses import dataclass, field
 from sounding_ros.config import Section
 from sounding_ros.vehicle.recovery_system import devices_from_sections
 
-__all__ = ["Ignition", "StageSeparation", "SpentStage", "Stage", "SPENT_MODELS"]
+__all__ = ["Ignition", "StageSeparation", "SpentStage", "Stage", "SPENT_MODELS",
+           "IGNITION_TRIGGERS"]
 
 SPENT_MODELS = ("tumbling", "rigid")
+IGNITION_TRIGGERS = ("liftoff", "separation", "altitude", "time")
 
 
 @dataclass(frozen=True)
 class Ignition:
-    """When a stage's motor lights: at lift-off, or ``delay_s`` after the separation of
-    the stage below."""
+    """When a stage's motor lights: at lift-off (the bottom stage), or, once the stage
+    below has separated, ``delay_s`` after that separation (``after="separation"``), on
+    climbing through ``altitude_m`` above mean sea level (``"altitude"``), or at
+    ``time_s`` since lift-off (``"time"``)."""
 
-    after: str = "liftoff"       # "liftoff" | "separation"
+    after: str = "liftoff"       # one of IGNITION_TRIGGERS
     delay_s: float = 0.0
+    altitude_m: float | None = None
+    time_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.after not in ("liftoff", "separation"):
-            raise ValueError(f"ignition after {self.after!r}: must be 'liftoff' or "
-                             "'separation'")
+        if self.after not in IGNITION_TRIGGERS:
+            raise ValueError(f"ignition after {self.after!r}: must be one of "
+                             f"{', '.join(IGNITION_TRIGGERS)}")
         if not (math.isfinite(self.delay_s) and self.delay_s >= 0.0):
             raise ValueError(f"ignition delay_s = {self.delay_s!r}: must be >= 0")
-        if self.after == "liftoff" and self.delay_s != 0.0:
-            raise ValueError("ignition after liftoff takes no delay (a stage lit on the "
-                             "pad is the bottom stage)")
+        if self.after != "separation" and self.delay_s != 0.0:
+            raise ValueError(f"ignition after {self.after} takes no delay_s (a delay "
+                             "counts from the separation below)")
+        for key, needed in (("altitude_m", self.after == "altitude"),
+                            ("time_s", self.after == "time")):
+            v = getattr(self, key)
+            if needed and not (v is not None and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"ignition after {self.after} needs {key} >= 0, "
+                                 f"not {v!r}")
+            if not needed and v is not None:
+                raise ValueError(f"ignition after {self.after} takes no {key}")
 
 
 @dataclass(frozen=True)
@@ -110,18 +134,27 @@ class Stage:
 
 def ignition_from_section(sec: Section, *, bottom: bool) -> Ignition:
     default = "liftoff" if bottom else "separation"
-    after = sec.str("after", default, choices=("liftoff", "separation"))
+    after = sec.str("after", default, choices=IGNITION_TRIGGERS)
     if bottom and after != "liftoff":
         raise sec.error("after", "the bottom stage lights at lift-off", after)
     if not bottom and after == "liftoff":
         raise sec.error("after", "only the bottom stage lights at lift-off; a stage "
-                        "above lights a delay after the separation of the stage below "
-                        "(hot staging is not modelled)", after)
+                        "above lights after the separation of the stage below: a delay "
+                        "after it, an altitude or a time (hot staging is not modelled)",
+                        after)
+    if after != "separation" and "delay_s" in sec:
+        raise sec.error("delay_s", f"ignition after {after} takes no delay (a delay "
+                        "counts from the separation below: after: separation)",
+                        sec.raw("delay_s"))
     delay = sec.float("delay_s", 0.0, min=0.0, max=600.0)
-    if bottom and delay:
-        raise sec.error("delay_s", "the bottom stage lights at lift-off: no delay", delay)
+    values = {}
+    for key, trigger, top in (("altitude_m", "altitude", 500e3), ("time_s", "time", 3600.0)):
+        if after == trigger:
+            values[key] = sec.float(key, min=0.0, max=top)
+        elif key in sec:
+            raise sec.error(key, f"is read only with after: {trigger}", sec.raw(key))
     sec.finish()
-    return Ignition(after, delay)
+    return Ignition(after, delay, **values)
 
 
 def stage_from_section(sec: Section, *, bottom: bool, aero_reader, mass_reader,
@@ -142,10 +175,13 @@ def stage_from_section(sec: Section, *, bottom: bool, aero_reader, mass_reader,
             raise sec.error(f"mass.{key}", f"must lie within the stage, between "
                             f"{above_aft_m:g} m (the stage above ends there) and "
                             f"aft_end_from_nose_m = {aft:g} m", x)
-    motor = motor_reader(sec.section("motor"), aft)
+    motor = motor_reader(sec, aft)
+    if motor is None:
+        raise sec.error("motor", "a lower stage needs its motor (or motors)")
     if not math.isclose(motor.propellant_mass_kg, mass.mass_liftoff_kg
                         - mass.mass_burnout_kg, rel_tol=0.02, abs_tol=1e-3):
-        raise sec.error("motor.propellant_mass_kg", "differs from mass.liftoff_kg - "
+        raise sec.error("motors" if "motors" in sec else "motor.propellant_mass_kg",
+                        "differs from mass.liftoff_kg - "
                         f"mass.burnout_kg = {mass.mass_liftoff_kg - mass.mass_burnout_kg:g}"
                         " kg", motor.propellant_mass_kg)
     aero = aero_reader(sec.section("aerodynamics"), mass.cm_liftoff_from_nose_m, diameter)

@@ -129,12 +129,13 @@ class DispersionResult:
         return stats
 
     def warnings(self) -> list[str]:
-        """What the samples did not vary."""
+        """What the samples assumed beyond the model's inputs."""
         if not self.rocket.lower_stages:
             return []
-        return [f"the motor, mass and aerodynamic errors are drawn for the upper stage "
-                f"only: the lower stages ({', '.join(s.name for s in self.rocket.lower_stages)}) "
-                "fly their nominal motors, masses and aerodynamics in every sample"]
+        return [f"the lower stages' ({', '.join(s.name for s in self.rocket.lower_stages)}) "
+                "motor, mass and aerodynamic errors are drawn independently from the "
+                "upper stage's distributions (the model gives none of their own); each "
+                "one's axial-force factor also scales its fall once spent"]
 
     def failures(self) -> list[dict]:
         idx = np.flatnonzero(self.status == "failed")

@@ -29,7 +29,7 @@ from sounding_ros.planning.dispersion.sample import _Base, _freeze, _run_items, 
 from sounding_ros.planning.dispersion.sampling import sample_inputs
 from sounding_ros.planning.dispersion.statistics import (BODIES, _clean, bodies_of,
                                                            landing_statistics)
-from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, UncertaintyModel
+from sounding_ros.planning.dispersion.uncertainty import UncertaintyModel
 
 __all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT", "MAX_SAMPLES",
            "warm_pool", "worker_pool", "shutdown_pools"]
@@ -243,14 +243,15 @@ def run_dispersion(rocket: Rocket, env: Environment, *, elevation_deg: float = 8
             and not (delay_d.is_constant and delay_d.nominal == 0.0)):
         rate = _trigger_rate(rocket, env, elevation_deg, azimuth_deg, options, sep_plan)
     grid = model.wind.grid(env)
-    values, de, dn = sample_inputs(model, int(seed), samples, grid)
+    values, de, dn = sample_inputs(model, int(seed), samples, grid,
+                                   stages=tuple(s.name for s in rocket.lower_stages))
     base = _Base(rocket=rocket, env=env,
                  elevation_deg=float(elevation_deg), azimuth_deg=float(azimuth_deg),
                  options=options, keeps_impulse=model.burn_time_keeps_impulse,
                  timing=model.separation_timing, nominal_trigger_time_s=t_trig,
                  delay_method=model.separation_delay_method, trigger_rate=rate,
                  grid_m=grid, bodies=bodies)
-    items = [(i, {k: float(values[k][i]) for k in _PARAM_NAMES}, de[i], dn[i])
+    items = [(i, {k: float(v[i]) for k, v in values.items()}, de[i], dn[i])
              for i in range(samples)]
 
     records: dict[int, dict] = {}

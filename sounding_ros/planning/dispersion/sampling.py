@@ -10,7 +10,9 @@ from sounding_ros.vehicle.recovery_system import RecoverySystem
 from sounding_ros.vehicle.rocket import Rocket
 from sounding_ros.env.environment import Environment
 from sounding_ros.env.wind import WindProfile
-from sounding_ros.planning.dispersion.uncertainty import _PARAM_NAMES, _PARAM_SCALE, _TINY, UncertaintyModel
+from sounding_ros.planning.dispersion.uncertainty import (_PARAM_NAMES, _PARAM_SCALE, _TINY,
+                                                          UncertaintyModel,
+                                                          stage_parameter_names)
 
 
 def _ar1(z: np.ndarray, h: np.ndarray, length: float) -> np.ndarray:
@@ -26,20 +28,27 @@ def _ar1(z: np.ndarray, h: np.ndarray, length: float) -> np.ndarray:
 
 
 def sample_inputs(model: UncertaintyModel, seed: int, n: int, grid_m: np.ndarray,
-                  start: int = 0) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+                  start: int = 0, stages: tuple[str, ...] = (),
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """Draws of samples start .. start+n-1 of ``seed``: ({input: (n,)}, wind east (n, G),
     wind north (n, G) perturbations in m/s). Sample i uses only SeedSequence(seed)'s
-    i-th child."""
+    i-th child. ``stages``: the lower stages' names, whose inputs
+    (``uncertainty.STAGE_PARAMETERS``) are drawn after the wind."""
     children = np.random.SeedSequence(seed).spawn(start + n)[start:]
     g = grid_m.size
+    extra = stage_parameter_names(stages)
     u = np.empty((n, len(_PARAM_NAMES)))
+    us = np.empty((n, len(extra)))
     z = np.empty((n, 2 * g))
     for k, child in enumerate(children):
         rng = np.random.Generator(np.random.PCG64(child))
         u[k] = rng.random(len(_PARAM_NAMES)) + _TINY
         z[k] = rng.standard_normal(2 * g)
+        us[k] = rng.random(len(extra)) + _TINY
     values = {name: model.distribution(name).ppf(u[:, j])
               for j, name in enumerate(_PARAM_NAMES)}
+    for j, name in enumerate(extra):
+        values[name] = model.distribution(name.split(".", 1)[1]).ppf(us[:, j])
     sig = model.wind.sigma_at(grid_m)
     if model.wind.is_zero:
         de = np.zeros((n, g))
@@ -58,79 +67,136 @@ def _ro(a) -> np.ndarray:
 
 def perturb_rocket(rocket: Rocket, values: dict[str, float],
                    burn_time_keeps_impulse: bool = True) -> Rocket:
-    """The rocket with one sample's motor, mass, aerodynamic and recovery inputs applied
-    (identity values give an identical rocket); raises ValueError on impossible ones."""
-    for name in _PARAM_NAMES:
-        if _PARAM_SCALE[name] and not values.get(name, 1.0) > 0.0:
-            raise ValueError(f"{name} = {values[name]!r}: a scale factor must be > 0")
+    """The rocket with one sample's motor, mass, aerodynamic and recovery inputs applied,
+    each lower stage's with its own (``<stage>.<input>``; identity values give an
+    identical rocket); raises ValueError on impossible ones."""
+    for name, v in values.items():
+        base = name if name in _PARAM_SCALE else name.split(".", 1)[-1]
+        if _PARAM_SCALE.get(base) and not v > 0.0:
+            raise ValueError(f"{name} = {v!r}: a scale factor must be > 0")
     changes: dict[str, Any] = {}
-    mt = rocket.motor
-    if mt is not None:
-        sf = values.get("motor.thrust_scale", 1.0)
-        st = values.get("motor.burn_time_scale", 1.0)
-        dy = values.get("motor.misalignment_y_deg", 0.0)
-        dz = values.get("motor.misalignment_z_deg", 0.0)
-        mkw: dict[str, Any] = {}
-        if sf != 1.0 or st != 1.0:
-            thrust = mt.thrust_n * sf
-            if burn_time_keeps_impulse and st != 1.0:
-                thrust = thrust / st
-            mkw.update(time_s=_ro(mt.time_s * st), thrust_n=_ro(thrust))
-        if dy != 0.0 or dz != 0.0:
-            phi = math.radians(mt.misalignment_azimuth_deg)
-            ay = mt.misalignment_deg * math.cos(phi) + dy
-            az = mt.misalignment_deg * math.sin(phi) + dz
-            mkw.update(misalignment_deg=math.hypot(ay, az),
-                       misalignment_azimuth_deg=math.degrees(math.atan2(az, ay)))
-        if mkw:
-            changes["motor"] = replace(mt, **mkw)
-    sm = values.get("mass.liftoff_mass_scale", 1.0)
-    if sm != 1.0:
-        dm = (sm - 1.0) * rocket.mass.mass_liftoff_kg
-        mass = replace(rocket.mass, mass_liftoff_kg=rocket.mass.mass_liftoff_kg + dm,
-                       mass_burnout_kg=rocket.mass.mass_burnout_kg + dm)
-        floor = getattr(rocket.recovery, "system_mass_kg", 0.0)
-        if not mass.mass_burnout_kg > floor:
-            raise ValueError(f"mass.liftoff_mass_scale = {sm!r} leaves a burnout mass of "
-                             f"{mass.mass_burnout_kg:g} kg (must exceed {floor:g} kg)")
+    if rocket.motor is not None:
+        mt = _perturbed_motor(rocket.motor, values, "", burn_time_keeps_impulse)
+        if mt is not rocket.motor:
+            changes["motor"] = mt
+    floor = getattr(rocket.recovery, "system_mass_kg", 0.0)
+    mass = _perturbed_mass(rocket.mass, values, "", floor)
+    if mass is not rocket.mass:
         changes["mass"] = mass
-    sa = values.get("aerodynamics.axial_force_scale", 1.0)
-    sn = values.get("aerodynamics.normal_force_scale", 1.0)
-    dcp = values.get("aerodynamics.cp_shift_calibers", 0.0)
+    aero = _perturbed_aero(rocket.aero, rocket.diameter_m, values, "")
+    if aero is not rocket.aero:
+        changes["aero"] = aero
+    rec = _perturbed_recovery(rocket.recovery, values)
+    if rec is not rocket.recovery:
+        changes["recovery"] = rec
+    stages = tuple(_perturbed_stage(st, values, burn_time_keeps_impulse)
+                   for st in rocket.lower_stages)
+    if any(a is not b for a, b in zip(stages, rocket.lower_stages)):
+        changes["lower_stages"] = stages
+    return replace(rocket, **changes) if changes else rocket
+
+
+def _perturbed_motor(mt, values: dict, prefix: str, keeps_impulse: bool):
+    sf = values.get(prefix + "motor.thrust_scale", 1.0)
+    st = values.get(prefix + "motor.burn_time_scale", 1.0)
+    dy = values.get(prefix + "motor.misalignment_y_deg", 0.0)
+    dz = values.get(prefix + "motor.misalignment_z_deg", 0.0)
+    mkw: dict[str, Any] = {}
+    if sf != 1.0 or st != 1.0:
+        thrust = mt.thrust_n * sf
+        if keeps_impulse and st != 1.0:
+            thrust = thrust / st
+        mkw.update(time_s=_ro(mt.time_s * st), thrust_n=_ro(thrust))
+    if dy != 0.0 or dz != 0.0:
+        phi = math.radians(mt.misalignment_azimuth_deg)
+        ay = mt.misalignment_deg * math.cos(phi) + dy
+        az = mt.misalignment_deg * math.sin(phi) + dz
+        mkw.update(misalignment_deg=math.hypot(ay, az),
+                   misalignment_azimuth_deg=math.degrees(math.atan2(az, ay)))
+    return replace(mt, **mkw) if mkw else mt
+
+
+def _perturbed_mass(mass, values: dict, prefix: str, floor: float):
+    """The inert mass scaled with the lift-off mass (the same mass added full and
+    empty)."""
+    key = prefix + "mass.liftoff_mass_scale"
+    sm = values.get(key, 1.0)
+    if sm == 1.0:
+        return mass
+    dm = (sm - 1.0) * mass.mass_liftoff_kg
+    out = replace(mass, mass_liftoff_kg=mass.mass_liftoff_kg + dm,
+                  mass_burnout_kg=mass.mass_burnout_kg + dm)
+    if not out.mass_burnout_kg > floor:
+        raise ValueError(f"{key} = {sm!r} leaves a burnout mass of "
+                         f"{out.mass_burnout_kg:g} kg (must exceed {floor:g} kg)")
+    return out
+
+
+def _perturbed_aero(aero, diameter_m: float, values: dict, prefix: str):
+    sa = values.get(prefix + "aerodynamics.axial_force_scale", 1.0)
+    sn = values.get(prefix + "aerodynamics.normal_force_scale", 1.0)
+    dcp = values.get(prefix + "aerodynamics.cp_shift_calibers", 0.0)
     akw: dict[str, Any] = {}
     if sa != 1.0:
-        akw["axial_scale"] = rocket.aero.axial_scale * sa
+        akw["axial_scale"] = aero.axial_scale * sa
     if sn != 1.0:
-        akw["normal_slope_per_rad"] = _ro(rocket.aero.normal_slope_per_rad * sn)
+        akw["normal_slope_per_rad"] = _ro(aero.normal_slope_per_rad * sn)
     if dcp != 0.0:
-        akw["cp_from_nose_m"] = _ro(rocket.aero.cp_from_nose_m + dcp * rocket.diameter_m)
-    if rocket.aero.has_alpha_tables and (sn != 1.0 or dcp != 0.0):
+        akw["cp_from_nose_m"] = _ro(aero.cp_from_nose_m + dcp * diameter_m)
+    if aero.has_alpha_tables and (sn != 1.0 or dcp != 0.0):
         # the same on the α tables: C_N scaled, the CP moved aft by dcp calibers, i.e.
         # C_m = -C_N (x_cp - x_ref)/d shifted by -C_N dcp
-        cn = rocket.aero.normal_force_table * sn
+        cn = aero.normal_force_table * sn
         akw["normal_force_table"] = _ro(cn)
-        akw["moment_table"] = _ro(rocket.aero.moment_table * sn - cn * dcp)
-    if akw:
-        changes["aero"] = replace(rocket.aero, **akw)
-    rec = rocket.recovery
-    if isinstance(rec, RecoverySystem):     # the sonde system's parachute and separation
-        sd = values.get("parachute.drag_scale", 1.0)
-        si = values.get("parachute.inflation_scale", 1.0)
-        sv = values.get("separation.velocity_scale", 1.0)
-        pkw: dict[str, Any] = {}
-        if sd != 1.0:
-            pkw["drag_coefficient"] = rec.parachute.drag_coefficient * sd
-        if si != 1.0:
-            pkw["fill_constant"] = rec.parachute.fill_constant * si
-        rkw: dict[str, Any] = {}
-        if pkw:
-            rkw["parachute"] = replace(rec.parachute, **pkw)
-        if sv != 1.0:
-            rkw["separation"] = replace(rec.separation, relative_velocity_mps=(
-                rec.separation.relative_velocity_mps * sv))
-        if rkw:
-            changes["recovery"] = replace(rec, **rkw)
-    return replace(rocket, **changes) if changes else rocket
+        akw["moment_table"] = _ro(aero.moment_table * sn - cn * dcp)
+    return replace(aero, **akw) if akw else aero
+
+
+def _perturbed_recovery(rec, values: dict):
+    """The sonde system's parachute and separation."""
+    if not isinstance(rec, RecoverySystem):
+        return rec
+    sd = values.get("parachute.drag_scale", 1.0)
+    si = values.get("parachute.inflation_scale", 1.0)
+    sv = values.get("separation.velocity_scale", 1.0)
+    pkw: dict[str, Any] = {}
+    if sd != 1.0:
+        pkw["drag_coefficient"] = rec.parachute.drag_coefficient * sd
+    if si != 1.0:
+        pkw["fill_constant"] = rec.parachute.fill_constant * si
+    rkw: dict[str, Any] = {}
+    if pkw:
+        rkw["parachute"] = replace(rec.parachute, **pkw)
+    if sv != 1.0:
+        rkw["separation"] = replace(rec.separation, relative_velocity_mps=(
+            rec.separation.relative_velocity_mps * sv))
+    return replace(rec, **rkw) if rkw else rec
+
+
+def _perturbed_stage(st, values: dict, keeps_impulse: bool):
+    """A lower stage with its own draws (``<name>.<input>``): its motor, inert mass,
+    the aerodynamics of its configuration, and its fall once spent (the tumbling drag
+    area, or the rigid spent stage's axial force, times its axial-force factor)."""
+    prefix = st.name + "."
+    if not any(k.startswith(prefix) for k in values):
+        return st
+    kw: dict[str, Any] = {}
+    mt = _perturbed_motor(st.motor, values, prefix, keeps_impulse)
+    if mt is not st.motor:
+        kw["motor"] = mt
+    mass = _perturbed_mass(st.mass, values, prefix, 0.0)
+    if mass is not st.mass:
+        kw["mass"] = mass
+    aero = _perturbed_aero(st.aero, st.diameter_m, values, prefix)
+    if aero is not st.aero:
+        kw["aero"] = aero
+    sa = values.get(prefix + "aerodynamics.axial_force_scale", 1.0)
+    if sa != 1.0:
+        sp = st.spent
+        kw["spent"] = (replace(sp, drag_area_m2=sp.drag_area_m2 * sa)
+                       if sp.model == "tumbling" else
+                       replace(sp, aero=replace(sp.aero, axial_scale=sp.aero.axial_scale * sa)))
+    return replace(st, **kw) if kw else st
 
 
 def _perturbed_wind(env: Environment, grid: np.ndarray, scale: float, de: np.ndarray,

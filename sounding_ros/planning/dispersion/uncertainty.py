@@ -225,6 +225,23 @@ PARAMETERS: tuple[tuple[str, Distribution, bool, str, str], ...] = (
 _PARAM_NAMES = tuple(p[0] for p in PARAMETERS)
 
 
+#: The inputs drawn again, independently, for each lower stage of a multi-stage vehicle
+#: (``<stage>.<input>``), from the same distributions as the upper stage's: its motor,
+#: its inert mass and the aerodynamics of the configuration it carries (its axial-force
+#: factor also scales its fall once spent). An assumption: a stage's own errors are not
+#: given apart from the vehicle's. Drawn after the wind, so adding stages changes no
+#: other input's variates.
+STAGE_PARAMETERS = ("motor.thrust_scale", "motor.burn_time_scale",
+                    "motor.misalignment_y_deg", "motor.misalignment_z_deg",
+                    "mass.liftoff_mass_scale", "aerodynamics.axial_force_scale",
+                    "aerodynamics.normal_force_scale", "aerodynamics.cp_shift_calibers")
+
+
+def stage_parameter_names(stages) -> tuple[str, ...]:
+    """The drawn inputs of ``stages`` (their names, bottom first), in draw order."""
+    return tuple(f"{st}.{p}" for st in stages for p in STAGE_PARAMETERS)
+
+
 _PARAM_DEFAULTS = {p[0]: p[1] for p in PARAMETERS}
 
 
