@@ -180,3 +180,58 @@ def test_impact_compensation_by_newton_lands_where_calm_air_would(rocket, wind):
     there = motor_landing(env, res.elevation_deg, res.azimuth_deg)
     assert np.linalg.norm(there - calm) < 5.0, (there, calm)
     assert np.linalg.norm(motor_landing(env, 85.0, 0.0) - calm) > 100.0   # wind matters
+
+
+WALLOPS = LaunchSite(latitude_deg=37.8385, longitude_deg=-75.4827, altitude_m=0.0)
+
+
+@pytest.fixture(scope="module")
+def nike_apache():
+    return load_rocket("nike_apache")
+
+
+def test_a_two_stage_vehicle_is_compensated_for_its_separation_altitude(nike_apache):
+    """The Nike-Apache (staged: its q = 10 Pa crossing comes in the Apache's coast) in
+    profile B: the setting found puts the crossing at the target within the acceptable
+    10 m, where the calm-air setting misses it by 22 m (the crossing's altitude hardly
+    moves with the elevation: 83.3 to 84.4 km from 70 to 90 deg)."""
+    from sounding_ros.sim.ascent import FlightOptions, simulate
+    env = load_environment("profile_b", WALLOPS)
+    s = CompensationSettings(target_q_pa=10.0, target_altitude_m=84_000.0,
+                             nominal_azimuth_deg=100.0)
+    res = compensate(nike_apache, env, s)
+    assert res.converged, res.message
+
+    def crossing(e, elev, az):
+        f = simulate(nike_apache, e, elevation_deg=elev, azimuth_deg=az,
+                     options=FlightOptions(stop="apogee", q_crossings_pa=(10.0,)))
+        return f.event("q_10").altitude_m
+    assert abs(crossing(env, res.elevation_deg, res.azimuth_deg) - 84_000.0) <= 10.0
+    assert abs(crossing(env, res.nominal_elevation_deg, 100.0) - 84_000.0) > 15.0
+
+
+def test_a_two_stage_vehicle_is_compensated_for_its_impact_by_newton(nike_apache):
+    """The Nike-Apache's upper stage (no recovery: ballistic in 6-DoF) in profile B:
+    Newton-Broyden lands it where the nominal setting lands it in calm air, in at most
+    20 simulations after the weighting (the long range puts the landing point's
+    numerical noise near 0.7 m, above the 0.5 m error tolerance: the search ends there
+    on its step size)."""
+    from sounding_ros.sim.ascent import FlightOptions, simulate
+    env = load_environment("profile_b", WALLOPS)
+    res = compensate(nike_apache, env, CompensationSettings(objective="impact",
+                                                           nominal_azimuth_deg=100.0))
+    assert res.converged, res.message
+    assert res.method == "newton-broyden"
+    assert res.simulations - res.weighting_simulations <= 20
+
+    def landing(e, elev, az):
+        f = simulate(nike_apache, e, elevation_deg=elev, azimuth_deg=az,
+                     options=FlightOptions(stop="impact"))
+        return np.array([f.east_m[-1], f.north_m[-1]])
+    calm = landing(ENV_WALLOPS(), 85.0, 100.0)
+    assert np.linalg.norm(landing(env, res.elevation_deg, res.azimuth_deg) - calm) < 5.0
+    assert np.linalg.norm(landing(env, 85.0, 100.0) - calm) > 1000.0
+
+
+def ENV_WALLOPS():
+    return Environment(site=WALLOPS)

@@ -510,25 +510,40 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
     return x, fx, it, converged, trace
 
 
+#: a Newton step this small (deg) that lowers no landing error is the landing point's
+#: numerical noise, not a failed step (assumed: 1e-3 deg moves a 100 km impact ~2 m)
+NOISE_STEP_DEG = 1e-3
+
+
 def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
              max_evals: int = 16, progress=None, f0: np.ndarray | None = None):
     """Roots of the 2-D landing-point error F(elevation, azimuth) (m, east/north) by
     Newton steps with Broyden's rank-one updates of the Jacobian (m/deg), started from
     the wind-weighting preliminary and its Jacobian. A step that does not reduce |F| is
     halved (three times at most); then the search gives up. Returns (x, |F|, steps
-    taken, converged, trace); converged when |F| <= ``error_tolerance_m``."""
+    taken, converged, trace); converged when |F| <= ``error_tolerance_m``, or when the
+    next Newton step is below ``mesh_tolerance_deg`` in both angles, or below
+    ``NOISE_STEP_DEG`` and no fraction of it lowers |F| (the landing point's integration
+    noise: a long-range vehicle's sits above the error tolerance, 0.66 m for the
+    Nike-Apache at 1.4e-4 deg). The caller's verdict still holds the residual to the
+    acceptable miss."""
     x = np.array(x0, float)
     fx = F(x) if f0 is None else np.asarray(f0, float)
     n = 1
     best = float(np.linalg.norm(fx))
     trace = [(*x, best)]
     J = np.array(J0, float)
+    resolved = False
     while best > s.error_tolerance_m and n < max_evals:
         try:
             dx = np.linalg.solve(J, -fx)
         except np.linalg.LinAlgError:
             break
         if not np.all(np.isfinite(dx)):
+            break
+        size = float(np.max(np.abs(dx)))
+        if size <= s.mesh_tolerance_deg:
+            resolved = True
             break
         big = float(np.max(np.abs(dx)))
         if big > 5.0:                   # a step beyond the linear region: shorten it
@@ -544,6 +559,7 @@ def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
             if n >= max_evals:
                 break
         else:
+            resolved = size <= NOISE_STEP_DEG
             break
         if not (np.all(np.isfinite(fn)) and np.linalg.norm(fn) < best):
             break
@@ -553,7 +569,7 @@ def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
         trace.append((*x, best))
         if progress is not None:
             progress(len(trace) - 1, x, best)
-    return x, best, len(trace) - 1, best <= s.error_tolerance_m, trace
+    return x, best, len(trace) - 1, resolved or best <= s.error_tolerance_m, trace
 
 
 def _notes(env: Environment, curve: WeightingCurve | None) -> tuple[str, ...]:
