@@ -113,9 +113,10 @@ def rel(a, b):
     return (a - b) / b
 
 
-def compare_rows(ours: dict, theirs: dict) -> list[tuple]:
-    """(quantity, ours, RocketPy, difference, relative difference) rows."""
-    o, t = ours["impact"], theirs["impact"]
+def compare_rows(ours: dict, theirs: dict, peer_key: str = "impact") -> list[tuple]:
+    """(quantity, ours, RocketPy, difference, relative difference) rows; ``peer_key``
+    ``impact_1186``: against RocketPy with issue #1186 corrected."""
+    o, t = ours["impact"], theirs[peer_key]
     site = ours["site_altitude_m"]
     off = ours["start_height_offset_m"]
     agl_o = o["apogee_altitude_m"] - site
@@ -219,6 +220,14 @@ def render(result: dict) -> str:
                   "|---|---:|---:|---:|---:|"]
         for q, a, b, d, rr in r["rows"]:
             lines.append(f"| {q} | {fmt(a, q)} | {fmt(b, q)} | {d:+.4f} | {rr * 100:+.4f} % |")
+        if r.get("rows_1186"):
+            lines += ["", f"### {name}: ours vs RocketPy with issue #1186 corrected "
+                      "(rocketpy_models.correct_issue_1186)", "",
+                      "| quantity | ours | RocketPy corrected | ours - RocketPy | relative |",
+                      "|---|---:|---:|---:|---:|"]
+            for q, a, b, d, rr in r["rows_1186"]:
+                lines.append(f"| {q} | {fmt(a, q)} | {fmt(b, q)} | {d:+.4f} | "
+                             f"{rr * 100:+.4f} % |")
         lines += ["", "| side run (apogee above the site) | value, m | vs its baseline |",
                   "|---|---:|---:|"]
         for label, v, rr in r["sensitivity"]:
@@ -298,6 +307,8 @@ def main() -> int:
         result["rockets"][name] = {
             "ours": ours, "timing": timing,
             "rows": compare_rows(ours, theirs),
+            "rows_1186": (compare_rows(ours, theirs, "impact_1186")
+                          if "impact_1186" in theirs else None),
             "sensitivity": sensitivity_rows(ours, theirs),
             "steps": {"ours": ours["impact"]["solution_steps"],
                       "peer": theirs["impact"]["solution_steps"]}}

@@ -109,6 +109,12 @@ def run_rocket(name, build, site, rail_m, repeat, log) -> dict:
         env = rm.environment(site, **kw)
         f, w = fly(rocket, env, rail_m, True)
         res[key] = dict(summary(f, rocket, env, True), wall_s=w)
+    # RocketPy with the sign of its CM offset corrected (issue #1186, PR #1196:
+    # rocketpy_models.correct_issue_1186): flown once, to impact, as the second peer
+    log(f"{name}: issue #1186 corrected, to impact")
+    corrected = rm.correct_issue_1186(build())
+    f, w = fly(corrected, matched, rail_m, False)
+    res["impact_1186"] = dict(summary(f, corrected, matched, False), wall_s=w)
     res["gravity_site_default_env_mps2"] = float(
         rm.environment(site, matched=False).gravity(site["elevation"]))
     res["cm_liftoff_rocketpy"] = float(rocket.center_of_mass(0.0))
