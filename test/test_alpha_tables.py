@@ -165,3 +165,93 @@ def test_an_angle_of_attack_past_the_tables_is_a_warning():
                for w in short.warnings)
     full = simulate_from_state(_pendulum_body(k, it), state, env, options=opts)
     assert not full.warnings
+
+
+def _planar_body(k_pitch: float, k_yaw: float, it: float = 10.0):
+    """A body whose restoring moments differ between its planes: C_m = -k_pitch sin α
+    in the x-z plane (about body y), C_n = -k_yaw sin β in the x-y plane (about z)."""
+    grid = np.arange(0.0, 90.25, 0.25)
+    s = np.sin(np.radians(grid))
+    cm, cn = (-k_pitch * s).tolist(), (-k_yaw * s).tolist()
+    data = {"name": "planar", "geometry": {"length_m": 2.0, "diameter_m": 0.1},
+            "mass": {"liftoff_kg": 10.0, "cm_liftoff_from_nose_m": 1.0,
+                     "inertia_liftoff_kgm2": {"xx": 1.0, "yy": it, "zz": it}},
+            "aerodynamics": {"mach": [0.0, 2.0], "alpha_deg": grid.tolist(),
+                             "axial_force_coefficient_power_off": 0.0,
+                             "normal_force_coefficient": 0.0,
+                             "pitching_moment_coefficient": [cm, cm],
+                             "sideslip_deg": grid.tolist(),
+                             "side_force_coefficient": 0.0,
+                             "yawing_moment_coefficient": [cn, cn],
+                             "moment_reference_from_nose_m": 1.0}}
+    return rocket_from_section(Section(data, source="<test>"))
+
+
+@pytest.mark.parametrize("plane", ["pitch", "yaw"])
+def test_alpha_and_beta_tables_swing_each_plane_with_its_own_period(plane):
+    """Tables in α and β apart (a body that is not axisymmetric): no force, no gravity;
+    the nose offset 40 deg from the velocity in the body's x-z plane (α = atan2(w, u),
+    C_m about y) swings with the pendulum period of k_pitch, offset in the x-y plane (β
+    = atan2(v, u), C_n about z) with that of k_yaw, T = 4 K(sin²(a0/2)) / sqrt(k q S d
+    / I)."""
+    k_pitch, k_yaw, it, v, a0_deg = 2.0, 0.5, 10.0, 200.0, 40.0
+    body = _planar_body(k_pitch, k_yaw, it)
+    site = LaunchSite(altitude_m=5000.0)
+    env = Environment(site=site, earth=Earth.flat(0.0))
+    # attitude_dcm puts body y in the vertical plane of the nose: a nose raised above an
+    # eastward velocity is offset in x-y, a nose turned north of it in x-z
+    c = attitude_dcm(a0_deg, 90.0) if plane == "yaw" else attitude_dcm(0.0, 90.0 - a0_deg)
+    state = InitialState(0.0, (0.0, 0.0, 0.0), (v, 0.0, 0.0),
+                         tuple(quaternion_from_dcm(c)), (0.0, 0.0, 0.0))
+    res = simulate_from_state(body, state, env, options=FlightOptions(
+        t_max_s=20.0, max_step_s=0.002, q_crossings_pa=()))      # periods 4.3 and 8.5 s
+    rho = float(env.atmosphere.at(site.altitude_m).density_kgpm3)
+    qsd = 0.5 * rho * v * v * body.reference_area_m2 * body.diameter_m
+    k = k_pitch if plane == "pitch" else k_yaw
+    a0 = math.radians(a0_deg)
+    period = 4.0 * ellipk(math.sin(a0 / 2) ** 2) / math.sqrt(k * qsd / it)
+    # the plane's angle: x-y is OBS_ALPHA = atan2(v, u); x-z is atan2(w, u), OBS_BETA
+    # while v stays 0
+    angle = res.obs[:, core.OBS_ALPHA if plane == "yaw" else core.OBS_BETA]
+    other = res.obs[:, core.OBS_BETA if plane == "yaw" else core.OBS_ALPHA]
+    t = res.time_s
+    idx = np.where((angle[:-1] > 0) & (angle[1:] <= 0))[0]
+    tc = t[idx] - angle[idx] * (t[idx + 1] - t[idx]) / (angle[idx + 1] - angle[idx])
+    assert len(tc) >= 2
+    assert float(np.mean(np.diff(tc))) == pytest.approx(period, rel=2e-4)
+    assert np.max(np.abs(angle)) == pytest.approx(a0, rel=1e-4)
+    assert np.max(np.abs(other)) < 1e-9          # the other plane stays still
+
+
+def test_equal_alpha_and_beta_tables_fly_as_the_total_alpha_tables_in_a_plane():
+    """An axisymmetric body written with both planes' tables equal: in planar motion
+    the plane's angle is the total angle of attack, so it swings as the total-α body."""
+    k, it, v = 2.0, 10.0, 200.0
+    env = Environment(site=LaunchSite(altitude_m=5000.0), earth=Earth.flat(0.0))
+    state = InitialState(0.0, (0.0, 0.0, 0.0), (v, 0.0, 0.0),
+                         tuple(quaternion_from_dcm(attitude_dcm(30.0, 90.0))),
+                         (0.0, 0.0, 0.0))
+    opts = FlightOptions(t_max_s=4.0, max_step_s=0.01, q_crossings_pa=())
+    a = simulate_from_state(_pendulum_body(k, it), state, env, options=opts)
+    b = simulate_from_state(_planar_body(k, k, it), state, env, options=opts)
+    np.testing.assert_allclose(b.state[-1], a.state[-1], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("change, field, words", [
+    ({"sideslip_deg": [0.0, 5.0]}, "aerodynamics.side_force_coefficient", "missing"),
+    ({"sideslip_deg": [0.0, 5.0], "side_force_coefficient": [[0.0, 0.4], [0.0, 0.5]],
+      "yawing_moment_coefficient": [[0.0, -1.0, 2.0], [0.0, -1.0, 2.0]]},
+     "aerodynamics.yawing_moment_coefficient[0]", "2 values, one per sideslip_deg"),
+    ({"sideslip_deg": [0.0, 5.0], "side_force_coefficient": [[0.1, 0.4], [0.0, 0.5]],
+      "yawing_moment_coefficient": 0.0},
+     "aerodynamics.side_force_coefficient", "0 at beta 0"),
+    ({"side_force_coefficient": 0.5}, "aerodynamics.side_force_coefficient",
+     "sideslip_deg"),
+])
+def test_bad_beta_tables_name_the_field(change, field, words):
+    data = copy.deepcopy(BASE)
+    data["aerodynamics"].update(change)
+    with pytest.raises(ConfigError) as err:
+        rocket_from_section(Section(data, source="<test>"))
+    assert err.value.field == field
+    assert words in str(err.value)

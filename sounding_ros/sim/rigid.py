@@ -138,13 +138,22 @@ def _aero_arrays(rocket: Rocket) -> tuple[np.ndarray, np.ndarray]:
         return np.ascontiguousarray(a.mach), np.ascontiguousarray(np.vstack(rows))
     src = np.asarray(a.mach, float)
     na = a.alpha_rad.size
+    nb = a.beta_rad.size if a.has_beta_tables else 0
     mach = src.copy() if src.size > 1 else np.array([src[0], src[0] + 1.0])
-    while mach.size < na:
+    while mach.size < max(na, nb):
         mach = np.unique(np.concatenate([mach, 0.5 * (mach[1:] + mach[:-1])]))
+
+    def grid_row(g):
+        return np.concatenate([g, np.full(mach.size - g.size, g[-1])])
+
     out = [np.interp(mach, src, r) for r in rows]
-    out.append(np.concatenate([a.alpha_rad, np.full(mach.size - na, a.alpha_rad[-1])]))
+    out.append(grid_row(a.alpha_rad))
     for tab in (a.normal_force_table, a.moment_table, a.axial_table_off, a.axial_table_on):
         out.extend(np.interp(mach, src, tab[:, j]) for j in range(na))
+    if nb:        # the x-y plane's tables (core.PAR_NBETA)
+        out.append(grid_row(a.beta_rad))
+        for tab in (a.side_force_table, a.yaw_moment_table):
+            out.extend(np.interp(mach, src, tab[:, j]) for j in range(nb))
     return np.ascontiguousarray(mach), np.ascontiguousarray(np.vstack(out))
 
 
@@ -196,6 +205,8 @@ def _context(rocket: Rocket, env: Environment, burn=None) -> _Context:
     if rocket.aero.has_alpha_tables:
         par[core.PAR_NALPHA] = rocket.aero.alpha_rad.size
         par[core.PAR_XREF] = rocket.aero.moment_reference_from_nose_m
+    if rocket.aero.has_beta_tables:
+        par[core.PAR_NBETA] = rocket.aero.beta_rad.size
     par[core.PAR_HSITE] = site.altitude_m
     par[core.PAR_G0] = env.earth.gravity_mps2
     sf = env.site_frame()
@@ -574,12 +585,13 @@ def _alpha_beyond_tables(rocket: Rocket, obs: np.ndarray) -> str | None:
         return None
     aoa, q = obs[:, core.OBS_AOA], obs[:, core.OBS_Q]
     sel = np.isfinite(aoa) & np.isfinite(q) & (q > 1.0)
-    if not np.any(sel) or np.max(aoa[sel]) <= a.alpha_rad[-1]:
+    top = min(a.alpha_rad[-1], a.beta_rad[-1]) if a.has_beta_tables else a.alpha_rad[-1]
+    if not np.any(sel) or np.max(aoa[sel]) <= top:
         return None
     k = int(np.argmax(np.where(sel, aoa, -np.inf)))
     return (f"{rocket.name}: the total angle of attack reached "
             f"{np.degrees(aoa[k]):.1f} deg (q = {q[k]:.0f} Pa) beyond the aerodynamic "
-            f"tables' last alpha, {np.degrees(a.alpha_rad[-1]):.1f} deg: the coefficients "
+            f"tables' last alpha, {np.degrees(top):.1f} deg: the coefficients "
             "there were held at their last column")
 
 

@@ -246,10 +246,25 @@ class Aerodynamics:
     axial_table_off: np.ndarray | None = None
     axial_table_on: np.ndarray | None = None
     moment_reference_from_nose_m: float = math.nan
+    #: with sideslip tables, a body with two planes of symmetry that differ (two fins,
+    #: a flattened body): the α tables above are then the body x-z plane's (α =
+    #: atan2(w, u): the normal force along body z, C_m about body y) and these the x-y
+    #: plane's (β = atan2(v, u): the side force C_Y along body y, the yawing moment C_n
+    #: about body z, about the same reference, with the same sign conventions), each in
+    #: its own plane's angle and mirror-symmetric in it; C_A stays in the total α.
+    #: ``yaw_cp_from_nose_m`` is the x-y plane's CP at its first β point.
+    beta_rad: np.ndarray | None = None
+    side_force_table: np.ndarray | None = None
+    yaw_moment_table: np.ndarray | None = None
+    yaw_cp_from_nose_m: np.ndarray | None = None
 
     @property
     def has_alpha_tables(self) -> bool:
         return self.alpha_rad is not None
+
+    @property
+    def has_beta_tables(self) -> bool:
+        return self.beta_rad is not None
 
     def yaw_damping(self) -> np.ndarray:
         """C_nr against Mach: the yaw table, or the pitch table when none is given."""
@@ -355,6 +370,17 @@ class Rocket:
                                f"margin of {sm:.2f} calibers at its {when} (Mach 0.3)"
                                + (": statically unstable" if sm <= 0.0 else
                                   f", below {min_margin_calibers:g}: marginal stability"))
+        a = self.aero
+        if a.has_beta_tables:
+            xcp = float(np.interp(0.3, a.mach, a.yaw_cp_from_nose_m))
+            for when, x in (("lift-off", self.mass.cm_liftoff_from_nose_m),
+                            ("burnout", self.mass.cm_burnout_from_nose_m)):
+                sm = (xcp - x) / self.diameter_m
+                if sm < min_margin_calibers:
+                    out.append(f"{self.name}: static margin in the body's x-y plane (the "
+                               f"sideslip tables) at {when} is {sm:.2f} calibers (Mach 0.3)"
+                               + (": statically unstable" if sm <= 0.0 else
+                                  f", below {min_margin_calibers:g}: marginal stability"))
         for when, sm in zip(("lift-off", "burnout"), self.static_margin_calibers()):
             if not math.isfinite(sm):
                 continue
@@ -458,19 +484,20 @@ def _mass(ms: Section, length: float) -> MassProperties:
     return MassProperties(m0, m1, cm0, cm1, _ro(i0), _ro(i1))
 
 
-def _table2(sec: Section, key: str, n_mach: int, n_alpha: int, default=None) -> np.ndarray:
-    """A coefficient in Mach and α: one row per ``mach`` entry, one value per ``alpha_deg``
-    entry (or one number: constant)."""
+def _table2(sec: Section, key: str, n_mach: int, n_alpha: int, default=None,
+            grid: str = "alpha_deg") -> np.ndarray:
+    """A coefficient in Mach and an angle: one row per ``mach`` entry, one value per
+    ``grid`` (``alpha_deg``, ``sideslip_deg``) entry (or one number: constant)."""
     value = sec.raw(key, default)
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return np.full((n_mach, n_alpha), sec.float(key, default))
     if not isinstance(value, (list, tuple)) or len(value) != n_mach:
         raise sec.error(key, f"needs {n_mach} rows, one per mach entry, each of {n_alpha} "
-                        "values (one per alpha_deg entry)", value)
+                        f"values (one per {grid} entry)", value)
     rows = []
     for i, row in enumerate(value):
         if not isinstance(row, (list, tuple)) or len(row) != n_alpha:
-            raise sec.error(f"{key}[{i}]", f"needs {n_alpha} values, one per alpha_deg "
+            raise sec.error(f"{key}[{i}]", f"needs {n_alpha} values, one per {grid} "
                             "entry", row)
         for j, v in enumerate(row):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -518,13 +545,47 @@ def _alpha_aero(sec: Section, mach: list[float], diameter_m: float) -> dict:
                         [list(r) for r in cn])
     a1 = math.radians(alpha[1])
     slope = cn[:, 1] / math.sin(a1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xcp = np.where(cn[:, 1] != 0.0, x_ref - cm[:, 1] * diameter_m / cn[:, 1], x_ref)
+    xcp = _cp_from_tables(cn, cm, x_ref, diameter_m)
     return dict(alpha_rad=_ro(np.radians(alpha)), normal_force_table=_ro(cn),
                 moment_table=_ro(cm), axial_table_off=_ro(ca_off), axial_table_on=_ro(ca_on),
                 moment_reference_from_nose_m=x_ref, axial_power_off=_ro(ca_off[:, 0]),
                 axial_power_on=_ro(ca_on[:, 0]), normal_slope_per_rad=_ro(slope),
-                cp_from_nose_m=_ro(xcp))
+                cp_from_nose_m=_ro(xcp), **_beta_aero(sec, n, x_ref, diameter_m))
+
+
+def _cp_from_tables(cn: np.ndarray, cm: np.ndarray, x_ref: float, d: float) -> np.ndarray:
+    """The centre of pressure at the tables' first angle past 0, against Mach."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(cn[:, 1] != 0.0, x_ref - cm[:, 1] * d / cn[:, 1], x_ref)
+
+
+BETA_KEYS = ("side_force_coefficient", "yawing_moment_coefficient")
+
+
+def _beta_aero(sec: Section, n: int, x_ref: float, diameter_m: float) -> dict:
+    """The x-y plane's tables in β (``sideslip_deg`` given), else nothing."""
+    if "sideslip_deg" not in sec:
+        for key in BETA_KEYS:
+            if key in sec:
+                raise sec.error(key, "is read only with sideslip_deg (the tables of the "
+                                "body's x-y plane, in beta)", sec.raw(key))
+        return {}
+    beta = sec.floats("sideslip_deg", min_len=2, min=0.0)
+    if beta[0] != 0.0 or any(b <= a for a, b in zip(beta, beta[1:])) or beta[-1] > 180.0:
+        raise sec.error("sideslip_deg", "must start at 0 and increase strictly to at most "
+                        "180", beta)
+    for key in BETA_KEYS:
+        if key not in sec:
+            raise sec.error(key, "missing: sideslip_deg needs the side-force and the "
+                            "yawing-moment coefficients")
+    cy = _table2(sec, "side_force_coefficient", n, len(beta), grid="sideslip_deg")
+    cn = _table2(sec, "yawing_moment_coefficient", n, len(beta), grid="sideslip_deg")
+    if np.any(cy[:, 0] != 0.0) or np.any(cn[:, 0] != 0.0):
+        raise sec.error("side_force_coefficient", "C_Y and C_n must be 0 at beta 0 (the "
+                        "body is mirror-symmetric in each plane)", [list(r) for r in cy])
+    return dict(beta_rad=_ro(np.radians(beta)), side_force_table=_ro(cy),
+                yaw_moment_table=_ro(cn),
+                yaw_cp_from_nose_m=_ro(_cp_from_tables(cy, cn, x_ref, diameter_m)))
 
 
 def _aero(sec: Section, cm_ref: float, diameter_m: float = math.nan) -> Aerodynamics:

@@ -149,6 +149,11 @@ def _perturbed_aero(aero, diameter_m: float, values: dict, prefix: str):
         cn = aero.normal_force_table * sn
         akw["normal_force_table"] = _ro(cn)
         akw["moment_table"] = _ro(aero.moment_table * sn - cn * dcp)
+    if aero.has_beta_tables and (sn != 1.0 or dcp != 0.0):     # the x-y plane's alike
+        cy = aero.side_force_table * sn
+        akw["side_force_table"] = _ro(cy)
+        akw["yaw_moment_table"] = _ro(aero.yaw_moment_table * sn - cy * dcp)
+        akw["yaw_cp_from_nose_m"] = _ro(aero.yaw_cp_from_nose_m + dcp * diameter_m)
     return replace(aero, **akw) if akw else aero
 
 

@@ -99,7 +99,9 @@ PAR_TIGN = 35         # ignition time of the burn table's motor, s since lift-of
                       # stage lit in flight; 0: at lift-off): the table is read at t - it
 PAR_NALPHA = 36       # angle-of-attack tables: the number of total-α points (0: Mach only)
 PAR_XREF = 37         # their moment reference station from the nose, m
-N_PAR = 38
+PAR_NBETA = 38        # sideslip tables: the number of β points (0: the α tables are in the
+                      # total α; > 0: the α tables are the x-z plane's, these the x-y's)
+N_PAR = 39
 
 # -- burn table columns (burn_tab[:, k]) ------------------------------------------------
 BURN_MASS = 0
@@ -122,7 +124,9 @@ N_AERO = 8
 # with angle-of-attack tables (par[PAR_NALPHA] = na > 0) the rows go on: row AERO_ALPHA
 # holds the total-α grid (rad) in its first na entries (the Mach grid has at least na
 # points), then na rows each of C_N, C_m (about par[PAR_XREF]), C_A off and C_A on, one
-# row per α point, against Mach
+# row per α point, against Mach; with sideslip tables (par[PAR_NBETA] = nb > 0) row
+# AERO_TABLES + 4 na holds the β grid (rad), then nb rows each of C_Y and C_n (about
+# par[PAR_XREF])
 AERO_ALPHA = 8
 AERO_TABLES = 9
 
@@ -223,29 +227,42 @@ def _aero_value(mach_tab, aero_tab, row, i, f):
 
 
 @njit(cache=True, inline="always")
+def _block_value(mach_tab, aero_tab, first, n, i, f, j, fj):
+    """Bilinear value of the table whose rows (one per angle point, against Mach) start
+    at row ``first``, at Mach index (i, f) and angle index (j, fj)."""
+    r = first + j
+    lo = _aero_value(mach_tab, aero_tab, r, i, f)
+    if n == 1:
+        return lo
+    hi = _aero_value(mach_tab, aero_tab, r + 1, i, f)
+    return lo + fj * (hi - lo)
+
+
+@njit(cache=True, inline="always")
 def _alpha_table(mach_tab, aero_tab, block, na, i, f, ja, fa):
     """Bilinear value of α-table ``block`` (0 C_N, 1 C_m, 2 C_A off, 3 C_A on) at Mach
     index (i, f) and α index (ja, fa)."""
-    r = AERO_TABLES + block * na + ja
-    lo = _aero_value(mach_tab, aero_tab, r, i, f)
-    if na == 1:
-        return lo
-    hi = _aero_value(mach_tab, aero_tab, r + 1, i, f)
-    return lo + fa * (hi - lo)
+    return _block_value(mach_tab, aero_tab, AERO_TABLES + block * na, na, i, f, ja, fa)
+
+
+@njit(cache=True, inline="always")
+def _grid_index(aero_tab, row, n, a):
+    """Index j with grid[j] <= a < grid[j+1] in row ``row``'s first n entries, and the
+    fraction; held past the last."""
+    if n == 1 or a <= aero_tab[row, 0]:
+        return 0, 0.0
+    if a >= aero_tab[row, n - 1]:
+        return n - 2, 1.0
+    j = 0
+    while aero_tab[row, j + 1] <= a:
+        j += 1
+    x0 = aero_tab[row, j]
+    return j, (a - x0) / (aero_tab[row, j + 1] - x0)
 
 
 @njit(cache=True, inline="always")
 def _alpha_index(aero_tab, na, a):
-    """Index ja with grid[ja] <= a < grid[ja+1] and the fraction, held past the last."""
-    if na == 1 or a <= aero_tab[AERO_ALPHA, 0]:
-        return 0, 0.0
-    if a >= aero_tab[AERO_ALPHA, na - 1]:
-        return na - 2, 1.0
-    j = 0
-    while aero_tab[AERO_ALPHA, j + 1] <= a:
-        j += 1
-    x0 = aero_tab[AERO_ALPHA, j]
-    return j, (a - x0) / (aero_tab[AERO_ALPHA, j + 1] - x0)
+    return _grid_index(aero_tab, AERO_ALPHA, na, a)
 
 
 @njit(cache=True)
@@ -438,21 +455,41 @@ def rhs_6dof(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, win
     else:
         na = int(par[PAR_NALPHA])
         if na > 0:
-            # tables in Mach and total α: C_A along the body axis, C_N in the α plane,
-            # C_m about the reference station (C_m = -C_N (x_cp - x_ref)/d)
             ja, fa = _alpha_index(aero_tab, na, math.atan2(lat_air, ua))
             ca = _alpha_table(mach_tab, aero_tab, 3 if burning else 2, na, i, f, ja, fa)
             ca *= par[PAR_CASCALE]
-            cn = _alpha_table(mach_tab, aero_tab, 0, na, i, f, ja, fa)
-            cm = _alpha_table(mach_tab, aero_tab, 1, na, i, f, ja, fa)
             fx = -ca * qd * s_ref
-            fn = cn * qd * s_ref
-            fy = -fn * ey
-            fz = -fn * ez
             arm = xcm - par[PAR_XREF]
-            mref = cm * qd * s_ref * d_ref
-            my += -arm * fz + mref * ez
-            mz += arm * fy - mref * ey
+            nb = int(par[PAR_NBETA])
+            if nb > 0:
+                # a body with two planes of symmetry: the x-z plane's tables in
+                # α = atan2(w, u) (force along z, moment about y), the x-y plane's in
+                # β = atan2(v, u) (along y, about z), each mirrored in its angle's sign
+                jp, fp = _alpha_index(aero_tab, na, math.atan2(abs(wa), ua))
+                cz = _alpha_table(mach_tab, aero_tab, 0, na, i, f, jp, fp)
+                cmp_ = _alpha_table(mach_tab, aero_tab, 1, na, i, f, jp, fp)
+                rb = AERO_TABLES + 4 * na
+                jb, fb = _grid_index(aero_tab, rb, nb, math.atan2(abs(va), ua))
+                cy = _block_value(mach_tab, aero_tab, rb + 1, nb, i, f, jb, fb)
+                cnb = _block_value(mach_tab, aero_tab, rb + 1 + nb, nb, i, f, jb, fb)
+                sz = 1.0 if wa > 0.0 else (-1.0 if wa < 0.0 else 0.0)
+                sy = 1.0 if va > 0.0 else (-1.0 if va < 0.0 else 0.0)
+                fz = -cz * qd * s_ref * sz
+                fy = -cy * qd * s_ref * sy
+                qsd = qd * s_ref * d_ref
+                my += -arm * fz + cmp_ * qsd * sz
+                mz += arm * fy - cnb * qsd * sy
+            else:
+                # tables in Mach and total α: C_A along the body axis, C_N in the α
+                # plane, C_m about the reference station (C_m = -C_N (x_cp - x_ref)/d)
+                cn = _alpha_table(mach_tab, aero_tab, 0, na, i, f, ja, fa)
+                cm = _alpha_table(mach_tab, aero_tab, 1, na, i, f, ja, fa)
+                fn = cn * qd * s_ref
+                fy = -fn * ey
+                fz = -fn * ez
+                mref = cm * qd * s_ref * d_ref
+                my += -arm * fz + mref * ez
+                mz += arm * fy - mref * ey
         else:
             cna = _aero_value(mach_tab, aero_tab, AERO_CNA, i, f)
             xcp = _aero_value(mach_tab, aero_tab, AERO_XCP, i, f)
