@@ -26,3 +26,8 @@ float64 apogee_altitude_std_m
 # when the vehicle has them: a vehicle recovered whole gives "rocket", a multi-stage one
 # adds each jettisoned stage. sonde/motor above are empty (body "") when absent.
 BodyDispersion[] bodies
+
+# What the samples assumed beyond the uncertainty model's inputs (a multi-stage vehicle's
+# lower stages drawn from the upper stage's distributions), and how many samples drew a
+# statically unstable vehicle: a range engineer reads these before the ellipses
+string[] warnings

@@ -534,3 +534,23 @@ def test_the_dispersion_command_flies_the_compensated_setting_unless_told(tmp_pa
     s = json.loads(out.read_text())
     assert s["elevation_deg"] == pytest.approx(want.elevation_deg, abs=1e-9)
     assert s["azimuth_deg"] == pytest.approx(want.azimuth_deg, abs=1e-9)
+
+
+def test_samples_drawn_statically_unstable_are_counted_in_the_warnings(paper, env):
+    """A CP error about the paper rocket's static margin, forward: the samples whose drawn
+    shift puts the CP at or ahead of the CM (margin + shift <= 0 at lift-off or
+    burnout, from the drawn inputs) are the ones the warnings count."""
+    m0, m1 = paper.static_margin_calibers()
+    model = D.UncertaintyModel.none().with_distributions(
+        aerodynamics__cp_shift_calibers=D.Distribution.normal(-min(m0, m1), 0.5 * min(m0, m1)))
+    res = _run(paper, env, model=model, samples=8, workers=1)
+    shift = res.inputs["aerodynamics.cp_shift_calibers"]
+    expected = int(np.sum(min(m0, m1) + shift <= 0.0))
+    assert 0 < expected < 8, shift
+    lines = [w for w in res.summary()["warnings"] if "statically unstable" in w]
+    assert lines == [f"{expected} of 8 samples drew the rocket statically unstable (static "
+                     "margin <= 0 at Mach 0.3, at its ignition or burnout, after the "
+                     "drawn CP shift): such flights can tumble; their landings are in the "
+                     "statistics"]
+    stable = _run(paper, env, model=D.UncertaintyModel.none(), samples=2, workers=1)
+    assert not stable.warnings()

@@ -624,3 +624,4 @@ def test_a_two_stage_vehicle_over_dds(ros_graph):
         assert len(b.sample_east_m) == 6
         assert b.ellipses[0].semi_major_m > 0.0
     assert disp.sonde.body == "" and disp.motor.body == ""     # not this vehicle's bodies
+    assert any("drawn independently" in w for w in disp.warnings), list(disp.warnings)

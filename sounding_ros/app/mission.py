@@ -98,6 +98,8 @@ def format_solution(sol, disp=None) -> str:
         for kind, n, example in zip(disp.failure_kinds, disp.failure_counts,
                                     disp.failure_examples):
             lines.append(f"  failed  {n} x {kind}" + (f": e.g. {example}" if example else ""))
+        for w in getattr(disp, "warnings", ()):
+            lines.append(f"  WARNING: {w}")
         for b in (list(disp.bodies) or [disp.sonde, disp.motor]):
             lines.append(f"  {b.body:<6} mean east {b.mean.east_m / 1000:,.2f} km north "
                          f"{b.mean.north_m / 1000:,.2f} km  CEP50 {b.cep50_m:,.0f} m  CEP90 "

@@ -236,6 +236,7 @@ class RecoveryPredictor(Node):
         out.separation_altitude_std_m = _f(s["separation_altitude"].get("std_m"))
         out.apogee_altitude_mean_m = _f(s["apogee_altitude"].get("mean_m"))
         out.apogee_altitude_std_m = _f(s["apogee_altitude"].get("std_m"))
+        out.warnings = [str(w) for w in s.get("warnings") or ()]
         if not self.context.ok():
             return None
         try:

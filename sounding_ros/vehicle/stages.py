@@ -9,7 +9,9 @@ station in every stack it belongs to.
 
 Each lower stage gives
 
-* its own mass properties, full and empty (``mass``: lift-off = loaded, burnout = dry),
+* its own mass properties, full and empty (``mass``: lift-off = loaded, burnout = dry;
+  an interstage's structure belongs to the stage it leaves with: the lower stage's mass
+  when it stays on the spent stage, the stage above's when it rides on);
   and its ``motor``, or several ``motors`` (a cluster, or motors lit in sequence, each
   ``delay_s`` after the stage's ignition; ``sounding_ros.vehicle.rocket.cluster_motor``):
   each motor's propellant burns with its own delivered impulse;

@@ -129,13 +129,43 @@ class DispersionResult:
         return stats
 
     def warnings(self) -> list[str]:
-        """What the samples assumed beyond the model's inputs."""
+        """What the samples assumed beyond the model's inputs, and the samples whose
+        drawn vehicle was statically unstable."""
+        out = self.unstable_draws()
         if not self.rocket.lower_stages:
-            return []
+            return out
         return [f"the lower stages' ({', '.join(s.name for s in self.rocket.lower_stages)}) "
                 "motor, mass and aerodynamic errors are drawn independently from the "
                 "upper stage's distributions (the model gives none of their own); each "
-                "one's axial-force factor also scales its fall once spent"]
+                "one's axial-force factor also scales its fall once spent"] + out
+
+    def unstable_draws(self) -> list[str]:
+        """One line per configuration that some samples drew statically unstable (the
+        centre of pressure at or ahead of the centre of mass at Mach 0.3, at ignition or
+        burnout, after the drawn CP shift and normal-force factor): their flights may
+        tumble, and their landings are in the statistics."""
+        cached = getattr(self, "_unstable", None)
+        if cached is not None:
+            return list(cached)
+        counts: dict[str, int] = {}
+        flown = [i for i in range(self.samples) if self.status[i] != "not_run"]
+        for i in flown:
+            r = self.sample_rocket(i)
+            bad = [st for st, a, b in r.stack_margins_calibers() if min(a, b) <= 0.0]
+            if any(math.isfinite(x) and x <= 0.0 for x in r.static_margin_calibers()):
+                bad.append(None)
+            for what in bad:
+                counts[what] = counts.get(what, 0) + 1
+
+        def name(stage):
+            if stage is None:
+                return "the upper stage" if self.rocket.lower_stages else "the rocket"
+            return f"the stack on stage {stage!r}"
+        out = [f"{n} of {len(flown)} samples drew {name(what)} statically unstable (static margin <= 0 at Mach 0.3, at its ignition or "
+               "burnout, after the drawn CP shift): such flights can tumble; their "
+               "landings are in the statistics" for what, n in counts.items()]
+        self._unstable = tuple(out)
+        return out
 
     def failures(self) -> list[dict]:
         idx = np.flatnonzero(self.status == "failed")
