@@ -570,11 +570,17 @@ def _q_min(dev: DragDevice, mass_kg: float, g: float) -> float:
     return mass_kg * g / (dev.trigger.k_s * dev.drag_area_m2)
 
 
+#: the vertical speed below which a body counts as descending (m/s): an apogee handover's
+APOGEE_VUP_MPS = 1e-6
+
+
 def _holds(dev: DragDevice, obs: np.ndarray, t: float, ref_times: dict, mass_kg: float,
            site_alt_m: float, g: float) -> bool:
     """Whether the device's trigger condition holds in this state (observables ``obs``)."""
     tr = dev.trigger
-    down = obs[core.OBS_VUP] <= 0.0
+    # on the way down, or at the apogee: the event is located to the round-off of the
+    # vertical speed (+1e-13 m/s there, after a change of frame, is still the apogee)
+    down = obs[core.OBS_VUP] <= APOGEE_VUP_MPS
     if tr.kind == "apogee":
         return bool(down)
     if tr.kind == "altitude":

@@ -67,6 +67,15 @@ class FlightOptions:
     # "altitude" (m, on the way up), "time" (s since ignition), "apogee", or None
     separation_trigger: str | None = None
     separation_value: float = math.nan
+    # integrate a phase whose forces do not depend on the roll angle in the non-rolling
+    # frame (core.MODEL_6DOF_NR: the steps need not resolve the spin); False: always in
+    # body axes (MODEL_6DOF). Either is exact; they differ by the integration error
+    nonrolling: bool = True
+    # the roll angle phi of MODEL_6DOF_NR: not error-controlled by default (inf; it
+    # only sets the reported roll orientation of a roll-invariant vehicle, and it is
+    # the integral of the controlled spin rate), so that the step control is the body
+    # model's
+    atol_roll_rad: float = math.inf
 
     def __post_init__(self) -> None:
         if self.stop not in ("apogee", "impact"):
@@ -93,6 +102,10 @@ class FlightOptions:
         if model == core.MODEL_6DOF:
             return np.array([self.atol_position_m] * 3 + [self.atol_velocity_mps] * 3
                             + [self.atol_quaternion] * 4 + [self.atol_rate_radps] * 3)
+        if model == core.MODEL_6DOF_NR:
+            return np.array([self.atol_position_m] * 3 + [self.atol_velocity_mps] * 3
+                            + [self.atol_quaternion] * 4 + [self.atol_roll_rad]
+                            + [self.atol_rate_radps] * 3)
         return np.array([self.atol_position_m] * 3 + [self.atol_velocity_mps] * 3)
 
 
@@ -525,9 +538,14 @@ class RigidFlight:
     def run(self, state: RigidState, env: Environment) -> RigidSegment:
         o = self.options
         keep = [e for e in self.events if e.name not in state.reported]
-        run = integrate(core.MODEL_6DOF, self.ctx, state.time_s, state.y, self.t_end, keep,
-                        o.rtol, o.atol(core.MODEL_6DOF), o.max_step_s, state.h_init,
-                        o.max_steps)
+        nr = o.nonrolling and roll_invariant(self.ctx, state.time_s)
+        model = core.MODEL_6DOF_NR if nr else core.MODEL_6DOF
+        run = integrate(model, self.ctx, state.time_s,
+                        to_nonrolling(state.y) if nr else state.y, self.t_end, keep,
+                        o.rtol, o.atol(model), o.max_step_s, state.h_init, o.max_steps)
+        if nr:
+            run = run._replace(state=from_nonrolling(run.state),
+                               event_state=from_nonrolling(run.event_state))
         found = tuple((keep[j].name, float(run.event_time_s[k]), run.event_state[k].copy(),
                        keep[j].value) for k, j in enumerate(run.event_index))
         y = run.state[-1].copy()
@@ -536,6 +554,60 @@ class RigidFlight:
         end = RigidState(float(run.time_s[-1]), y, frozenset(reported), 1e-2)
         return RigidSegment(self.name, run.time_s, run.state, found, end, run.status,
                             run.n_rhs)
+
+
+def roll_invariant(ctx: _Context, t0: float) -> bool:
+    """Whether the forces and moments on the rigid body from ``t0`` on do not depend on
+    its roll angle, so that ``core.MODEL_6DOF_NR`` integrates it without resolving the
+    spin: an axisymmetric inertia tensor through the burn table (I_yy = I_zz, no
+    products), aerodynamics in total alpha or Mach only (no sideslip tables) with the
+    same pitch and yaw damping, and no thrust misalignment while the motor still burns
+    after ``t0``."""
+    tab = ctx.burn_tab
+    i = core.BURN_I
+    iyy, izz = tab[:, i + 4], tab[:, i + 8]
+    products = tab[:, [i + 1, i + 2, i + 3, i + 5, i + 6, i + 7]]
+    if not (np.allclose(iyy, izz, rtol=1e-12, atol=0.0) and not np.any(products)):
+        return False
+    par = ctx.par
+    if par[core.PAR_NBETA] > 0:
+        return False
+    a = ctx.aero_tab
+    if not np.array_equal(a[core.AERO_CMQ], a[core.AERO_CNR]):
+        return False
+    lateral = par[core.PAR_TDIR + 1] != 0.0 or par[core.PAR_TDIR + 2] != 0.0
+    burning_after = t0 - par[core.PAR_TIGN] < par[core.PAR_TBURN]
+    return not (lateral and burning_after)
+
+
+def to_nonrolling(y: np.ndarray) -> np.ndarray:
+    """A MODEL_6DOF state as MODEL_6DOF_NR's, with N the body frame at this instant
+    (phi = 0)."""
+    return np.concatenate([y[:10], [0.0], y[10:13]])
+
+
+def from_nonrolling(ys: np.ndarray) -> np.ndarray:
+    """MODEL_6DOF_NR states (n, 14) as MODEL_6DOF's (n, 13): the body quaternion
+    q_N (x) (cos phi/2, sin phi/2, 0, 0), the velocity and rates rotated by -phi about x."""
+    ys = np.asarray(ys, float)
+    out = np.empty((ys.shape[0], 13))
+    if ys.shape[0] == 0:
+        return out
+    phi = ys[:, 10]
+    c, s = np.cos(phi), np.sin(phi)
+    ch, sh = np.cos(0.5 * phi), np.sin(0.5 * phi)
+    out[:, 0:4] = ys[:, 0:4]
+    out[:, 4] = c * ys[:, 4] + s * ys[:, 5]
+    out[:, 5] = -s * ys[:, 4] + c * ys[:, 5]
+    a0, a1, a2, a3 = ys[:, 6], ys[:, 7], ys[:, 8], ys[:, 9]
+    out[:, 6] = a0 * ch - a1 * sh
+    out[:, 7] = a0 * sh + a1 * ch
+    out[:, 8] = a2 * ch + a3 * sh
+    out[:, 9] = a3 * ch - a2 * sh
+    out[:, 10] = ys[:, 11]
+    out[:, 11] = c * ys[:, 12] + s * ys[:, 13]
+    out[:, 12] = -s * ys[:, 12] + c * ys[:, 13]
+    return out
 
 
 @dataclass(frozen=True)

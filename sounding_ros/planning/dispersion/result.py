@@ -150,7 +150,10 @@ class DispersionResult:
         counts: dict[str, int] = {}
         flown = [i for i in range(self.samples) if self.status[i] != "not_run"]
         for i in flown:
-            r = self.sample_rocket(i)
+            try:
+                r = self.sample_rocket(i)
+            except ValueError:       # an impossible draw: that sample failed with it
+                continue
             bad = [st for st, a, b in r.stack_margins_calibers() if min(a, b) <= 0.0]
             if any(math.isfinite(x) and x <= 0.0 for x in r.static_margin_calibers()):
                 bad.append(None)

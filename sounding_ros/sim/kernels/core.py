@@ -14,6 +14,16 @@ Models (``model`` argument):
                 Earth in body axes (m/s, paper's V_x, V_y, V_z); the attitude quaternion
                 body -> ENU (scalar first, Hamilton); body angular rate relative to
                 inertial space (rad/s).
+``MODEL_6DOF_NR`` the same rigid rocket in a non-rolling frame N (x along the body
+                axis, N's inertial rate about x zero), 14 states [east, north, up, u, v,
+                w, q0, q1, q2, q3, phi, p, q, r]: the velocity relative to the Earth in
+                N axes, the quaternion N -> ENU, the body's roll angle phi about x from
+                N, the body's inertial spin rate p and the transverse inertial rates in N
+                axes. An exact change of variables (the derivatives are MODEL_6DOF's,
+                rotated): for a vehicle whose forces do not depend on its roll angle
+                (axisymmetric inertia and aerodynamics, no body-fixed thrust
+                misalignment while it burns) its states carry no spin-frequency
+                oscillation, so the integrator's steps need not resolve the spin.
 ``MODEL_POINT`` a point mass with drag only, 6 states [east, north, up, ve, vn, vu]
                 (velocities relative to the Earth, ENU), drag area from ``par``,
                 optionally growing during a parachute inflation (paper eq 15).
@@ -58,6 +68,7 @@ MODEL_6DOF = 0
 MODEL_POINT = 1
 MODEL_DEPLOY = 2
 MODEL_DESCENT = 3
+MODEL_6DOF_NR = 4
 
 EARTH_FLAT = 0   # flat, non-rotating, constant g = par[PAR_G0]
 EARTH_WGS84 = 1  # WGS-84 ellipsoid, J2 gravitation, rotating (Coriolis, centrifugal)
@@ -753,11 +764,71 @@ def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
 
 
 @njit(cache=True)
+def rhs_6dof_nr(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h,
+                wind_v, obs):
+    """MODEL_6DOF_NR: the body's state from the non-rolling one, MODEL_6DOF's
+    derivatives (eqs 4-7) and observables of it, rotated back into N.
+
+    With R = R_x(phi) (body components to N components), v^N = R v^B and w^N = R w^B, so
+    d(v^N)/dt = R dv^B/dt + p e_x x v^N (likewise w^N); N turns with the inertial rate
+    (0, w_y^N, w_z^N), relative to the Earth less the Earth's rate; phi' = p. The body
+    state is built in ``dy`` (rhs_6dof reads all of its input before it writes), so the
+    call allocates nothing.
+    """
+    phi = y[10]
+    c, s = math.cos(phi), math.sin(phi)
+    ch, sh = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    vyn, vzn = y[4], y[5]
+    p, wyn, wzn = y[11], y[12], y[13]
+    a0, a1, a2, a3 = y[6], y[7], y[8], y[9]
+    dy[0], dy[1], dy[2] = y[0], y[1], y[2]
+    dy[3] = y[3]
+    dy[4] = c * vyn + s * vzn
+    dy[5] = -s * vyn + c * vzn
+    # q_B = q_N (x) (cos phi/2, sin phi/2, 0, 0)
+    dy[6] = a0 * ch - a1 * sh
+    dy[7] = a0 * sh + a1 * ch
+    dy[8] = a2 * ch + a3 * sh
+    dy[9] = a3 * ch - a2 * sh
+    dy[10] = p
+    dy[11] = c * wyn + s * wzn
+    dy[12] = -s * wyn + c * wzn
+    rhs_6dof(t, dy, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h,
+             wind_v, obs)
+    vb0, vb1, vb2 = dy[3], dy[4], dy[5]
+    wb0, wb1, wb2 = dy[10], dy[11], dy[12]
+    dy[3] = vb0
+    dy[4] = c * vb1 - s * vb2 - p * vzn
+    dy[5] = s * vb1 + c * vb2 + p * vyn
+    dy[11] = wb0
+    dy[12] = c * wb1 - s * wb2 - p * wzn
+    dy[13] = s * wb1 + c * wb2 + p * wyn
+    dy[10] = p
+    # N's quaternion, with its rate relative to the Earth
+    qn = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3)
+    q0, q1, q2, q3 = a0 / qn, a1 / qn, a2 / qn, a3 / qn
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _dcm(q0, q1, q2, q3)
+    ox, oy, oz = par[PAR_OMEGA], par[PAR_OMEGA + 1], par[PAR_OMEGA + 2]
+    if par[PAR_EARTH] == EARTH_FLAT:
+        ox = oy = oz = 0.0
+    rx = -(c00 * ox + c10 * oy + c20 * oz)
+    ry = wyn - (c01 * ox + c11 * oy + c21 * oz)
+    rz = wzn - (c02 * ox + c12 * oy + c22 * oz)
+    dy[6] = 0.5 * (-q1 * rx - q2 * ry - q3 * rz) * qn
+    dy[7] = 0.5 * (q0 * rx - q3 * ry + q2 * rz) * qn
+    dy[8] = 0.5 * (q3 * rx + q0 * ry - q1 * rz) * qn
+    dy[9] = 0.5 * (-q2 * rx + q1 * ry + q0 * rz) * qn
+
+
+@njit(cache=True)
 def rhs(model, t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h,
         wind_v, obs):
     if model == MODEL_6DOF:
         rhs_6dof(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h,
                  wind_v, obs)
+    elif model == MODEL_6DOF_NR:
+        rhs_6dof_nr(t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm,
+                    wind_h, wind_v, obs)
     elif model == MODEL_DEPLOY:
         rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs)
     elif model == MODEL_DESCENT:
@@ -850,6 +921,40 @@ def _cond_ok(cond, obs):
     return True
 
 
+@njit(cache=True)
+def _refine_root(model, t, y, k1, h, theta, j, g_start, yexact, ke, err, work, par, site,
+                 mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h, wind_v, obs, ev_kind,
+                 ev_value, g_buf):
+    """Event j's crossing fraction in the step from (t, y) of size h, from the Hermite
+    root ``theta``: secant iterations on g(exact sub-step of theta h), kept in (0, 1]
+    and on the crossing's side; returns (theta, right-hand-side evaluations used)."""
+    used = 0
+    th0, g0 = 0.0, g_start
+    th1 = theta
+    _dopri_step(model, t, y, k1, th1 * h, yexact, ke, err, work, par, site, mach_tab,
+                aero_tab, burn_t, burn_tab, atm, wind_h, wind_v, obs)
+    used += 6
+    _event_values(obs, ev_kind, ev_value, g_buf)
+    g1 = g_buf[j]
+    best_th, best_g = th1, abs(g1)
+    for _ in range(4):
+        if g1 == 0.0 or g1 == g0:
+            break
+        th2 = th1 - g1 * (th1 - th0) / (g1 - g0)
+        if not (0.0 < th2 <= 1.0) or abs(th2 - th1) * h < 1e-13:
+            break
+        _dopri_step(model, t, y, k1, th2 * h, yexact, ke, err, work, par, site, mach_tab,
+                    aero_tab, burn_t, burn_tab, atm, wind_h, wind_v, obs)
+        used += 6
+        _event_values(obs, ev_kind, ev_value, g_buf)
+        th0, g0, th1, g1 = th1, g1, th2, g_buf[j]
+        if abs(g1) < best_g:
+            best_th, best_g = th1, abs(g1)
+        else:
+            break
+    return best_th, used
+
+
 @njit(cache=True, nogil=True)
 def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value, ev_dir,
               ev_cond, ev_terminal, max_steps, par, site, mach_tab, aero_tab, burn_t,
@@ -862,6 +967,12 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
     right-hand-side evaluations.
     """
     n = y0.shape[0]
+    # a component with an infinite atol is not error-controlled, nor counted in the norm
+    n_err = 0
+    for i in range(n):
+        if math.isfinite(atol[i]):
+            n_err += 1
+    n_err = max(n_err, 1)
     n_ev = ev_kind.shape[0]
     cap = 1024
     ts = np.empty(cap)
@@ -916,7 +1027,7 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
             sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
             r = err[i] / sc
             acc += r * r
-        enorm = math.sqrt(acc / n)
+        enorm = math.sqrt(acc / n_err)
         if enorm > 1.0:
             h = h * max(0.2, 0.9 * enorm ** -0.2)
             continue
@@ -950,6 +1061,14 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
                 if (hi - lo) * h < 1e-10:
                     break
             theta = hi
+            # the Hermite root is refined by secant steps on exact sub-steps from the
+            # step's start (the interpolant's error grows with the step: ~1e-5 s at an
+            # apogee after 1 s steps; the exact state's event value is driven to zero)
+            theta, nr_ref = _refine_root(model, t, y, k1, h, theta, j, a, yexact, ke, err,
+                                         work, par, site, mach_tab, aero_tab, burn_t,
+                                         burn_tab, atm, wind_h, wind_v, obs, ev_kind,
+                                         ev_value, g_mid)
+            n_rhs += nr_ref
             # the condition is checked at the crossing itself
             _hermite(y, k1, ynew, k7, h, theta, yint)
             rhs(model, t + theta * h, yint, kd, par, site, mach_tab, aero_tab, burn_t,
