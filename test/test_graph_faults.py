@@ -162,7 +162,7 @@ def _wait_future(future, timeout: float):
 def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
         ros_graph, tmp_path):
     from action_msgs.msg import GoalStatus
-    from rclpy.action import ActionClient
+    from sounding_ros.ros.actions import SafeActionClient as ActionClient
     from sounding_ros_interfaces.action import Compensate
     from sounding_ros_interfaces.msg import LaunchSolution
     from sounding_ros.ros.qos import LATCHED
@@ -237,7 +237,7 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
 
 def test_the_disperse_action_reports_samples_and_eta_and_can_be_cancelled(ros_graph):
     from action_msgs.msg import GoalStatus
-    from rclpy.action import ActionClient
+    from sounding_ros.ros.actions import SafeActionClient as ActionClient
     from sounding_ros_interfaces.action import Disperse
     from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution
     from sounding_ros.ros.qos import LATCHED

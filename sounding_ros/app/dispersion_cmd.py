@@ -35,7 +35,7 @@ def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
                    help="launcher azimuth, deg clockwise from north (default: the "
                    "compensated one)")
     d.add_argument("--rtol", type=float, default=SAMPLE_FLIGHT.rtol,
-                   help="ascent rtol of the samples (default 1e-5)")
+                   help=f"ascent rtol of the samples (default {SAMPLE_FLIGHT.rtol:g})")
     d.add_argument("--uncertainty", default=None,
                    help="uncertainty-model YAML (default: config/uncertainty.yaml)")
     d.add_argument("--samples", type=samples_arg, default=1000,

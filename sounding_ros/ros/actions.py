@@ -5,10 +5,40 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
-from rclpy.action import GoalResponse
+from rclpy.action import ActionClient, GoalResponse
 from rclpy.node import Node
 
-__all__ = ["OneGoalAtATime"]
+__all__ = ["OneGoalAtATime", "SafeActionClient"]
+
+
+class SafeActionClient(ActionClient):
+    """An ``rclpy.action.ActionClient`` whose requests sent from one thread are safe from
+    an executor spinning in another. Jazzy's client registers a request's future only
+    after the request is sent, so a fast server's response can be taken first and is
+    dropped ("Ignoring unexpected goal response"), leaving the future unfinished for
+    ever (ros2/rclpy#1123, fixed upstream by #1308 with a lock; the Jazzy wheels here
+    predate it). Here each send and its registration, and the executor's taking of the
+    responses, hold one lock."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._request_lock = threading.Lock()
+
+    def send_goal_async(self, *args, **kwargs):
+        with self._request_lock:
+            return super().send_goal_async(*args, **kwargs)
+
+    def _cancel_goal_async(self, goal_handle):
+        with self._request_lock:
+            return super()._cancel_goal_async(goal_handle)
+
+    def _get_result_async(self, goal_handle):
+        with self._request_lock:
+            return super()._get_result_async(goal_handle)
+
+    def take_data(self):
+        with self._request_lock:
+            return super().take_data()
 
 
 class OneGoalAtATime:

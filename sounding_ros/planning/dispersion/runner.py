@@ -151,7 +151,7 @@ def _dask_chunk(base: _Base, items: list) -> list[dict]:
 
 #: The ascent tolerances of the samples: a quarter fewer steps than the defaults; the
 #: landing points move by tens of metres (docs/dispersion.md), 0.3 % of their 1 sigma.
-SAMPLE_FLIGHT = FlightOptions(rtol=1e-5, atol_position_m=1e-2, atol_velocity_mps=1e-4,
+SAMPLE_FLIGHT = FlightOptions(rtol=3e-6, atol_position_m=1e-2, atol_velocity_mps=1e-4,
                               atol_quaternion=1e-6, atol_rate_radps=1e-5, observables=False)
 
 
