@@ -8,7 +8,6 @@ damping) fly in body axes, the spin resolved."""
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest

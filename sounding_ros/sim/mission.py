@@ -69,6 +69,9 @@ class MissionOptions:
     close_approach_window_s: float = 40.0     # ... for this long after separation
     transient_s: float = 120.0                # full point mass after the opening
     descent_rtol: float = 1e-6
+    # the lines-first deployment and the inflation (eqs 9-15): tight, for Table 1's
+    # figures; their steps are bounded by close_approach_step_s
+    deployment_rtol: float = 1e-9
 
     def __post_init__(self) -> None:
         if self.descent_model not in DESCENT_MODELS:
@@ -513,8 +516,9 @@ def _sonde_phases(rocket: Rocket, kernel, o: MissionOptions, sep: SeparationReco
     win_end = sep.time_s + o.close_approach_window_s
     steady = (TwoBodyDescent(kernel, rec, ground) if o.descent_model == "two_body"
               else QuasiSteadyDescent(kernel, rec, ground, o.descent_rtol))
-    return [LinesFirstDeployment(kernel, rec, ground, o.close_approach_step_s),
-            Inflation(kernel, rec, ground, o.close_approach_step_s),
+    return [LinesFirstDeployment(kernel, rec, ground, o.close_approach_step_s,
+                                 rtol=o.deployment_rtol),
+            Inflation(kernel, rec, ground, o.close_approach_step_s, rtol=o.deployment_rtol),
             OpeningTransient(kernel, rec, ground, win_end, o.close_approach_step_s,
                              o.transient_s, o.descent_rtol),
             steady]

@@ -253,6 +253,7 @@ class LinesFirstDeployment:
     ground_m: float
     step_s: float
     name: str = "lines_first_deployment"
+    rtol: float = 1e-9
 
     def _context(self):
         rec, para = self.recovery, self.recovery.parachute
@@ -275,7 +276,7 @@ class LinesFirstDeployment:
                            core.COND_NONE, True), EventSpec.ground(self.ground_m)]
         atol = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-6] * 3 + [1e-5])
         run = integrate(core.MODEL_DEPLOY, ctx, state.time_s, y, state.time_s + 3600.0,
-                        specs, 1e-9, atol, self.step_s)
+                        specs, self.rtol, atol, self.step_s)
         stretched = run.ended_by_event and len(run.event_index) and \
             run.event_index[-1] == 0
         landed = not stretched and run.ended_by_event
@@ -333,6 +334,7 @@ class Inflation:
     ground_m: float
     step_s: float
     name: str = "inflation"
+    rtol: float = 1e-9
 
     def _stages(self, t1: float, v_l: float) -> list[tuple[float, float, float, float]]:
         para = self.recovery.parachute
@@ -363,11 +365,11 @@ class Inflation:
             ctx.par[core.PAR_INF_N] = para.inflation_index
             t_end = tb if k == len(stages) - 1 else max(tb, stages[k + 1][0])
             run = integrate(core.MODEL_POINT, ctx, t_cur, y, t_end,
-                            [EventSpec.ground(self.ground_m)], 1e-9, ATOL_POINT,
+                            [EventSpec.ground(self.ground_m)], self.rtol, ATOL_POINT,
                             min(self.step_s, (tb - ta) / 200.0))
             obs = core.observe(core.MODEL_POINT, run.time_s, run.state, *ctx.args())
             qd = obs[:, core.OBS_Q]
-            psi = np.array([core.drag_area(ctx.par, t) for t in run.time_s])
+            psi = core.drag_areas(ctx.par, run.time_s)
             d_canopy, d_sonde = qd * (psi - s_sonde), qd * s_sonde
             riser = (rec.sonde_mass_kg / rec.system_mass_kg) * (d_canopy + d_sonde) - d_sonde
             peak = max(peak, float(np.max(riser)))
@@ -437,12 +439,8 @@ class QuasiSteadyDescent:
         run = integrate(core.MODEL_DESCENT, ctx, state.time_s, state.position_enu_m.copy(),
                         state.time_s + 4 * 86400.0, [EventSpec.ground(self.ground_m)],
                         self.rtol, ATOL_POINT[:3], 120.0, 1.0)
-        vel = np.empty((len(run.time_s), 3))
-        dy, scratch = np.empty(3), np.empty(core.N_OBS)
-        for k in range(len(run.time_s)):   # the quasi-steady velocity of each sample
-            core.rhs(core.MODEL_DESCENT, run.time_s[k], run.state[k], dy, *ctx.args(),
-                     scratch)
-            vel[k] = dy
+        # the quasi-steady velocity of each sample
+        vel = core.derivatives(core.MODEL_DESCENT, run.time_s, run.state, *ctx.args())
         obs = core.observe(core.MODEL_DESCENT, run.time_s, run.state, *ctx.args())
         end = BodyState(float(run.time_s[-1]), run.state[-1].copy(), vel[-1].copy(),
                         float(obs[-1, core.OBS_ALT]))

@@ -149,17 +149,23 @@ def _dask_chunk(base: _Base, items: list) -> list[dict]:
 
 # -- running --------------------------------------------------------------------------
 
-#: The ascent tolerances of the samples: a quarter fewer steps than the defaults; the
-#: landing points move by tens of metres (docs/dispersion.md), 0.3 % of their 1 sigma.
+#: The ascent tolerances of the samples (docs/dispersion.md, "Integration settings"):
+#: rtol 3e-6 with the non-rolling ascent puts the q = 10 Pa crossing within 0.6 m and
+#: the landings within 0.5 m of a tight reference; the rail at 1 ms steps (its exit
+#: within 3e-6 m/s of a 1e-5 s step's); no observables (the samples need the events).
 SAMPLE_FLIGHT = FlightOptions(rtol=3e-6, atol_position_m=1e-2, atol_velocity_mps=1e-4,
-                              atol_quaternion=1e-6, atol_rate_radps=1e-5, observables=False)
+                              atol_quaternion=1e-6, atol_rate_radps=1e-5, observables=False,
+                              rail_step_s=1e-3)
 
 
 def default_options() -> MissionOptions:
     """The options of the dispersion samples: the looser ascent tolerances of
     :data:`SAMPLE_FLIGHT`, no rocket-sonde close-approach window (its distance is not
-    needed), point-mass descent."""
+    needed), the deployment and inflation at rtol 1e-7 with 0.1 s steps (the sonde's
+    landing moves 1-3 m, the opening load 5e-5 of itself, against rtol 1e-9 and 0.01
+    s), point-mass descent."""
     return MissionOptions(flight=SAMPLE_FLIGHT, close_approach_window_s=0.0,
+                          close_approach_step_s=0.1, deployment_rtol=1e-7,
                           descent_model="point_mass")
 
 

@@ -696,6 +696,15 @@ def drag_area(par, t):
     return par[PAR_CDA]
 
 
+@njit(cache=True, nogil=True)
+def drag_areas(par, ts):
+    """:func:`drag_area` at every time of ``ts`` (one compiled call)."""
+    out = np.empty(ts.shape[0])
+    for k in range(ts.shape[0]):
+        out[k] = drag_area(par, ts[k])
+    return out
+
+
 @njit(cache=True)
 def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
     """Lines-first deployment, paper eqs 9-11, in three dimensions.
@@ -835,6 +844,18 @@ def rhs(model, t, y, dy, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, w
         rhs_descent(t, y, dy, par, site, atm, wind_h, wind_v, obs)
     else:
         rhs_point(t, y, dy, par, site, atm, wind_h, wind_v, obs)
+
+
+@njit(cache=True, nogil=True)
+def derivatives(model, ts, ys, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm,
+                wind_h, wind_v):
+    """The right-hand side at every sample of a solution: array (len(ts), n states)."""
+    out = np.empty((ts.shape[0], ys.shape[1]))
+    obs = np.empty(N_OBS)
+    for k in range(ts.shape[0]):
+        rhs(model, ts[k], ys[k], out[k], par, site, mach_tab, aero_tab, burn_t, burn_tab,
+            atm, wind_h, wind_v, obs)
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -1024,7 +1045,12 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
         n_rhs += 6
         acc = 0.0
         for i in range(n):
-            sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+            if model == MODEL_6DOF_NR and i == 10:
+                # the roll angle grows without bound: its error is weighed against one
+                # turn, not against its size (rtol |phi| would let its phase drift)
+                sc = atol[i] + rtol * math.pi
+            else:
+                sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
             r = err[i] / sc
             acc += r * r
         enorm = math.sqrt(acc / n_err)
