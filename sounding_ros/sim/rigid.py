@@ -181,6 +181,9 @@ class _Context:
     atm: np.ndarray
     wind_h: np.ndarray
     wind_v: np.ndarray
+    # whether the tables are roll-invariant (roll_invariant()'s, found once; None: not
+    # yet looked at)
+    axisymmetric: bool | None = None
 
     def args(self) -> tuple:
         return (self.par, self.site, self.mach_tab, self.aero_tab, self.burn_t,
@@ -189,7 +192,8 @@ class _Context:
     def copy(self) -> _Context:
         """The same tables (read-only, shared) with a parameter vector of its own."""
         return _Context(self.par.copy(), self.site, self.mach_tab, self.aero_tab,
-                        self.burn_t, self.burn_tab, self.atm, self.wind_h, self.wind_v)
+                        self.burn_t, self.burn_tab, self.atm, self.wind_h, self.wind_v,
+                        self.axisymmetric)
 
 
 def _context(rocket: Rocket, env: Environment, burn=None) -> _Context:
@@ -563,21 +567,27 @@ def roll_invariant(ctx: _Context, t0: float) -> bool:
     products), aerodynamics in total alpha or Mach only (no sideslip tables) with the
     same pitch and yaw damping, and no thrust misalignment while the motor still burns
     after ``t0``."""
+    if ctx.axisymmetric is None:        # the tables' part, once per context
+        ctx.axisymmetric = _axisymmetric(ctx)
+    if not ctx.axisymmetric:
+        return False
+    par = ctx.par
+    lateral = par[core.PAR_TDIR + 1] != 0.0 or par[core.PAR_TDIR + 2] != 0.0
+    burning_after = t0 - par[core.PAR_TIGN] < par[core.PAR_TBURN]
+    return not (lateral and burning_after)
+
+
+def _axisymmetric(ctx: _Context) -> bool:
+    """The burn table's inertia axisymmetric (I_yy = I_zz, no products), no sideslip
+    tables, the same pitch and yaw damping."""
     tab = ctx.burn_tab
     i = core.BURN_I
     iyy, izz = tab[:, i + 4], tab[:, i + 8]
     products = tab[:, [i + 1, i + 2, i + 3, i + 5, i + 6, i + 7]]
-    if not (np.allclose(iyy, izz, rtol=1e-12, atol=0.0) and not np.any(products)):
-        return False
-    par = ctx.par
-    if par[core.PAR_NBETA] > 0:
-        return False
     a = ctx.aero_tab
-    if not np.array_equal(a[core.AERO_CMQ], a[core.AERO_CNR]):
-        return False
-    lateral = par[core.PAR_TDIR + 1] != 0.0 or par[core.PAR_TDIR + 2] != 0.0
-    burning_after = t0 - par[core.PAR_TIGN] < par[core.PAR_TBURN]
-    return not (lateral and burning_after)
+    return bool(np.allclose(iyy, izz, rtol=1e-12, atol=0.0) and not np.any(products)
+                and ctx.par[core.PAR_NBETA] == 0
+                and np.array_equal(a[core.AERO_CMQ], a[core.AERO_CNR]))
 
 
 def to_nonrolling(y: np.ndarray) -> np.ndarray:

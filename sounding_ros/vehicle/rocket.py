@@ -368,8 +368,7 @@ class Rocket:
                 if sm < min_margin_calibers:
                     out.append(f"{self.name}: the stack on stage {stage!r} has a static "
                                f"margin of {sm:.2f} calibers at its {when} (Mach 0.3)"
-                               + (": statically unstable" if sm <= 0.0 else
-                                  f", below {min_margin_calibers:g}: marginal stability"))
+                               + _verdict(sm, min_margin_calibers))
         a = self.aero
         if a.has_beta_tables:
             xcp = float(np.interp(0.3, a.mach, a.yaw_cp_from_nose_m))
@@ -379,8 +378,7 @@ class Rocket:
                 if sm < min_margin_calibers:
                     out.append(f"{self.name}: static margin in the body's x-y plane (the "
                                f"sideslip tables) at {when} is {sm:.2f} calibers (Mach 0.3)"
-                               + (": statically unstable" if sm <= 0.0 else
-                                  f", below {min_margin_calibers:g}: marginal stability"))
+                               + _verdict(sm, min_margin_calibers))
         for when, sm in zip(("lift-off", "burnout"), self.static_margin_calibers()):
             if not math.isfinite(sm):
                 continue
@@ -397,6 +395,12 @@ class Rocket:
         """Content hash of everything that defines the flight (``sounding_ros.fingerprint``):
         the key of every table or curve derived from this rocket."""
         return fingerprint(self)
+
+
+def _verdict(sm: float, limit: float) -> str:
+    """The end of a low-margin warning: unstable, or below the limit."""
+    return (": statically unstable" if sm <= 0.0 else
+            f", below {limit:g}: marginal stability")
 
 
 def mass_state(motor: Motor | None, mass: MassProperties,
