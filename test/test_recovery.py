@@ -232,3 +232,55 @@ def test_two_body_descent_agrees_with_the_point_mass(paper, wind, earth):
     assert tb["sonde_landing"]["time_s"] == pytest.approx(pm["sonde_landing"]["time_s"],
                                                           rel=0.01)
     assert 0.0 < tb["two_body_descent"]["max_sonde_swing_deg"] < 30.0
+
+
+def test_quasi_steady_descent_through_a_many_knot_wind_matches_quadrature(paper):
+    """Flat Earth, constant g, a 200-knot wind of random shears (a dispersion sample's
+    kind): the quasi-steady descent is dz/dt = -v_t(z), dx/dt = w(z), so its landing
+    time is the integral of dz/v_t and its drift the integral of w/v_t dz, here by
+    Gauss-Legendre quadrature on every wind layer and atmosphere cell (a reference
+    independent of the integrator's steps). The steps clipped onto the knots (a rejected
+    step that straddles one is retried ending at it) are cheaper and closer to it: 2611
+    evaluations against 4343 without, at rtol 1e-6."""
+    from sounding_ros.env.wind import WindProfile
+    rng = np.random.default_rng(11)
+    knots = np.arange(1000.0, 100_001.0, 500.0)
+    east = np.cumsum(rng.normal(0.0, 2.0, knots.size))
+    north = np.cumsum(rng.normal(0.0, 2.0, knots.size))
+    env = Environment(site=SITE, earth="flat",
+                      wind=WindProfile(altitude_m=knots, east_mps=east, north_mps=north))
+    rec = paper.recovery
+    ctx = _context(paper, env)
+    m, cda = rec.system_mass_kg, rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2
+    ctx.par[core.PAR_MASS], ctx.par[core.PAR_CDA] = m, cda
+    h0, ground = 60_000.0, SITE.altitude_m
+    y0 = np.array([0.0, 0.0, h0 - SITE.altitude_m])
+    ts, ys, ei, et, ey, st, n_rhs = core.integrate(
+        core.MODEL_DESCENT, 0.0, y0, 1e6, 1e-6, np.full(3, 1e-4), 120.0, 1.0,
+        np.array([core.OBS_ALT]), np.array([ground]), np.array([-1]), np.array([0]),
+        np.array([True]), 1_000_000, *ctx.args())
+    assert st == core.STATUS_EVENT
+    g, a_h0, a_dh = ctx.par[core.PAR_G0], ctx.par[core.PAR_ATM_H0], ctx.par[core.PAR_ATM_DH]
+
+    def inv_vt(h):
+        rho = core.atmosphere(ctx.atm, a_h0, a_dh, h)[2]
+        return 1.0 / math.sqrt(2.0 * m * g / (rho * cda))
+    cells = a_h0 + a_dh * np.arange(int((h0 - a_h0) / a_dh) + 2)
+    edges = np.unique(np.concatenate([knots, cells, [ground, h0]]))
+    edges = edges[(edges >= ground) & (edges <= h0)]
+    x, w = np.polynomial.legendre.leggauss(8)
+    t_ref = e_ref = n_ref = 0.0
+    for a, b in zip(edges[:-1], edges[1:]):
+        for xi, wi in zip(0.5 * (b - a) * x + 0.5 * (a + b), 0.5 * (b - a) * w):
+            iv = inv_vt(xi)
+            t_ref += wi * iv
+            e_ref += wi * iv * np.interp(xi, knots, east)
+            n_ref += wi * iv * np.interp(xi, knots, north)
+    assert et[-1] == pytest.approx(t_ref, rel=1e-6)
+    drift = math.hypot(e_ref, n_ref)
+    assert drift > 1e4                                   # a drift worth measuring
+    # at rtol 1e-6: 0.9 m east, 0.6 m north of a 47 km drift (without the clipping
+    # 5.8 m and 1.1 m, in 4343 evaluations against 2611)
+    assert math.hypot(ys[-1, 0] - e_ref, ys[-1, 1] - n_ref) < 5e-5 * drift
+    layers = int(np.sum((knots > ground) & (knots < h0)))
+    assert n_rhs < 28 * layers, (n_rhs, len(ts), layers)

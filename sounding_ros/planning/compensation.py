@@ -62,7 +62,7 @@ __all__ = ["CompensationSettings", "WeightingCurve", "CompensationResult",
            "CACHE_VERSION"]
 
 OBJECTIVES = ("separation_altitude", "impact")
-CACHE_VERSION = "6"   # 6: the non-rolling ascent and refined event roots; 5: the motor's impact is the mission's tumbling motor; 4: content keys
+CACHE_VERSION = "7"   # 7: point-mass steps clipped onto wind knots; 6: the non-rolling ascent and refined event roots; 5: the motor's impact is the mission's tumbling motor; 4: content keys
 
 #: Default layer tops for the weighting curve, m above the launcher.
 DEFAULT_LAYERS_M = tuple([250.0, 500.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 5000.0,

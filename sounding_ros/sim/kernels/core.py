@@ -976,6 +976,27 @@ def _refine_root(model, t, y, k1, h, theta, j, g_start, yexact, ke, err, work, p
     return best_th, used
 
 
+
+@njit(cache=True, inline="always")
+def _knot_fraction(wind_h, a0, a1):
+    """The fraction of a step, from altitude a0 to a1, at which it reaches the first wind
+    knot strictly between them (linear in altitude), or 2.0 when it crosses none. The
+    wind is linear between its knots, so its slope jumps there: a step that straddles a
+    knot sees a kink its error estimate punishes (integrate's knot clipping)."""
+    n = wind_h.shape[0]
+    if n < 2 or a1 == a0:
+        return 2.0
+    if a1 > a0:
+        k = np.searchsorted(wind_h, a0, side="right")     # first knot above a0
+        if k >= n or wind_h[k] >= a1:
+            return 2.0
+    else:
+        k = np.searchsorted(wind_h, a0, side="left") - 1  # first knot below a0
+        if k < 0 or wind_h[k] <= a1:
+            return 2.0
+    return (wind_h[k] - a0) / (a1 - a0)
+
+
 @njit(cache=True, nogil=True)
 def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value, ev_dir,
               ev_cond, ev_terminal, max_steps, par, site, mach_tab, aero_tab, burn_t,
@@ -1023,6 +1044,8 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
     rhs(model, t, y, k1, par, site, mach_tab, aero_tab, burn_t, burn_tab, atm, wind_h,
         wind_v, obs)
     n_rhs = 1
+    alt0 = obs[OBS_ALT]
+    h_resume = 0.0      # the step size to go on with after a step clipped onto a knot
     _event_values(obs, ev_kind, ev_value, g_old)
     ts[0] = t
     ys[0] = y
@@ -1055,7 +1078,22 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
             acc += r * r
         enorm = math.sqrt(acc / n_err)
         if enorm > 1.0:
+            # a point mass's rejected step that straddles a wind knot is first retried
+            # ending just past the knot (the kink there, not the dynamics, is what a long
+            # step's error estimate usually sees: a descent through a dispersion
+            # sample's 200 knots rejected more steps than it accepted, 3690 evaluations
+            # against 2440 with this); the step after it goes on at the rejected size,
+            # and the error control rejects it if that is wrong. The rigid body's steps
+            # are bounded by its own motion, not by the knots: it gained nothing (6530
+            # evaluations against 6660) and its steps are left as they were
+            th = 2.0 if model == MODEL_6DOF or model == MODEL_6DOF_NR else \
+                _knot_fraction(wind_h, alt0, obs_new[OBS_ALT])
+            if 0.02 < th < 0.98:
+                h_resume = h
+                h = h * min(1.0, th * (1.0 + 1e-6) + 1e-9)
+                continue
             h = h * max(0.2, 0.9 * enorm ** -0.2)
+            h_resume = 0.0
             continue
         # accepted: obs_new holds the observables at (t + h, ynew) from the k7 call
         _event_values(obs_new, ev_kind, ev_value, g_new)
@@ -1157,6 +1195,7 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
         y[:] = ynew
         k1[:] = k7
         g_old[:] = g_new
+        alt0 = obs_new[OBS_ALT]
         if count >= cap:
             cap *= 2
             ts2 = np.empty(cap)
@@ -1172,7 +1211,8 @@ def integrate(model, t0, y0, t_end, rtol, atol, h_max, h_init, ev_kind, ev_value
             fac = 5.0
         else:
             fac = min(5.0, max(0.2, 0.9 * enorm ** -0.2))
-        h = min(h * fac, h_max)
+        h = min(max(h * fac, h_resume), h_max)
+        h_resume = 0.0
     return (ts[:count].copy(), ys[:count].copy(), ev_idx[:n_found].copy(),
             ev_t[:n_found].copy(), ev_y[:n_found].copy(), status, n_rhs)
 
