@@ -4,9 +4,11 @@
 
 Flies the same draws (paper rocket, 85 deg, profile A, seed 1, 2 workers) with the old
 settings (body-axes ascent at rtol 1e-5, deployment at rtol 1e-9 with 0.01 s steps, the
-rail at 0.5 ms) and with today's ``default_options()`` (non-rolling ascent at rtol 3e-6,
-deployment at rtol 1e-7 with 0.1 s steps, the rail at 1 ms), alternating, and prints the
-wall time of each run. Not part of CI.
+rail at 0.5 ms) and with today's ``default_options()`` (since 23 Dec: non-rolling ascent
+at rtol 1e-5, deployment at rtol 1e-6 with 0.1 s steps, the rail at 1 ms; on 18 Dec the
+ascent was at 3e-6 and the deployment at 1e-7), alternating, and prints the wall time of
+each run. Not part of CI; ``bench/bench_sample_accuracy.py`` measures what the settings
+cost in accuracy.
 """
 
 from __future__ import annotations

@@ -15,9 +15,8 @@ from sounding_ros.app.options import (add_environment_options, environment, outp
                                       samples_arg,
                                       vehicle)
 from sounding_ros.config import ConfigError
-from sounding_ros.sim.mission import MissionOptions
 from sounding_ros.planning.dispersion import (BODIES, SAMPLE_FLIGHT, UNCERTAINTY_YAML,
-    UncertaintyModel, run_dispersion)
+    UncertaintyModel, default_options, run_dispersion)
 
 
 def add_dispersion_parser(subparsers) -> argparse.ArgumentParser:
@@ -147,8 +146,9 @@ def cmd_dispersion(args) -> int:
     env = environment(args)
     elevation, azimuth = _setting(args, rocket, env)
     model = UncertaintyModel.from_yaml(args.uncertainty or UNCERTAINTY_YAML)
-    options = MissionOptions(flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol),
-                             close_approach_window_s=0.0, descent_model="point_mass")
+    # the samples' settings (the same as the predictor node's), the ascent's rtol given
+    options = dataclasses.replace(
+        default_options(), flight=dataclasses.replace(SAMPLE_FLIGHT, rtol=args.rtol))
     cancel = threading.Event()
     line = _ProgressLine(sys.stdout) if sys.stdout.isatty() else None
     old = None

@@ -153,7 +153,7 @@ def _dask_chunk(base: _Base, items: list) -> list[dict]:
 #: rtol 3e-6 with the non-rolling ascent puts the q = 10 Pa crossing within 0.6 m and
 #: the landings within 0.5 m of a tight reference; the rail at 1 ms steps (its exit
 #: within 3e-6 m/s of a 1e-5 s step's); no observables (the samples need the events).
-SAMPLE_FLIGHT = FlightOptions(rtol=3e-6, atol_position_m=1e-2, atol_velocity_mps=1e-4,
+SAMPLE_FLIGHT = FlightOptions(rtol=1e-5, atol_position_m=0.1, atol_velocity_mps=1e-3,
                               atol_quaternion=1e-6, atol_rate_radps=1e-5, observables=False,
                               rail_step_s=1e-3)
 
@@ -165,7 +165,7 @@ def default_options() -> MissionOptions:
     landing moves 1-3 m, the opening load 5e-5 of itself, against rtol 1e-9 and 0.01
     s), point-mass descent."""
     return MissionOptions(flight=SAMPLE_FLIGHT, close_approach_window_s=0.0,
-                          close_approach_step_s=0.1, deployment_rtol=1e-7,
+                          close_approach_step_s=0.1, deployment_rtol=1e-6,
                           descent_model="point_mass")
 
 
