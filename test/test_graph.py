@@ -530,7 +530,8 @@ def test_parameters_set_at_run_time_take_effect_or_are_refused(ros_graph):
 def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
     """landing.geojson and landing.kml beside the report, from the published results: the
     samples' latitude and longitude agree with pyproj's conversion of their east/north
-    on the ground (an independent geodesy), the KML holds the same placemarks."""
+    on the ground (an independent geodesy), the KML holds the same placemarks. The
+    report's mission agrees with the graph's compensated flight."""
     import json
     import xml.etree.ElementTree as ET
     import pyproj
@@ -543,6 +544,10 @@ def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
                        text=True, timeout=400, env=local_dds_env(next_domain_id()))
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     assert "maps " in r.stdout
+    # the report's flights, flown again with the simulator's settings, are the graph's
+    assert "report: its mission agrees with the graph's compensated flight" in r.stdout
+    check = json.loads((out / "mission.json").read_text())["extra"]["graph_check"]
+    assert check["agrees"] and check["max_difference_m"] < 0.5, check
     gj = json.loads((out / "landing.geojson").read_text())
     feats = gj["features"]
     kinds = {}

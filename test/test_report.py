@@ -562,3 +562,24 @@ def test_the_report_of_a_two_stage_vehicle_shows_every_body(tmp_path):
     rows = table.split("<tr")[2:]                     # after the header row
     assert [r.split(">", 2)[2].split("<", 1)[0] for r in rows] == ["rocket", "nike"]
     assert (run / "figures").is_dir() and any((run / "figures").glob("*landing_map*"))
+
+
+def test_the_graph_check_names_what_differs():
+    """The main job's check of the report's mission against the graph's compensated
+    flight (as the LaunchSolution message carries it): the same flight agrees to 0 m;
+    a flight at another elevation is named, field by field."""
+    from sounding_ros.app.echo import message_to_dict
+    from sounding_ros.app.mission import graph_check
+    from sounding_ros.ros.convert import summary_to_msg
+    paper = load_rocket("paper")
+    env = Environment(site=LaunchSite.default(), wind=load_wind("profile_a"))
+    a = simulate_mission(paper, env, elevation_deg=84.0).summary()
+    b = simulate_mission(paper, env, elevation_deg=84.5).summary()
+    same = graph_check(a, message_to_dict(summary_to_msg(a)))
+    assert same["agrees"] and same["max_difference_m"] == 0.0, same
+    other = graph_check(a, message_to_dict(summary_to_msg(b)))
+    assert not other["agrees"]
+    named = " ".join(other["differences"])
+    for what in ("separation altitude", "apogee altitude", "sonde landing north",
+                 "motor landing north"):
+        assert what in named, named

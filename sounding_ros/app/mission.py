@@ -195,7 +195,8 @@ def run_mission(args) -> int:
         try:
             write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
             report = _write_report(out, args, sol, disp,
-                                   environment_from_msg(sol.wind, earth=args.earth))
+                                   environment_from_msg(sol.wind, earth=args.earth),
+                                   params_file)
             if report:
                 _say(f"report {report}")
             maps = _write_maps(out, sol, disp, params_file)
@@ -262,22 +263,28 @@ def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str,
             continue
 
 
+def _node_params(params_file: Path, node: str) -> dict:
+    """The ``ros__parameters`` of ``node`` in the graph's params file ({} when it has no
+    block for it, or cannot be read: the node then runs on its defaults too)."""
+    import yaml
+    try:
+        params = yaml.safe_load(Path(params_file).read_text()) or {}
+        for key, block in params.items():
+            if str(key).endswith(node):
+                return dict((block or {}).get("ros__parameters") or {})
+    except (OSError, yaml.YAMLError, AttributeError, TypeError):
+        pass
+    return {}
+
+
 def _write_maps(out: Path, sol, disp, params_file: Path) -> list[Path]:
     """landing.geojson and landing.kml of the graph's results, next to the report; the
     safety area is the predictor's (its ``uncertainty`` parameter in the params file,
     else the shipped model's)."""
-    import yaml
     from sounding_ros.planning.dispersion import UncertaintyModel
     from sounding_ros.report.exports import LandingMap, write_geojson, write_kml
     from sounding_ros.ros.convert import site_from_msg
-    model_file = ""
-    try:
-        params = yaml.safe_load(Path(params_file).read_text()) or {}
-        for key, block in params.items():
-            if str(key).endswith("recovery_predictor"):
-                model_file = (block.get("ros__parameters") or {}).get("uncertainty") or ""
-    except (OSError, yaml.YAMLError, AttributeError):
-        pass
+    model_file = _node_params(params_file, "recovery_predictor").get("uncertainty") or ""
     model = UncertaintyModel.from_yaml(model_file) if model_file else \
         UncertaintyModel.default()
     m = LandingMap.of_summaries(site_from_msg(disp.site), _msg_dict(sol), _msg_dict(disp),
@@ -290,8 +297,55 @@ def _msg_dict(msg) -> dict:
     return message_to_dict(msg)
 
 
-def _write_report(out: Path, args, sol, disp, env):
-    """The HTML report of the run (figures of the compensated mission and dispersion)."""
+#: how far the report's mission may be from the graph's compensated flight (m, s): the
+#: same code, settings and wind give the same numbers; a difference means the report
+#: flew another rocket file, Earth or setting than the graph's simulator
+_GRAPH_CHECK_TOL = {"m": 0.5, "s": 0.05}
+
+
+def graph_check(summary: dict, trajectory: dict) -> dict:
+    """The report's mission (its ``summary()``) against the graph's compensated flight
+    (``LaunchSolution.trajectory`` as a dict): the largest differences of the
+    separation, the apogee and every body's landing, and the disagreements beyond
+    :data:`_GRAPH_CHECK_TOL` ("agrees" false then, each named)."""
+    sep = summary.get("separation") or {}
+    pairs = [("separation altitude", "m", sep.get("altitude_m"),
+              trajectory.get("separation_altitude_m")),
+             ("separation time", "s", sep.get("time_s"),
+              trajectory.get("separation_time_s")),
+             ("apogee altitude", "m", summary.get("apogee_altitude_m"),
+              trajectory.get("apogee_altitude_m"))]
+    lands = summary.get("landings") or {}
+    for name, point in zip(trajectory.get("body_names") or (),
+                           trajectory.get("body_landings") or ()):
+        mine = lands.get(name) or {}
+        for k in ("east_m", "north_m"):
+            pairs.append((f"{name} landing {k[:-2]}", "m", mine.get(k), point.get(k)))
+        pairs.append((f"{name} landing time", "s", mine.get("time_s"), point.get("time_s")))
+    worst = {"m": 0.0, "s": 0.0}
+    differ = []
+    for what, unit, a, b in pairs:
+        if a is None and b is None:
+            continue
+        if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+            differ.append(f"{what}: {a} here, {b} in the graph")
+            continue
+        d = abs(float(a) - float(b))
+        worst[unit] = max(worst[unit], d)
+        if d > _GRAPH_CHECK_TOL[unit]:
+            differ.append(f"{what}: {a:.6g} here, {b:.6g} in the graph")
+    return {"agrees": not differ, "max_difference_m": worst["m"],
+            "max_difference_s": worst["s"], "differences": differ}
+
+
+def _write_report(out: Path, args, sol, disp, env, params_file: Path | None = None):
+    """The HTML report of the run (figures of the compensated mission and dispersion).
+
+    Its figures need the flights' full histories, which the graph's messages do not
+    carry: the main job flies the compensated mission and its two references once more,
+    with the graph simulator's settings (its ``rtol`` and ``descent_model`` in the
+    params file), and checks the mission against the graph's compensated flight
+    (:func:`graph_check`, in the report and on the console)."""
     try:
         from sounding_ros.report.html import render_report, write_run
     except ImportError:
@@ -340,11 +394,28 @@ def _write_report(out: Path, args, sol, disp, env):
     curve = weighting_curve(rocket, env, CompensationSettings(
         target_q_pa=args.target_q_pa, target_altitude_m=args.target_altitude_m,
         nominal_azimuth_deg=args.azimuth_deg))
+    from sounding_ros.sim.ascent import FlightOptions
+    from sounding_ros.sim.mission import MissionOptions
+    sim = _node_params(params_file, "trajectory_simulator") if params_file else {}
+    options = MissionOptions(flight=FlightOptions(rtol=float(sim.get("rtol", 1e-7))),
+                             descent_model=str(sim.get("descent_model", "point_mass")))
     flights = fly_run(rocket, env, elevation_deg=sol.elevation_deg,
                       azimuth_deg=sol.azimuth_deg,
                       nominal_elevation_deg=sol.nominal_elevation_deg,
                       nominal_azimuth_deg=sol.nominal_azimuth_deg,
-                      target_q_pa=args.target_q_pa)
+                      target_q_pa=args.target_q_pa, options=options)
+    check = graph_check(flights.mission.summary(), _msg_dict(sol.trajectory))
+    if check["agrees"]:
+        _say(f"report: its mission agrees with the graph's compensated flight (largest "
+             f"difference {check['max_difference_m']:.3g} m, "
+             f"{check['max_difference_s']:.3g} s)")
+    else:
+        _say("REPORT DIFFERS FROM THE GRAPH (another rocket file, Earth or params than "
+             "the simulator's?): " + "; ".join(check["differences"]))
     run_dir = write_run(out, rocket=rocket, env=env, flights=flights, weighting=curve,
-                        dispersion=dispersion, launch_solution=_msg_dict(sol))
+                        dispersion=dispersion, launch_solution=_msg_dict(sol),
+                        extra={"graph_check": check,
+                               "simulator_settings": {
+                                   "rtol": options.flight.rtol,
+                                   "descent_model": options.descent_model}})
     return render_report(run_dir)

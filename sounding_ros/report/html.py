@@ -1319,6 +1319,28 @@ def render_report(run_dir: str | Path, *, title: str | None = None) -> Path:
     return out
 
 
+def _graph_check_html(m: Mapping) -> str:
+    """How the report's flights relate to the graph's (the main job's run folders)."""
+    extra = m.get("extra") or {}
+    check = extra.get("graph_check")
+    if not isinstance(check, Mapping):
+        return ""
+    st = extra.get("simulator_settings") or {}
+    how = (f"The figures' flights were flown again for this report with the graph "
+           f"simulator's settings (rtol {_f(st.get('rtol'), 'g')}, descent model "
+           f"{_esc(st.get('descent_model', 'n/a'))}): the graph's messages carry no full "
+           "histories. ")
+    if check.get("agrees"):
+        return (f'<p class="meta" id="graph-check">{how}The mission agrees with the '
+                f"graph's compensated flight (largest difference "
+                f"{_f(check.get('max_difference_m'), '.3g')} m, "
+                f"{_f(check.get('max_difference_s'), '.3g')} s).</p>")
+    items = "".join(f"<li>{_esc(d)}</li>" for d in check.get("differences") or ())
+    return (f'<div id="graph-check"><p><span class="fail">The report differs from the '
+            f"graph</span> {how}These differ from the graph's compensated flight (the "
+            f"launch solution above is the graph's):</p><ul>{items}</ul></div>")
+
+
 def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
     m = run.mission
     info = run.info
@@ -1340,7 +1362,7 @@ def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
            f'{_esc(m.get("earth_model", "n/a"))}; descent model '
            f'{_esc(m.get("descent_model", "n/a"))}; run written '
            f'{_esc(info.get("created_utc", "n/a"))}.</p></header>',
-           status,
+           status, _graph_check_html(m),
            '<section id="launch-solution"><h2>Launch solution</h2>',
            _launch_solution_html(run), "</section>",
            f'<section id="events"><h2>Events of the mission (launcher at '
