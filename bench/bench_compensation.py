@@ -3,7 +3,9 @@
 For each profile: the combined method (wind weighting, preliminary setting, pattern
 search) with the weighting factors cached, and a pattern search started from the
 uncompensated setting (the no-wind elevation, no weighting): simulations, iterations,
-residual and wall time. Also the one-off cost of the weighting factors.
+residual and wall time. Also the one-off cost of the weighting factors, and the impact
+objective (Newton-Broyden in the launcher's tilt vector, factors cached) for every
+rocket of config/rockets/ in the profiles and the real soundings of shared/data.
 
     .venv/bin/python bench/bench_compensation.py
 """
@@ -14,6 +16,7 @@ import os
 import platform
 import tempfile
 import time
+from pathlib import Path
 
 from sounding_ros.planning.compensation import (
     CompensationSettings,
@@ -26,6 +29,8 @@ from sounding_ros.env.environment import Environment
 from sounding_ros.io.winds import load_environment
 
 PROFILES = ("profile_a", "profile_b", "profile_c", "shear")
+ROCKETS = ("paper", "calisto", "nike_apache")
+SOUNDINGS = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "soundings"
 
 
 def main() -> None:
@@ -53,6 +58,28 @@ def main() -> None:
             print(f"| {name} | {r.altitude_at_target_q_before_m:,.1f} | {label} | "
                   f"{r.elevation_deg:.4f} | {r.azimuth_deg:.3f} | {r.residual_m:.2f} | "
                   f"{r.iterations} | {r.simulations} | {r.wall_time_s:.2f} |")
+    impact_table(site)
+
+
+def impact_table(site: LaunchSite) -> None:
+    """The impact objective, each rocket in each wind; the weighting factors are
+    computed once per rocket (the first wind's row counts them) and cached."""
+    winds = list(PROFILES) + sorted(str(p) for p in SOUNDINGS.glob("*")
+                                    if p.suffix in (".txt", ".csv"))
+    s = CompensationSettings(objective="impact")
+    print()
+    print("| rocket | wind | method | elevation, deg | azimuth, deg | residual, m | "
+          "simulations (of them weighting) | wall time, s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name in ROCKETS:
+        rocket = load_rocket(name)
+        for w in winds:
+            env = load_environment(w, site)
+            r = compensate(rocket, env, s)
+            weighting = 0 if r.weighting_from_cache else r.weighting_simulations
+            print(f"| {name} | {Path(w).name} | {r.method}{'' if r.converged else ' (FAILED)'}"
+                  f" | {r.elevation_deg:.4f} | {r.azimuth_deg:.3f} | {r.residual_m:.2f} | "
+                  f"{r.simulations} ({weighting}) | {r.wall_time_s:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -148,14 +148,18 @@ def test_an_unreachable_altitude_is_refused_or_failed(paper, curve):
 
 
 @pytest.mark.parametrize("rocket, wind", [("paper", "profile_b"), ("paper", "shear"),
-                                          ("calisto_ballistic", "profile_a")])
+                                          ("calisto_ballistic", "profile_a"),
+                                          ("calisto", "profile_a"), ("calisto", "profile_b")])
 def test_impact_compensation_by_newton_lands_where_calm_air_would(rocket, wind):
     """The impact objective as a 2-D root: a full mission flown at the returned setting
     in the wind lands the motor where the nominal setting lands it in calm air (within
     the acceptable miss), in a few simulations (the pattern search took 273 on
-    profile B). Calisto flies without its parachutes here: under them its landing is
-    the canopies' wind drift, which the weighting preliminary does not know (README,
-    known limits)."""
+    profile B). Calisto flies with its drogue and main too: its landing is then mostly
+    the canopies' drift, which the compensated launcher offsets by leaning into the
+    wind at another azimuth altogether (85.4 deg at azimuth 270 in profile A, from 85
+    deg at 0), which Newton steps in (elevation, azimuth) did not find (226
+    simulations, the pattern search's) and steps in the launcher's tilt vector do
+    (8)."""
     import dataclasses
     from sounding_ros.sim.ascent import FlightOptions, simulate
     r = load_rocket(rocket.replace("_ballistic", ""))

@@ -59,7 +59,7 @@ from sounding_ros.env.wind import WindProfile
 __all__ = ["CompensationSettings", "WeightingCurve", "CompensationResult",
            "LocalEvaluator", "weighting_curve", "ballistic_wind", "compensate",
            "rocket_fingerprint", "curve_key", "curve_environment", "OBJECTIVES",
-           "CACHE_VERSION"]
+           "CACHE_VERSION", "tilt_from_setting", "setting_from_tilt"]
 
 OBJECTIVES = ("separation_altitude", "impact")
 CACHE_VERSION = "7"   # 7: point-mass steps clipped onto wind knots; 6: the non-rolling ascent and refined event roots; 5: the motor's impact is the mission's tumbling motor; 4: content keys
@@ -515,12 +515,49 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
 NOISE_STEP_DEG = 1e-3
 
 
+def _clamp_elevation(x: np.ndarray) -> np.ndarray:
+    x[0] = min(max(x[0], ELEVATION_BOUNDS_DEG[0]), ELEVATION_BOUNDS_DEG[1])
+    return x
+
+
+#: the launcher's largest tilt from the vertical (the lowest elevation), deg
+MAX_TILT_DEG = 90.0 - ELEVATION_BOUNDS_DEG[0]
+
+
+def tilt_from_setting(elevation_deg: float, azimuth_deg: float) -> np.ndarray:
+    """The launcher as its tilt vector (deg east, deg north): its tilt from the vertical,
+    90 - elevation, towards its azimuth. Near the vertical the landing point is close to
+    linear in it, not in (elevation, azimuth): there a small move of the launcher can be
+    a large change of azimuth (Calisto in profile A: 85 deg at azimuth 0 is compensated
+    at 85.4 deg, azimuth 270)."""
+    r, a = 90.0 - float(elevation_deg), math.radians(float(azimuth_deg))
+    return np.array([r * math.sin(a), r * math.cos(a)])
+
+
+def setting_from_tilt(tilt: np.ndarray, azimuth_if_vertical_deg: float = 0.0
+                      ) -> tuple[float, float]:
+    """(elevation, azimuth) of a tilt vector (:func:`tilt_from_setting`)."""
+    r = float(math.hypot(tilt[0], tilt[1]))
+    if r == 0.0:
+        return 90.0, float(azimuth_if_vertical_deg)
+    return 90.0 - r, math.degrees(math.atan2(tilt[0], tilt[1]))
+
+
+def _clamp_tilt(t: np.ndarray) -> np.ndarray:
+    r = float(math.hypot(t[0], t[1]))
+    if r > MAX_TILT_DEG:
+        t *= MAX_TILT_DEG / r
+    return t
+
+
 def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
-             max_evals: int = 16, progress=None, f0: np.ndarray | None = None):
+             max_evals: int = 16, progress=None, f0: np.ndarray | None = None,
+             clamp=_clamp_elevation):
     """Roots of the 2-D landing-point error F(elevation, azimuth) (m, east/north) by
     Newton steps with Broyden's rank-one updates of the Jacobian (m/deg), started from
-    the wind-weighting preliminary and its Jacobian. A step that does not reduce |F| is
-    halved (three times at most); then the search gives up. Returns (x, |F|, steps
+    the wind-weighting preliminary and its Jacobian; x is whatever F takes (the caller's
+    launcher coordinates, in degrees), kept in bounds by ``clamp``. A step that does not
+    reduce |F| is halved (three times at most); then the search gives up. Returns (x, |F|, steps
     taken, converged, trace); converged when |F| <= ``error_tolerance_m``, or when the
     next Newton step is below ``mesh_tolerance_deg`` in both angles, or below
     ``NOISE_STEP_DEG`` and no fraction of it lowers |F| (the landing point's integration
@@ -549,8 +586,7 @@ def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
         if big > 5.0:                   # a step beyond the linear region: shorten it
             dx *= 5.0 / big
         for _ in range(4):
-            xn = x + dx
-            xn[0] = min(max(xn[0], ELEVATION_BOUNDS_DEG[0]), ELEVATION_BOUNDS_DEG[1])
+            xn = clamp(x + dx)
             fn = F(xn)
             n += 1
             if np.all(np.isfinite(fn)) and np.linalg.norm(fn) < best:
@@ -696,19 +732,26 @@ def compensate(rocket: Rocket | None, env: Environment,
             # the preliminary, the Jacobian from finite differences there (in wind the
             # landing point does not just turn with the launcher: measured on profile B,
             # 5 deg less azimuth moved the motor 1.7 km east where a rotation says 2.9 km
-            # west), reused and updated by every step
-            x0 = np.array(prelim, float)
-            f0 = F(x0)
-            steps = (0.25, 2.0)                   # deg: elevation, azimuth
+            # west), reused and updated by every step. The steps are taken in the launcher's tilt
+            # vector (tilt_from_setting), in which the landing point is close to linear
+            # even near the vertical
+            az_v = float(prelim[1])
+
+            def G(t):
+                e, a = setting_from_tilt(t, az_v)
+                return F(np.array([e, a]))
+            t0_ = tilt_from_setting(*prelim)
+            g0 = G(t0_)
             cols = []
-            for k, h in enumerate(steps):
-                xk = x0.copy()
-                xk[k] += -h if (k == 0 and xk[0] + h > ELEVATION_BOUNDS_DEG[1]) else h
-                cols.append((F(xk) - f0) / (xk[k] - x0[k]))
-            J0 = np.column_stack(cols)
-            x, fx, it, conv, trace = _broyden(
-                F, x0, J0, s, f0=f0,
-                progress=lambda i, x, fx: say("newton", i, x[0], x[1], fx))
+            for k in range(2):
+                tk = t0_.copy()
+                tk[k] += 0.25                       # deg of tilt east, north
+                cols.append((G(tk) - g0) / 0.25)
+            tt, fx, it, conv, ttrace = _broyden(
+                G, t0_, np.column_stack(cols), s, f0=g0, clamp=_clamp_tilt,
+                progress=lambda i, t, fx: say("newton", i, *setting_from_tilt(t, az_v), fx))
+            x = np.array(setting_from_tilt(tt, az_v))
+            trace = [(*setting_from_tilt(np.array(p[:2]), az_v), p[2]) for p in ttrace]
             method = "newton-broyden" if conv else "newton-broyden, then pattern search"
         if not conv:   # no root found (or no weighting curve): the pattern search
             start = np.array(prelim) if curve is None else x
