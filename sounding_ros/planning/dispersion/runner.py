@@ -39,19 +39,6 @@ __all__ = ["run_dispersion", "default_options", "SAMPLE_FLIGHT", "MAX_SAMPLES",
 MAX_SAMPLES = 20_000
 
 
-# -- distributions -------------------------------------------------------------------
-
-
-# -- the model ------------------------------------------------------------------------
-
-
-
-# -- sampling ------------------------------------------------------------------------
-
-
-# -- one sample ------------------------------------------------------------------------
-
-
 # -- the process pool, kept between runs ------------------------------------------------
 
 #: pools by worker count, started once per process and reused by every run: a spawned
@@ -141,18 +128,14 @@ def _dask_chunk(base: _Base, items: list) -> list[dict]:
     return _run_items(base, items)
 
 
-# -- statistics ----------------------------------------------------------------------
-
-
-# -- result --------------------------------------------------------------------------
-
-
 # -- running --------------------------------------------------------------------------
 
-#: The ascent tolerances of the samples (docs/dispersion.md, "Integration settings"):
-#: rtol 3e-6 with the non-rolling ascent puts the q = 10 Pa crossing within 0.6 m and
-#: the landings within 0.5 m of a tight reference; the rail at 1 ms steps (its exit
-#: within 3e-6 m/s of a 1e-5 s step's); no observables (the samples need the events).
+#: The ascent tolerances of the samples (docs/dispersion.md, "Integration settings",
+#: chosen by bench/bench_sample_accuracy.py): rtol 1e-5 with the non-rolling ascent puts
+#: a perturbed sample's separation within 3 m, its apogee within 6 m and its landings
+#: within 15 m of a tight reference (against landing 1-sigmas of 14-28 km); the rail at
+#: 1 ms steps (its exit within 3e-6 m/s of a 1e-5 s step's); no observables (the
+#: samples need the events).
 SAMPLE_FLIGHT = FlightOptions(rtol=1e-5, atol_position_m=0.1, atol_velocity_mps=1e-3,
                               atol_quaternion=1e-6, atol_rate_radps=1e-5, observables=False,
                               rail_step_s=1e-3)
@@ -161,9 +144,10 @@ SAMPLE_FLIGHT = FlightOptions(rtol=1e-5, atol_position_m=0.1, atol_velocity_mps=
 def default_options() -> MissionOptions:
     """The options of the dispersion samples: the looser ascent tolerances of
     :data:`SAMPLE_FLIGHT`, no rocket-sonde close-approach window (its distance is not
-    needed), the deployment and inflation at rtol 1e-7 with 0.1 s steps (the sonde's
-    landing moves 1-3 m, the opening load 5e-5 of itself, against rtol 1e-9 and 0.01
-    s), point-mass descent."""
+    needed), the deployment and inflation at rtol 1e-6 with 0.1 s steps (their steps
+    are bound by the cord and the filling time, not by the tolerance: against rtol 1e-9
+    and 0.01 s the sonde's landing moves 1-3 m, the opening load 5e-5 of itself),
+    point-mass descent at the descents' rtol 1e-6."""
     return MissionOptions(flight=SAMPLE_FLIGHT, close_approach_window_s=0.0,
                           close_approach_step_s=0.1, deployment_rtol=1e-6,
                           descent_model="point_mass")
@@ -482,6 +466,3 @@ def _run_dask(base, items, scheduler, chunk_size, progress, cancel, records):
     finally:
         if own:
             client.close()
-
-
-# -- command line ----------------------------------------------------------------------
