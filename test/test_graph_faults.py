@@ -145,7 +145,10 @@ def test_peers_going_away_and_coming_back_are_reported(ros_graph, module_weighti
     ros_graph.take(pred_status, timeout=120, where=_back("/mission/launch_solution"))
     print(f"{how}: simulator loss seen in {lost_s:.1f} s, compensator loss in "
           f"{pred_lost_s:.1f} s")
-    assert lost_s < 5.0 and pred_lost_s < 5.0, (lost_s, pred_lost_s)
+    # kill -9: the 3 s discovery lease (config/dds/fastdds_profiles.xml), up to 0.5 s to
+    # its next announcement, PeerWatch's 0.5 s poll: ~4 s, plus the 2-core machine's
+    # scheduling under the rest of the graph (5.04 s seen once, in a full-suite run)
+    assert lost_s < 6.0 and pred_lost_s < 6.0, (lost_s, pred_lost_s)
     # the returns were seen by the nodes themselves (their logs say so)
     assert "peer back: service /trajectory/simulate" in comp.log()
     pred.wait_for_log(r"peer back: a publisher of /mission/launch_solution", timeout=10)
