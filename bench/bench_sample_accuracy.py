@@ -3,10 +3,11 @@
     .venv/bin/python bench/bench_sample_accuracy.py [samples] [rocket] [wind]
 
 Flies the same draws (seed 7, 85 deg, in this process) with a tight reference (the
-ascent at rtol 1e-9, the deployment at 1e-10 with 0.01 s steps, the descents at 1e-9)
-and with each candidate setting, and prints per setting the time a sample takes and how
-far each body's landing, the separation altitude and the apogee are from the
-reference's (median, 95th percentile, worst). The dispersion's own sampling error is
+ascent at rtol 1e-9, the deployment at 1e-10 with 0.01 s steps, the inflation in 800
+steps per stage, the descents at 1e-9) and with each candidate setting, and prints per
+setting the time a sample takes and how far each body's landing, the opening load, the
+separation altitude and the apogee are from the reference's (median, 95th percentile,
+worst). The dispersion's own sampling error is
 printed beside them: a setting whose worst landing error is far below the standard error
 of the mean landing (sigma / sqrt(samples)) does not change the statistics a range
 engineer reads. Not part of CI; the figures are in the README.
@@ -36,7 +37,7 @@ REFERENCE = MissionOptions(
                          atol_quaternion=1e-9, atol_rate_radps=1e-8, observables=False,
                          rail_step_s=2.5e-4),
     close_approach_window_s=0.0, close_approach_step_s=0.01, deployment_rtol=1e-10,
-    descent_rtol=1e-9, descent_model="point_mass")
+    descent_rtol=1e-9, inflation_steps=800, descent_model="point_mass")
 
 
 def candidates() -> dict[str, MissionOptions]:
@@ -44,8 +45,9 @@ def candidates() -> dict[str, MissionOptions]:
     before = replace(d, deployment_rtol=1e-7, flight=replace(
         d.flight, rtol=3e-6, atol_position_m=1e-2, atol_velocity_mps=1e-4))
     return {
-        "before 23 Dec (ascent 3e-6, deployment 1e-7)": before,
+        "before 23 Dec (ascent 3e-6, deployment 1e-7)": replace(before, inflation_steps=200),
         "default_options()": d,
+        "default, inflation in 200 steps": replace(d, inflation_steps=200),
         "default, ascent rtol 3e-5": replace(d, flight=replace(d.flight, rtol=3e-5)),
         "default, descents rtol 1e-5": replace(d, descent_rtol=1e-5),
         "default, descents rtol 1e-4": replace(d, descent_rtol=1e-4),
@@ -84,6 +86,9 @@ def main() -> int:
             d = np.hypot(res.outputs[f"{b}_east_m"] - ref.outputs[f"{b}_east_m"],
                          res.outputs[f"{b}_north_m"] - ref.outputs[f"{b}_north_m"])[both]
             cols.append(f"{b} {np.median(d):.2f}/{np.percentile(d, 95):.2f}/{d.max():.2f} m")
+        d = np.abs(res.outputs["opening_load_n"] / ref.outputs["opening_load_n"] - 1)[both]
+        if np.any(np.isfinite(d)):
+            cols.append(f"opening load max {np.nanmax(d):.1e}")
         for k in ("separation_altitude_m", "apogee_altitude_m"):
             d = np.abs(res.outputs[k] - ref.outputs[k])[both]
             if np.any(np.isfinite(d)):

@@ -284,3 +284,22 @@ def test_quasi_steady_descent_through_a_many_knot_wind_matches_quadrature(paper)
     assert math.hypot(ys[-1, 0] - e_ref, ys[-1, 1] - n_ref) < 5e-5 * drift
     layers = int(np.sum((knots > ground) & (knots < h0)))
     assert n_rhs < 28 * layers, (n_rhs, len(ts), layers)
+
+
+def test_the_opening_load_converges_with_the_inflation_steps(paper):
+    """A deployment at 15 s (~15 km, high q): the riser force peaks inside the filling,
+    so the opening load (its largest value at the steps) converges as the steps per
+    filling stage grow: the default 200 within 1e-4 of 1600, the dispersion samples'
+    50 within 1e-3, measurably low (a maximum over fewer points: 4.8e-4)."""
+    env = Environment(site=SITE)
+
+    def load(n):
+        m = simulate_mission(paper, env, options=MissionOptions(
+            separation=Separation("time", 15.0), inflation_steps=n))
+        return m.summary()["inflation"]["opening_load_n"]
+    ref, default, coarse = load(1600), load(200), load(50)
+    assert ref > 1e4                                   # a real opening shock
+    assert default == pytest.approx(ref, rel=1e-4)
+    assert coarse == pytest.approx(ref, rel=1e-3) and coarse < ref * (1 - 1e-5)
+    with pytest.raises(ValueError, match="inflation_steps"):
+        MissionOptions(inflation_steps=0)

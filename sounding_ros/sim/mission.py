@@ -72,8 +72,13 @@ class MissionOptions:
     # the lines-first deployment and the inflation (eqs 9-15): tight, for Table 1's
     # figures; their steps are bounded by close_approach_step_s
     deployment_rtol: float = 1e-9
+    # the inflation's steps per filling stage (its opening load is the peak at the steps)
+    inflation_steps: int = 200
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.inflation_steps, int) and self.inflation_steps >= 1):
+            raise ValueError(f"inflation_steps = {self.inflation_steps!r}: must be a whole "
+                             "number >= 1")
         if self.descent_model not in DESCENT_MODELS:
             raise ValueError(f"descent_model = {self.descent_model!r}: must be one of "
                              f"{DESCENT_MODELS}")
@@ -518,7 +523,8 @@ def _sonde_phases(rocket: Rocket, kernel, o: MissionOptions, sep: SeparationReco
               else QuasiSteadyDescent(kernel, rec, ground, o.descent_rtol))
     return [LinesFirstDeployment(kernel, rec, ground, o.close_approach_step_s,
                                  rtol=o.deployment_rtol),
-            Inflation(kernel, rec, ground, o.close_approach_step_s, rtol=o.deployment_rtol),
+            Inflation(kernel, rec, ground, o.close_approach_step_s, rtol=o.deployment_rtol,
+                      steps_per_stage=o.inflation_steps),
             OpeningTransient(kernel, rec, ground, win_end, o.close_approach_step_s,
                              o.transient_s, o.descent_rtol),
             steady]

@@ -335,6 +335,9 @@ class Inflation:
     step_s: float
     name: str = "inflation"
     rtol: float = 1e-9
+    # each filling stage's steps at most (t2 - t1)/steps_per_stage: the opening load is
+    # the largest riser force at the steps
+    steps_per_stage: int = 200
 
     def _stages(self, t1: float, v_l: float) -> list[tuple[float, float, float, float]]:
         para = self.recovery.parachute
@@ -366,7 +369,7 @@ class Inflation:
             t_end = tb if k == len(stages) - 1 else max(tb, stages[k + 1][0])
             run = integrate(core.MODEL_POINT, ctx, t_cur, y, t_end,
                             [EventSpec.ground(self.ground_m)], self.rtol, ATOL_POINT,
-                            min(self.step_s, (tb - ta) / 200.0))
+                            min(self.step_s, (tb - ta) / self.steps_per_stage))
             obs = core.observe(core.MODEL_POINT, run.time_s, run.state, *ctx.args())
             qd = obs[:, core.OBS_Q]
             psi = core.drag_areas(ctx.par, run.time_s)

@@ -147,10 +147,13 @@ def default_options() -> MissionOptions:
     needed), the deployment and inflation at rtol 1e-6 with 0.1 s steps (their steps
     are bound by the cord and the filling time, not by the tolerance: against rtol 1e-9
     and 0.01 s the sonde's landing moves 1-3 m, the opening load 5e-5 of itself),
-    point-mass descent at the descents' rtol 1e-6."""
+    point-mass descent at the descents' rtol 1e-6; the inflation in 50 steps per
+    filling stage instead of 200 (the opening load, the largest riser force at the
+    steps, reads up to 6e-4 low where its peak falls inside the filling, a deployment at
+    15 km; at the paper's 66 km it peaks at full inflation, read exactly either way)."""
     return MissionOptions(flight=SAMPLE_FLIGHT, close_approach_window_s=0.0,
                           close_approach_step_s=0.1, deployment_rtol=1e-6,
-                          descent_model="point_mass")
+                          inflation_steps=50, descent_model="point_mass")
 
 
 def _default_workers() -> int:
