@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import threading
+import weakref
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
@@ -289,7 +290,7 @@ class Environment:
     def wind_table(self) -> tuple[np.ndarray, np.ndarray]:
         """(altitudes (n,), wind (3, n) east/north/up) as the kernels read it, the
         above-top policy included: linear between points, held beyond the ends."""
-        key = fingerprint((self.wind, self.above_top))
+        key = _wind_key(self.wind, self.above_top)
         hit = _WIND_TABLES.get(key)
         if hit is None:
             hit = _build_wind_table(self.wind, self.above_top)
@@ -344,6 +345,25 @@ class Environment:
 
 _WIND_TABLES: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 _LOCK = threading.Lock()
+#: the content key of the last winds asked for, by the identity of the (immutable)
+#: profile: a dispersion sample's fresh wind is looked up five times, and hashing its
+#: 200 levels each time cost 0.6 ms of its 18 (the key is still its content's)
+_WIND_KEYS: dict[tuple[int, str], tuple[weakref.ref, str]] = {}
+
+
+def _wind_key(wind: WindProfile | None, above_top: str) -> str:
+    if wind is None:
+        return fingerprint((None, above_top))
+    k = (id(wind), above_top)
+    hit = _WIND_KEYS.get(k)
+    if hit is not None and hit[0]() is wind:
+        return hit[1]
+    key = fingerprint((wind, above_top))
+    with _LOCK:
+        if len(_WIND_KEYS) >= 64:
+            _WIND_KEYS.pop(next(iter(_WIND_KEYS)))
+        _WIND_KEYS[k] = (weakref.ref(wind), key)
+    return key
 
 
 def _ro(a) -> np.ndarray:

@@ -71,7 +71,14 @@ def _read_only(col) -> np.ndarray:
 
 def check_altitudes(alt: np.ndarray, what: str = "layer") -> None:
     """Finite, strictly increasing altitudes, or a WindError naming the layer."""
-    for i in range(alt.size):
+    alt = np.asarray(alt, dtype=float)
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(alt) | (alt < MIN_ALTITUDE_M) | (alt > MAX_ALTITUDE_M)
+        bad[1:] |= ~(alt[1:] > alt[:-1])
+    if not bad.any():
+        return
+    first = int(np.argmax(bad))       # the message of the first layer that fails
+    for i in range(first, alt.size):
         a = float(alt[i])
         if not math.isfinite(a):
             raise WindError(f"{what} {i}: altitude is {a!r}; it must be a finite number")
@@ -117,7 +124,13 @@ class WindProfile:
         if n == 0:
             raise WindError("the profile has no layers")
         check_altitudes(alt)
-        for i in range(n):
+        e_, n_, u_ = cols["east_mps"], cols["north_mps"], cols["up_mps"]
+        with np.errstate(invalid="ignore"):
+            bad = (~(np.isfinite(e_) & np.isfinite(n_))
+                   | (np.hypot(e_, n_) > MAX_HORIZONTAL_WIND_MPS) | np.isinf(u_)
+                   | (np.abs(u_) > MAX_VERTICAL_WIND_MPS))
+        # the message of the first layer that fails (the checks below, in their order)
+        for i in range(int(np.argmax(bad)) if bad.any() else n, n):
             a, e, no = (float(alt[i]), float(cols["east_mps"][i]),
                         float(cols["north_mps"][i]))
             where = f"layer {i} (altitude {a:g} m)"

@@ -59,8 +59,29 @@ def burn_table(motor: Motor | None, mass: MassProperties) -> tuple[np.ndarray, n
     tab[:, core.BURN_XCM] = cm
     tab[:, core.BURN_THRUST] = thrust
     tab[:, core.BURN_I:core.BURN_I + 9] = inertia.reshape(-1, 9)
-    tab[:, core.BURN_IINV:core.BURN_IINV + 9] = np.linalg.inv(inertia).reshape(-1, 9)
+    tab[:, core.BURN_IINV:core.BURN_IINV + 9] = _inverse_3x3(inertia).reshape(-1, 9)
     return _remember(_BURN, key, (_read_only(t), _read_only(tab)), 64)
+
+
+def _inverse_3x3(a: np.ndarray) -> np.ndarray:
+    """The inverses of a stack (n, 3, 3) of inertia tensors, by their adjugates (numpy's
+    batched inverse took 0.4 ms for a burn table's 810, a fortieth of a dispersion
+    sample); a singular one raises as np.linalg.inv does."""
+    c = np.empty_like(a)
+    c[:, 0, 0] = a[:, 1, 1] * a[:, 2, 2] - a[:, 1, 2] * a[:, 2, 1]
+    c[:, 0, 1] = a[:, 0, 2] * a[:, 2, 1] - a[:, 0, 1] * a[:, 2, 2]
+    c[:, 0, 2] = a[:, 0, 1] * a[:, 1, 2] - a[:, 0, 2] * a[:, 1, 1]
+    c[:, 1, 0] = a[:, 1, 2] * a[:, 2, 0] - a[:, 1, 0] * a[:, 2, 2]
+    c[:, 1, 1] = a[:, 0, 0] * a[:, 2, 2] - a[:, 0, 2] * a[:, 2, 0]
+    c[:, 1, 2] = a[:, 0, 2] * a[:, 1, 0] - a[:, 0, 0] * a[:, 1, 2]
+    c[:, 2, 0] = a[:, 1, 0] * a[:, 2, 1] - a[:, 1, 1] * a[:, 2, 0]
+    c[:, 2, 1] = a[:, 0, 1] * a[:, 2, 0] - a[:, 0, 0] * a[:, 2, 1]
+    c[:, 2, 2] = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+    det = np.einsum("ij,ij->i", a[:, 0, :], c[:, :, 0])
+    scale = np.max(np.abs(a.reshape(len(a), -1)), axis=1) ** 3
+    if np.any(~(np.abs(det) > 1e-14 * scale)):
+        raise np.linalg.LinAlgError("Singular matrix: an inertia tensor of the burn table")
+    return c / det[:, None, None]
 
 
 def stack_burn_table(motor: Motor, parts) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +102,7 @@ def stack_burn_table(motor: Motor, parts) -> tuple[np.ndarray, np.ndarray]:
     tab[:, core.BURN_XCM] = cm
     tab[:, core.BURN_THRUST] = np.interp(t, motor.time_s, motor.thrust_n)
     tab[:, core.BURN_I:core.BURN_I + 9] = inertia.reshape(-1, 9)
-    tab[:, core.BURN_IINV:core.BURN_IINV + 9] = np.linalg.inv(inertia).reshape(-1, 9)
+    tab[:, core.BURN_IINV:core.BURN_IINV + 9] = _inverse_3x3(inertia).reshape(-1, 9)
     return _remember(_BURN, key, (_read_only(t), _read_only(tab)), 64)
 
 
