@@ -230,14 +230,22 @@ class MissionResult:
         return Landing(float(track.time_s[-1]), float(p[0]), float(p[1]), float(lat),
                        float(lon))
 
+    def apogee(self) -> Event | None:
+        """The apogee: the ascent's, else (separated on the way up) the spent motor's."""
+        ev = self.ascent.event("apogee")
+        if ev is None:
+            ev = next((e for e in self.motor_events if e.name == "apogee"), None)
+        return ev
+
     def summary(self) -> dict:
         s = self.ascent.summary()
         q = list(s["q_crossings"])
+        apo = self.apogee()
+        s["apogee_time_s"] = None if apo is None else apo.time_s
+        s["apogee_altitude_m"] = None if apo is None else apo.altitude_m
         for ev in self.motor_events:
             if ev.name.startswith("q_"):
                 q.append({"q_pa": ev.value, "time_s": ev.time_s, "altitude_m": ev.altitude_m})
-            elif ev.name == "apogee" and s["apogee_time_s"] is None:
-                s["apogee_time_s"], s["apogee_altitude_m"] = ev.time_s, ev.altitude_m
         s["q_crossings"] = sorted(q, key=lambda c: c["time_s"])
         s["separation"] = self.separation.to_json()
         s["deployment"] = self.deployment.to_json()

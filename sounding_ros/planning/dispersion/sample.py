@@ -128,16 +128,17 @@ def _fly_sample(base: _Base, index: int, values: dict[str, float], de: np.ndarra
 
 
 def _fill_outputs(m, out: dict, bodies: tuple[str, ...]) -> None:
-    s = m.summary()
-    sep = s["separation"]
-    for k, key in (("separation_time_s", "time_s"), ("separation_altitude_m", "altitude_m"),
-                   ("separation_q_pa", "dynamic_pressure_pa"),
-                   ("separation_q_min_pa", "q_min_pa")):
-        v = sep.get(key)
+    """The sample's outputs, read from the mission's records (its ``summary()`` holds
+    the same values, and builds much else that a sample does not keep)."""
+    sep = m.separation
+    for k, v in (("separation_time_s", sep.time_s), ("separation_altitude_m", sep.altitude_m),
+                 ("separation_q_pa", sep.dynamic_pressure_pa),
+                 ("separation_q_min_pa", sep.q_min_pa)):
         out[k] = math.nan if v is None else float(v)
-    for k in ("apogee_altitude_m", "apogee_time_s"):
-        out[k] = math.nan if s[k] is None else float(s[k])
-    ol = s["inflation"].get("opening_load_n")
+    apo = m.apogee()
+    if apo is not None:
+        out["apogee_altitude_m"], out["apogee_time_s"] = apo.altitude_m, apo.time_s
+    ol = m.inflation.opening_load_n
     out["opening_load_n"] = math.nan if ol is None else float(ol)
     tracks = m.bodies
     for body in bodies:
