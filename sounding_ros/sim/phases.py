@@ -44,6 +44,9 @@ __all__ = ["BodyState", "Segment", "Track", "Phase", "fly_chain", "TumblingFall"
 
 #: absolute tolerances of the point-mass states (position m, velocity m/s)
 ATOL_POINT = np.array([1e-4] * 3 + [1e-6] * 3)
+#: the deployment's taut/slack switches at most (then it ends as not completed: a cord
+#: that flips this often is a numerical fault, not a deployment)
+MAX_CORD_SWITCHES = 1000
 
 
 @dataclass(frozen=True)
@@ -267,21 +270,50 @@ class LinesFirstDeployment:
         par[core.PAR_DEP_CBSB] = para.pilot_drag_area_m2
         return ctx
 
+    def _integrate(self, state: BodyState):
+        """The two bodies from the separation to line stretch (or the ground), taut and
+        slack in turn (``core.PAR_DEP_SLACK``): (times, states, observables, the last
+        event's index into [line stretch, ground, the switch] or -1, the last run)."""
+        para = self.recovery.parachute
+        taut = self._context()
+        slack = taut.copy()
+        slack.par[core.PAR_DEP_SLACK] = 1.0
+        ends = [EventSpec("line_stretch", core.OBS_AUX, para.line_length_m, 1,
+                          core.COND_NONE, True), EventSpec.ground(self.ground_m)]
+        switch = {False: EventSpec("cord_slack", core.OBS_DEP_PULL, 0.0, -1,
+                                   core.COND_NONE, True),
+                  True: EventSpec("cord_taut", core.OBS_DEP_SLACK, 0.0, -1,
+                                  core.COND_NONE, True)}
+        atol = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-6] * 3 + [1e-5])
+        p, v = state.position_enu_m, state.velocity_enu_mps
+        t, y, is_slack = state.time_s, np.concatenate([p, v, p, v, [0.0]]), False
+        parts, last = [], -1
+        for _ in range(MAX_CORD_SWITCHES + 1):
+            ctx = slack if is_slack else taut
+            run = integrate(core.MODEL_DEPLOY, ctx, t, y, state.time_s + 3600.0,
+                            ends + [switch[is_slack]], self.rtol, atol, self.step_s)
+            k = 1 if parts else 0
+            obs = core.observe(core.MODEL_DEPLOY, run.time_s[k:], run.state[k:],
+                               *ctx.args())
+            parts.append((run.time_s[k:], run.state[k:], obs))
+            last = int(run.event_index[-1]) if run.ended_by_event and \
+                len(run.event_index) else -1
+            if last != 2:
+                break
+            t, y = float(run.time_s[-1]), run.state[-1].copy()
+            if not is_slack:
+                is_slack = True             # the bodies stopped parting
+            elif obs[-1, core.OBS_DEP_PULL] > 0.0:
+                is_slack = False            # the cord's length apart again, parting
+            # (else a grazing return to the cord's length: it stays slack)
+        return (np.concatenate([q[0] for q in parts]), np.vstack([q[1] for q in parts]),
+                np.vstack([q[2] for q in parts]), last, run)
+
     def run(self, state: BodyState, env: Environment) -> Segment:
         rec, para = self.recovery, self.recovery.parachute
-        ctx = self._context()
-        p, v = state.position_enu_m, state.velocity_enu_mps
-        y = np.concatenate([p, v, p, v, [0.0]])
-        specs = [EventSpec("line_stretch", core.OBS_AUX, para.line_length_m, 1,
-                           core.COND_NONE, True), EventSpec.ground(self.ground_m)]
-        atol = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-6] * 3 + [1e-5])
-        run = integrate(core.MODEL_DEPLOY, ctx, state.time_s, y, state.time_s + 3600.0,
-                        specs, self.rtol, atol, self.step_s)
-        stretched = run.ended_by_event and len(run.event_index) and \
-            run.event_index[-1] == 0
-        landed = not stretched and run.ended_by_event
-        obs = core.observe(core.MODEL_DEPLOY, run.time_s, run.state, *ctx.args())
-        ys = run.state
+        ts, ys, obs, last, run = self._integrate(state)
+        stretched = last == 0
+        landed = last == 1
         end_v = ys[-1, 3:6]
         v_l = None
         if stretched:
@@ -291,14 +323,14 @@ class LinesFirstDeployment:
             v_air = end_v - env.wind_enu(float(obs[-1, core.OBS_ALT]))
             v_l = float(np.linalg.norm(v_air))
         record = DeploymentRecord(
-            duration_s=float(run.time_s[-1] - state.time_s) if stretched else None,
+            duration_s=float(ts[-1] - state.time_s) if stretched else None,
             line_stretch_velocity_mps=v_l,
             max_cord_tension_n=float(np.max(obs[:, core.OBS_THRUST])))
-        end = BodyState(float(run.time_s[-1]), ys[-1, 0:3].copy(), np.array(end_v, float),
+        end = BodyState(float(ts[-1]), ys[-1, 0:3].copy(), np.array(end_v, float),
                         float(obs[-1, core.OBS_ALT]))
-        return Segment(self.name, run.time_s, ys[:, 0:3], ys[:, 3:6],
-                       obs[:, core.OBS_ALT], end, landed, bool(stretched), run.status,
-                       (), record)
+        status = run.status if last != 2 else IntegrationStatus.MAX_STEPS
+        return Segment(self.name, ts, ys[:, 0:3], ys[:, 3:6], obs[:, core.OBS_ALT], end,
+                       landed, bool(stretched), status, (), record)
 
 
 @dataclass(frozen=True)

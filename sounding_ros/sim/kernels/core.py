@@ -112,7 +112,10 @@ PAR_NALPHA = 36       # angle-of-attack tables: the number of total-α points (0
 PAR_XREF = 37         # their moment reference station from the nose, m
 PAR_NBETA = 38        # sideslip tables: the number of β points (0: the α tables are in the
                       # total α; > 0: the α tables are the x-z plane's, these the x-y's)
-N_PAR = 39
+PAR_DEP_SLACK = 39    # deployment: 0 the cord is taut (drawn out while the bodies part),
+                      # 1 slack (nothing drawn out until they are l0 apart again); the
+                      # phase switches it at the events on OBS_DEP_PULL and OBS_DEP_SLACK
+N_PAR = 40
 
 # -- burn table columns (burn_tab[:, k]) ------------------------------------------------
 BURN_MASS = 0
@@ -164,6 +167,10 @@ OBS_LAT = 11       # geodetic latitude, rad
 OBS_LON = 12       # longitude, rad
 OBS_SPEED = 13     # speed relative to the Earth, m/s
 OBS_AUX = 14       # model-specific: deployed length l0 (deploy), drag force (point), 0
+# the deployment's (it has no angles of attack): the bodies' parting speed along the
+# cord, d|x_f - x_b|/dt, and the cord's length less their distance, l0 - |x_f - x_b|
+OBS_DEP_PULL = OBS_ALPHA
+OBS_DEP_SLACK = OBS_BETA
 N_OBS = 15
 
 # -- event conditions ---------------------------------------------------------------------
@@ -718,6 +725,13 @@ def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
     reaction. The momentum balance of eq 9 gives exactly this; printed eq 10 adds the
     mass-flux term rho_l l0' (x_b' - x_f') a second time (with the opposite sign) and
     projects gravity with sin(theta0) on a fixed line: here gravity and drag act in 3-D.
+
+    Taut or slack is the phase's mode (``PAR_DEP_SLACK``), switched at events: taut
+    goes slack where the bodies stop parting (OBS_DEP_PULL falls through 0), slack goes
+    taut where they are the cord's length apart again (OBS_DEP_SLACK falls through 0).
+    Deciding it here from the integrated distance against the integrated length made
+    the cord chatter: their integration errors differ by more than any threshold small
+    enough not to bias the deployment, and each flip cost rejected steps.
     """
     xf0, xf1, xf2 = y[0], y[1], y[2]
     vf0, vf1, vf2 = y[3], y[4], y[5]
@@ -738,9 +752,10 @@ def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
             e0, e1, e2 = rv0 / rn, rv1 / rn, rv2 / rn
         else:
             e0, e1, e2 = 0.0, 0.0, 1.0
-    ldot = e0 * rv0 + e1 * rv1 + e2 * rv2
-    if ldot < 0.0 or dist < l0 - 1e-9 or l0 >= par[PAR_DEP_L]:
-        ldot = 0.0  # slack or fully drawn out: nothing leaves the pack
+    pull = e0 * rv0 + e1 * rv1 + e2 * rv2
+    ldot = pull
+    if par[PAR_DEP_SLACK] != 0.0 or pull < 0.0 or l0 >= par[PAR_DEP_L]:
+        ldot = 0.0  # slack, closing or fully drawn out: nothing leaves the pack
     tension = rho_l * ldot * ldot
 
     h, lat, lon, upe, upn, upu = _position_frame(par, site, xf0, xf1, xf2)
@@ -770,6 +785,8 @@ def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
 
     _point_obs(obs, t, h, lat, lon, upe, upn, upu, vf0, vf1, vf2, vaf,
                0.5 * rho * vaf * vaf, a_snd, mf, tension, l0)
+    obs[OBS_DEP_PULL] = pull
+    obs[OBS_DEP_SLACK] = l0 - dist
 
 
 @njit(cache=True)
