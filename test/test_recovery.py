@@ -303,3 +303,34 @@ def test_the_opening_load_converges_with_the_inflation_steps(paper):
     assert coarse == pytest.approx(ref, rel=1e-3) and coarse < ref * (1 - 1e-5)
     with pytest.raises(ValueError, match="inflation_steps"):
         MissionOptions(inflation_steps=0)
+
+
+def test_a_slack_cord_goes_taut_when_the_bodies_are_its_length_apart(paper):
+    """Eqs 9-11 with the cord slack (``PAR_DEP_SLACK``), no gravity, no drag: nothing is
+    drawn out (l0 and both masses stay), each body coasts uniformly, and the event on
+    ``OBS_DEP_SLACK`` (cord length less distance) finds the moment the bodies, 1 m apart
+    and parting at 2 m/s, are the cord's 5 m apart: t = 2 s. Taut, the same bodies draw
+    the cord out at their parting speed from the start."""
+    ctx = _context(paper, Environment(site=SITE, earth=Earth.flat(0.0)))
+    par = ctx.par
+    par[core.PAR_DEP_MF], par[core.PAR_DEP_MB] = 0.8, 0.35
+    par[core.PAR_DEP_RHOL], par[core.PAR_DEP_L] = 0.02, 8.0
+    par[core.PAR_DEP_CFSF] = par[core.PAR_DEP_CBSB] = 0.0
+    par[core.PAR_DEP_SLACK] = 1.0
+    y0 = np.array([0, 0, 60000.0, 3.0, 0, 0, 0, 1.0, 60000.0, 3.0, 2.0, 0, 5.0])
+    ev = (np.array([core.OBS_DEP_SLACK]), np.array([0.0]), np.array([-1]),
+          np.array([0]), np.array([True]))
+    ts, ys, ei, et, ey, st, _ = core.integrate(
+        core.MODEL_DEPLOY, 0.0, y0, 100.0, 1e-10, np.full(13, 1e-10), 0.05, 1e-3, *ev,
+        1_000_000, *ctx.args())
+    assert st == core.STATUS_EVENT and et[-1] == pytest.approx(2.0, abs=1e-8)
+    np.testing.assert_allclose(ys[:, 12], 5.0, rtol=0, atol=1e-12)     # nothing drawn
+    np.testing.assert_allclose(ys[:, 4], 0.0, atol=1e-12)               # f coasts
+    np.testing.assert_allclose(ys[:, 10], 2.0, atol=1e-12)              # b coasts
+    np.testing.assert_allclose(ys[:, 7], 1.0 + 2.0 * ts, atol=1e-9)
+    obs = core.observe(core.MODEL_DEPLOY, ts, ys, *ctx.args())
+    np.testing.assert_allclose(obs[:, core.OBS_DEP_PULL], 2.0, atol=1e-9)
+    assert np.all(obs[:, core.OBS_THRUST] == 0.0)                       # no tension
+    par[core.PAR_DEP_SLACK] = 0.0
+    dy = core.derivatives(core.MODEL_DEPLOY, np.array([0.0]), y0[None, :], *ctx.args())
+    assert dy[0, 12] == pytest.approx(2.0)          # taut: drawn out as they part
