@@ -144,7 +144,8 @@ def test_deployment_conserves_mass_and_momentum(paper):
     par[core.PAR_DEP_MF], par[core.PAR_DEP_MB] = mf0, mb0
     par[core.PAR_DEP_RHOL], par[core.PAR_DEP_L] = rho_l, length
     par[core.PAR_DEP_CFSF] = par[core.PAR_DEP_CBSB] = 0.0
-    y0 = np.array([0, 0, 60000.0, 3.0, 0, 0, 0, 0, 60000.0, -2.0, 0, 0, 0.0])
+    # b relative to f: at the same point, 5 m/s apart
+    y0 = np.array([0, 0, 60000.0, 3.0, 0, 0, 0, 0, 0.0, -5.0, 0, 0, 0.0])
     ts, ys, ei, et, ey, st, _ = core.integrate(
         core.MODEL_DEPLOY, 0.0, y0, 100.0, 1e-10, np.full(13, 1e-10), 0.05, 1e-3,
         np.array([core.OBS_AUX]), np.array([length]), np.array([1]), np.array([0]),
@@ -153,11 +154,10 @@ def test_deployment_conserves_mass_and_momentum(paper):
     l0 = ys[:, 12]
     mf, mb = mf0 + rho_l * l0, mb0 - rho_l * l0
     np.testing.assert_allclose(mf + mb, mf0 + mb0, rtol=1e-15)
-    p = mf[:, None] * ys[:, 3:6] + mb[:, None] * ys[:, 9:12]
+    p = mf[:, None] * ys[:, 3:6] + mb[:, None] * (ys[:, 3:6] + ys[:, 9:12])
     np.testing.assert_allclose(p, np.broadcast_to(p[0], p.shape), atol=1e-9)
     # the cord is straight: l0 is the distance between the bodies
-    np.testing.assert_allclose(np.linalg.norm(ys[:, 0:3] - ys[:, 6:9], axis=1), l0,
-                               atol=1e-8)
+    np.testing.assert_allclose(np.linalg.norm(ys[:, 6:9], axis=1), l0, atol=1e-8)
     # and the tension slows the separation: less than the free 5 m/s drift
     assert ts[-1] > length / 5.0
 
@@ -317,7 +317,7 @@ def test_a_slack_cord_goes_taut_when_the_bodies_are_its_length_apart(paper):
     par[core.PAR_DEP_RHOL], par[core.PAR_DEP_L] = 0.02, 8.0
     par[core.PAR_DEP_CFSF] = par[core.PAR_DEP_CBSB] = 0.0
     par[core.PAR_DEP_SLACK] = 1.0
-    y0 = np.array([0, 0, 60000.0, 3.0, 0, 0, 0, 1.0, 60000.0, 3.0, 2.0, 0, 5.0])
+    y0 = np.array([0, 0, 60000.0, 3.0, 0, 0, 0, 1.0, 0.0, 0.0, 2.0, 0, 5.0])   # b - f
     ev = (np.array([core.OBS_DEP_SLACK]), np.array([0.0]), np.array([-1]),
           np.array([0]), np.array([True]))
     ts, ys, ei, et, ey, st, _ = core.integrate(
@@ -325,8 +325,8 @@ def test_a_slack_cord_goes_taut_when_the_bodies_are_its_length_apart(paper):
         1_000_000, *ctx.args())
     assert st == core.STATUS_EVENT and et[-1] == pytest.approx(2.0, abs=1e-8)
     np.testing.assert_allclose(ys[:, 12], 5.0, rtol=0, atol=1e-12)     # nothing drawn
-    np.testing.assert_allclose(ys[:, 4], 0.0, atol=1e-12)               # f coasts
-    np.testing.assert_allclose(ys[:, 10], 2.0, atol=1e-12)              # b coasts
+    np.testing.assert_allclose(ys[:, 3:6], [[3.0, 0, 0]] * len(ts), atol=1e-12)  # f
+    np.testing.assert_allclose(ys[:, 9:12], [[0, 2.0, 0]] * len(ts), atol=1e-12)  # b
     np.testing.assert_allclose(ys[:, 7], 1.0 + 2.0 * ts, atol=1e-9)
     obs = core.observe(core.MODEL_DEPLOY, ts, ys, *ctx.args())
     np.testing.assert_allclose(obs[:, core.OBS_DEP_PULL], 2.0, atol=1e-9)

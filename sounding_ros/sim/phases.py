@@ -284,9 +284,13 @@ class LinesFirstDeployment:
                                    core.COND_NONE, True),
                   True: EventSpec("cord_taut", core.OBS_DEP_SLACK, 0.0, -1,
                                   core.COND_NONE, True)}
-        atol = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-6] * 3 + [1e-5])
+        # the sonde's position and velocity; the pack's relative to it and the cord's
+        # length to 10 nm and 1 nm/s: their errors are the cord's, whose length sets
+        # line stretch (at 1 um the apogee deployment ended 0.29 ms late at rtol 1e-9;
+        # at 10 nm within 2 us of a 1e-4-times tighter run, for 0.1 % more evaluations)
+        atol = np.array([1e-4] * 3 + [1e-6] * 3 + [1e-8] * 3 + [1e-9] * 3 + [1e-8])
         p, v = state.position_enu_m, state.velocity_enu_mps
-        t, y, is_slack = state.time_s, np.concatenate([p, v, p, v, [0.0]]), False
+        t, y, is_slack = state.time_s, np.concatenate([p, v, np.zeros(7)]), False
         parts, last = [], -1
         for _ in range(MAX_CORD_SWITCHES + 1):
             ctx = slack if is_slack else taut
@@ -319,7 +323,7 @@ class LinesFirstDeployment:
         if stretched:
             mf = rec.sonde_mass_kg + para.line_density_kgpm * para.line_length_m
             mb = para.pack_mass_kg - para.line_density_kgpm * para.line_length_m
-            end_v = (mf * ys[-1, 3:6] + mb * ys[-1, 9:12]) / (mf + mb)   # the snatch
+            end_v = ys[-1, 3:6] + mb * ys[-1, 9:12] / (mf + mb)   # the snatch
             v_air = end_v - env.wind_enu(float(obs[-1, core.OBS_ALT]))
             v_l = float(np.linalg.norm(v_air))
         record = DeploymentRecord(

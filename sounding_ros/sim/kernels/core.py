@@ -716,8 +716,9 @@ def drag_areas(par, ts):
 def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
     """Lines-first deployment, paper eqs 9-11, in three dimensions.
 
-    Body f: the sonde with the cord drawn out so far, M_f = m_f + rho_l l0; body b: the
-    pilot chute with the pack, M_b = m_b - rho_l l0 (eq 9: the total mass is constant).
+    State: x_f, v_f, then b relative to f, x_b - x_f and v_b - v_f, then l0. Body f: the
+    sonde with the cord drawn out so far, M_f = m_f + rho_l l0; body b: the pilot chute
+    with the pack, M_b = m_b - rho_l l0 (eq 9: the total mass is constant).
     The cord is straight and taut, so l0 is the distance between them (it never goes
     back into the pack); it leaves the pack at l0' = d|x_f - x_b|/dt and is brought to
     the sonde's velocity at the sonde's expense: the cord tension T = rho_l l0'^2 (eq 11)
@@ -735,15 +736,18 @@ def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
     """
     xf0, xf1, xf2 = y[0], y[1], y[2]
     vf0, vf1, vf2 = y[3], y[4], y[5]
-    xb0, xb1, xb2 = y[6], y[7], y[8]
-    vb0, vb1, vb2 = y[9], y[10], y[11]
+    # b relative to f: its distance is a few metres where the positions are tens of
+    # kilometres, so it is integrated (and error-controlled) as such, not as the
+    # difference of two positions
+    dx0, dx1, dx2 = -y[6], -y[7], -y[8]
+    rv0, rv1, rv2 = -y[9], -y[10], -y[11]
+    xb0, xb1, xb2 = xf0 + y[6], xf1 + y[7], xf2 + y[8]
+    vb0, vb1, vb2 = vf0 + y[9], vf1 + y[10], vf2 + y[11]
     l0 = y[12]
     rho_l = par[PAR_DEP_RHOL]
     mf = par[PAR_DEP_MF] + rho_l * l0
     mb = par[PAR_DEP_MB] - rho_l * l0
-    dx0, dx1, dx2 = xf0 - xb0, xf1 - xb1, xf2 - xb2
     dist = math.sqrt(dx0 * dx0 + dx1 * dx1 + dx2 * dx2)
-    rv0, rv1, rv2 = vf0 - vb0, vf1 - vb1, vf2 - vb2
     if dist > 1e-9:
         e0, e1, e2 = dx0 / dist, dx1 / dist, dx2 / dist
     else:
@@ -777,10 +781,10 @@ def rhs_deploy(t, y, dy, par, site, atm, wind_h, wind_v, obs):
     vab = math.sqrt(ab0 * ab0 + ab1 * ab1 + ab2 * ab2)
     kb = -0.5 * rhob * vab * par[PAR_DEP_CBSB] / mb
     gbe, gbn, gbu = _gravity(par, site, xb0, xb1, xb2, vb0, vb1, vb2)
-    dy[6], dy[7], dy[8] = vb0, vb1, vb2
-    dy[9] = kb * ab0 + gbe
-    dy[10] = kb * ab1 + gbn
-    dy[11] = kb * ab2 + gbu
+    dy[6], dy[7], dy[8] = y[9], y[10], y[11]
+    dy[9] = kb * ab0 + gbe - dy[3]
+    dy[10] = kb * ab1 + gbn - dy[4]
+    dy[11] = kb * ab2 + gbu - dy[5]
     dy[12] = ldot
 
     _point_obs(obs, t, h, lat, lon, upe, upn, upu, vf0, vf1, vf2, vaf,
