@@ -553,13 +553,14 @@ def _clamp_tilt(t: np.ndarray) -> np.ndarray:
 def _broyden(F, x0: np.ndarray, J0: np.ndarray, s: CompensationSettings,
              max_evals: int = 16, progress=None, f0: np.ndarray | None = None,
              clamp=_clamp_elevation):
-    """Roots of the 2-D landing-point error F(elevation, azimuth) (m, east/north) by
-    Newton steps with Broyden's rank-one updates of the Jacobian (m/deg), started from
-    the wind-weighting preliminary and its Jacobian; x is whatever F takes (the caller's
-    launcher coordinates, in degrees), kept in bounds by ``clamp``. A step that does not
-    reduce |F| is halved (three times at most); then the search gives up. Returns (x, |F|, steps
-    taken, converged, trace); converged when |F| <= ``error_tolerance_m``, or when the
-    next Newton step is below ``mesh_tolerance_deg`` in both angles, or below
+    """Roots of the 2-D landing-point error F(x) (m, east/north) by Newton steps with
+    Broyden's rank-one updates of the Jacobian (m/deg), started from the wind-weighting
+    preliminary and its Jacobian; x is the caller's launcher coordinates in degrees
+    (the tilt vector, or elevation and azimuth), kept in bounds by ``clamp``. A step
+    that does not reduce |F| is halved (three times at most); then the search gives up.
+    Returns (x, |F|, steps taken, converged, trace); converged when |F| <=
+    ``error_tolerance_m``, or when the next Newton step is below ``mesh_tolerance_deg``
+    in both coordinates, or below
     ``NOISE_STEP_DEG`` and no fraction of it lowers |F| (the landing point's integration
     noise: a long-range vehicle's sits above the error tolerance, 0.66 m for the
     Nike-Apache at 1.4e-4 deg). The caller's verdict still holds the residual to the
@@ -732,23 +733,23 @@ def compensate(rocket: Rocket | None, env: Environment,
             # the preliminary, the Jacobian from finite differences there (in wind the
             # landing point does not just turn with the launcher: measured on profile B,
             # 5 deg less azimuth moved the motor 1.7 km east where a rotation says 2.9 km
-            # west), reused and updated by every step. The steps are taken in the launcher's tilt
-            # vector (tilt_from_setting), in which the landing point is close to linear
-            # even near the vertical
+            # west), reused and updated by every step. The steps are taken in the
+            # launcher's tilt vector (tilt_from_setting), in which the landing point is
+            # close to linear even near the vertical
             az_v = float(prelim[1])
 
             def G(t):
                 e, a = setting_from_tilt(t, az_v)
                 return F(np.array([e, a]))
-            t0_ = tilt_from_setting(*prelim)
-            g0 = G(t0_)
+            tilt0 = tilt_from_setting(*prelim)
+            g0 = G(tilt0)
             cols = []
             for k in range(2):
-                tk = t0_.copy()
+                tk = tilt0.copy()
                 tk[k] += 0.25                       # deg of tilt east, north
                 cols.append((G(tk) - g0) / 0.25)
             tt, fx, it, conv, ttrace = _broyden(
-                G, t0_, np.column_stack(cols), s, f0=g0, clamp=_clamp_tilt,
+                G, tilt0, np.column_stack(cols), s, f0=g0, clamp=_clamp_tilt,
                 progress=lambda i, t, fx: say("newton", i, *setting_from_tilt(t, az_v), fx))
             x = np.array(setting_from_tilt(tt, az_v))
             trace = [(*setting_from_tilt(np.array(p[:2]), az_v), p[2]) for p in ttrace]
