@@ -554,3 +554,22 @@ def test_samples_drawn_statically_unstable_are_counted_in_the_warnings(paper, en
                      "statistics"]
     stable = _run(paper, env, model=D.UncertaintyModel.none(), samples=2, workers=1)
     assert not stable.warnings()
+
+
+def test_the_cli_flies_the_predictors_sample_settings(monkeypatch, tmp_path):
+    """``sounding dispersion`` flies ``default_options()`` (the recovery predictor's), with
+    only the ascent's rtol from ``--rtol``: it used to build its own, with the
+    deployment at rtol 1e-9 and 0.01 s steps and the inflation's 200 steps."""
+    seen = {}
+    real = dispersion_cmd.run_dispersion
+
+    def spy(*args, **kw):
+        seen["options"] = kw["options"]
+        return real(*args, **kw)
+    monkeypatch.setattr(dispersion_cmd, "run_dispersion", spy)
+    assert dispersion_cmd.main(["--wind", "calm", "--samples", "2", "--seed", "3",
+                                "--workers", "1", "--rtol", "2e-5",
+                                "--json", str(tmp_path / "d.json")]) == 0
+    want = D.default_options()
+    assert seen["options"] == dataclasses.replace(
+        want, flight=dataclasses.replace(want.flight, rtol=2e-5))
