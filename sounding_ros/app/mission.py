@@ -399,6 +399,11 @@ def _write_report(out: Path, args, sol, disp, env, params_file: Path | None = No
     sim = _node_params(params_file, "trajectory_simulator") if params_file else {}
     options = MissionOptions(flight=FlightOptions(rtol=float(sim.get("rtol", 1e-7))),
                              descent_model=str(sim.get("descent_model", "point_mass")))
+    source = f"{params_file}" if sim else "the simulator's defaults"
+    if not sim:
+        _say(f"report: no trajectory_simulator parameters in {params_file}: its flights "
+             f"use the simulator's defaults (rtol {options.flight.rtol:g}, "
+             f"{options.descent_model} descent)")
     flights = fly_run(rocket, env, elevation_deg=sol.elevation_deg,
                       azimuth_deg=sol.azimuth_deg,
                       nominal_elevation_deg=sol.nominal_elevation_deg,
@@ -417,5 +422,6 @@ def _write_report(out: Path, args, sol, disp, env, params_file: Path | None = No
                         extra={"graph_check": check,
                                "simulator_settings": {
                                    "rtol": options.flight.rtol,
-                                   "descent_model": options.descent_model}})
+                                   "descent_model": options.descent_model,
+                                   "source": source}})
     return render_report(run_dir)

@@ -1328,7 +1328,8 @@ def _graph_check_html(m: Mapping) -> str:
     st = extra.get("simulator_settings") or {}
     how = (f"The figures' flights were flown again for this report with the graph "
            f"simulator's settings (rtol {_f(st.get('rtol'), 'g')}, descent model "
-           f"{_esc(st.get('descent_model', 'n/a'))}): the graph's messages carry no full "
+           f"{_esc(st.get('descent_model', 'n/a'))}, from "
+           f"{_esc(st.get('source', 'n/a'))}): the graph's messages carry no full "
            "histories. ")
     if check.get("agrees"):
         return (f'<p class="meta" id="graph-check">{how}The mission agrees with the '

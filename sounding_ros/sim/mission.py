@@ -358,7 +358,19 @@ def _mission_sonde(rocket: Rocket, env: Environment, elevation_deg: float,
         wall_time_s=time.perf_counter() - t_start, two_body=records.get(TwoBodyRecord),
         segments={"motor": tuple(motor_segs), "sonde": tuple(sonde_segs)},
         devices={"motor": seg.record for seg in motor_segs
-                 if isinstance(seg.record, tuple)})
+                 if isinstance(seg.record, tuple)},
+        warnings=_unfinished("sonde", sonde_segs) + _unfinished("motor", motor_segs))
+
+
+def _unfinished(body: str, segs) -> tuple[str, ...]:
+    """A warning when a body's chain stopped at a phase it could not finish (e.g. the
+    deployment's cord flipping taut and slack ``MAX_CORD_SWITCHES`` times): the body has
+    no landing."""
+    last = segs[-1] if segs else None
+    if last is None or last.completed or last.landed:
+        return ()
+    return (f"the {body}'s {last.phase} did not finish ({last.status}): the {body} has no "
+            "landing",)
 
 
 def _separate(rocket: Rocket, kernel, env: Environment, ev: Event,
