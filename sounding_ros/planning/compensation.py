@@ -464,8 +464,7 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
 
     The first mesh is ``initial_mesh_deg``, or, given the objective's slope (m/deg),
     the step that the slope predicts would close the error (bounded to [mesh_tol, 2])."""
-    x = np.array(x0, float)
-    x[0] = min(max(x[0], ELEVATION_BOUNDS_DEG[0]), ELEVATION_BOUNDS_DEG[1])
+    x = _clamp_elevation(np.array(x0, float))
     fx = f(x)
     mesh = s.initial_mesh_deg
     if slope and math.isfinite(fx) and abs(slope) > 0.0:
