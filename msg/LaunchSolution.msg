@@ -24,8 +24,20 @@ float64 ballistic_wind_east_mps     # ballistic wind of the profile, eq 26
 float64 ballistic_wind_north_mps
 
 uint32 iterations                   # pattern-search iterations
-uint32 simulations                  # trajectory simulations run
+uint32 simulations                  # trajectory simulations the compensation ran (the
+                                    # report's two reference ascents not counted)
 float64 wall_time_s
 
 TrajectorySummary trajectory        # the compensated flight
 WindProfile wind                    # the wind it was computed for
+
+# What the report of this solution is drawn from (the wind_compensator's record_flights
+# parameter; empty when it is false): the flights with their full histories, as the
+# trajectory simulator flew them ("compensated", "uncompensated", "nominal_calm")...
+FlightRecord[] flights
+# ... and the weighting factors against altitude (eq 27, Figure 4): a table "weighting"
+# with columns altitude_m (layer tops above MSL), factor_range, factor_cross; no rows
+# when the compensation did not use the wind weighting
+HistoryTable weighting
+uint32 weighting_simulations        # simulations the weighting factors took when computed
+bool weighting_from_cache           # true: computed for an earlier solution, from the cache

@@ -206,9 +206,14 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
             ev = deserialize_message(message.data, event_type)
             if ev.info.event_type == ServiceEventInfo.REQUEST_RECEIVED:
                 requests.append(ev.request[0])
-    assert len(requests) == sol.simulations
+    # the compensation's simulations, then the report's two reference ascents
+    assert len(sol.flights) == 3
+    assert len(requests) == sol.simulations + 2
+    assert sum(r.with_history for r in requests) == 3
     whole = [r for r in requests if len(r.wind.layers) == 32]
-    assert len(whole) == 1
+    calm = [r for r in whole if not any(x.wind_east_mps or x.wind_north_mps
+                                        for x in r.wind.layers)]
+    assert len(whole) == 2 and len(calm) == 1     # the solution's wind, its calm copy
     solution_id = next(r.wind_id for r in requests
                        if r.wind_id and not r.wind.layers
                        and r.elevation_deg == sol.elevation_deg)
@@ -531,7 +536,7 @@ def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
     """landing.geojson and landing.kml beside the report, from the published results: the
     samples' latitude and longitude agree with pyproj's conversion of their east/north
     on the ground (an independent geodesy), the KML holds the same placemarks. The
-    report's mission agrees with the graph's compensated flight."""
+    report is drawn from the graph's flights, and from the recording alone the same."""
     import json
     import xml.etree.ElementTree as ET
     import pyproj
@@ -544,10 +549,37 @@ def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
                        text=True, timeout=400, env=local_dds_env(next_domain_id()))
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     assert "maps " in r.stdout
-    # the report's flights, flown again with the simulator's settings, are the graph's
-    assert "report: its mission agrees with the graph's compensated flight" in r.stdout
-    check = json.loads((out / "mission.json").read_text())["extra"]["graph_check"]
-    assert check["agrees"] and check["max_difference_m"] < 0.5, check
+    # the report is drawn from the graph's own flights (LaunchSolution.flights): its
+    # mission is the compensated flight the solution names, to the last digit
+    assert "report: drawn from the launch solution's flight records" in r.stdout
+    mission = json.loads((out / "mission.json").read_text())
+    sol = json.loads((out / "summary.json").read_text())["launch_solution"]
+    assert "flights" not in sol and "weighting" not in sol
+    traj = sol["trajectory"]
+    assert mission["separation"]["altitude_m"] == traj["separation_altitude_m"]
+    assert mission["apogee_altitude_m"] == traj["apogee_altitude_m"]
+    for name, point in zip(traj["body_names"], traj["body_landings"]):
+        assert mission["landings"][name]["east_m"] == point["east_m"], name
+        assert mission["landings"][name]["north_m"] == point["north_m"], name
+    assert set(mission["extra"]["source"]["flights"]) == {
+        "compensated", "uncompensated", "nominal_calm"}
+    assert (out / "uncompensated_ascent.csv").is_file()
+    assert json.loads((out / "weighting.json").read_text())["altitude_m"]
+    # the recording alone makes the same report (the post-flight review)
+    review = tmp_path / "review"
+    r2 = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
+                         "raise SystemExit(main())", "report", str(review), "--from-bag",
+                         str(out / "bag")], capture_output=True, text=True, timeout=120)
+    assert r2.returncode == 0, (r2.stdout + r2.stderr)[-3000:]
+    again = json.loads((review / "mission.json").read_text())
+    for d in (mission, again):
+        d["run"].pop("created_utc")
+        d["run"].pop("write_wall_time_s")
+        d["extra"]["source"].pop("what")
+    assert again == mission
+    for f in sorted(out.glob("*.csv")):
+        assert (review / f.name).read_text() == f.read_text(), f.name
+    assert (review / "report.html").is_file()
     gj = json.loads((out / "landing.geojson").read_text())
     feats = gj["features"]
     kinds = {}

@@ -118,7 +118,8 @@ def run(tmp_path_factory):
         mp.undo()
     print(f"\nwrite_run {t1 - t0:.2f} s, render_report {t2 - t1:.2f} s")
     return SimpleNamespace(dir=out, page=page, comp=comp, curve=curve, disp=disp,
-                           direct=direct, write_s=t1 - t0, render_s=t2 - t1)
+                           direct=direct, write_s=t1 - t0, render_s=t2 - t1,
+                           flights=flights, env=env, rocket=rocket)
 
 
 def _csv_header(path: Path) -> list[str]:
@@ -564,22 +565,85 @@ def test_the_report_of_a_two_stage_vehicle_shows_every_body(tmp_path):
     assert (run / "figures").is_dir() and any((run / "figures").glob("*landing_map*"))
 
 
-def test_the_graph_check_names_what_differs():
-    """The main job's check of the report's mission against the graph's compensated
-    flight (as the LaunchSolution message carries it): the same flight agrees to 0 m;
-    a flight at another elevation is named, field by field."""
-    from sounding_ros.app.echo import message_to_dict
-    from sounding_ros.app.mission import graph_check
-    from sounding_ros.ros.convert import summary_to_msg
-    paper = load_rocket("paper")
-    env = Environment(site=LaunchSite.default(), wind=load_wind("profile_a"))
-    a = simulate_mission(paper, env, elevation_deg=84.0).summary()
-    b = simulate_mission(paper, env, elevation_deg=84.5).summary()
-    same = graph_check(a, message_to_dict(summary_to_msg(a)))
-    assert same["agrees"] and same["max_difference_m"] == 0.0, same
-    other = graph_check(a, message_to_dict(summary_to_msg(b)))
-    assert not other["agrees"]
-    named = " ".join(other["differences"])
-    for what in ("separation altitude", "apogee altitude", "sonde landing north",
-                 "motor landing north"):
-        assert what in named, named
+def test_the_records_as_messages_make_the_same_run_folder(run, tmp_path):
+    """The graph's route to a report: each flight's record (report.records.record_of)
+    through the FlightRecord/HistoryTable messages and back, every row, makes a run
+    folder with the same files, the same CSV text and the same mission.json (but its
+    creation time) as the folder written from the flights themselves."""
+    from sounding_ros.report.records import record_of
+    from sounding_ros.ros.convert import record_from_msg, record_to_msg
+    from sounding_ros_interfaces.msg import FlightRecord
+    from rclpy.serialization import deserialize_message, serialize_message
+    f = run.flights
+    records = {}
+    for name, res in (("compensated", f.mission), ("uncompensated", f.uncompensated),
+                      ("nominal_calm", f.calm)):
+        wire = serialize_message(record_to_msg(record_of(res, run.env, name)))
+        records[name] = record_from_msg(deserialize_message(wire, FlightRecord))
+    out = report.write_run_records(
+        tmp_path / "from_messages", records=records, env=run.env,
+        rocket_name=run.rocket.name, rocket_source=str(run.rocket.source or ""),
+        target_q_pa=f.target_q_pa, nominal_elevation_deg=f.nominal_elevation_deg,
+        nominal_azimuth_deg=f.nominal_azimuth_deg, compensation=run.comp,
+        weighting=run.curve, dispersion=run.disp, extra={"operator": "test"})
+    mine = sorted(p.name for p in out.iterdir() if p.is_file())
+    theirs = sorted(p.name for p in run.dir.iterdir() if p.is_file() and p.suffix in
+                    (".csv", ".json"))
+    assert mine == theirs
+    for name in mine:
+        if name.endswith(".csv"):
+            assert (out / name).read_text() == (run.dir / name).read_text(), name
+    a = json.loads((out / "mission.json").read_text())
+    b = json.loads((run.dir / "mission.json").read_text())
+    for d in (a, b):
+        d["run"].pop("created_utc")
+        d["run"].pop("write_wall_time_s")
+    assert a == b
+
+
+def test_a_damaged_record_is_refused_naming_its_table():
+    from sounding_ros.ros.convert import record_from_msg, table_to_msg
+    from sounding_ros_interfaces.msg import FlightRecord
+    t = table_to_msg("ascent", {"time_s": np.arange(4.0), "phase": np.array(["a"] * 4),
+                                "up_m": np.ones(4)})
+    assert t.columns == ["time_s", "up_m"] and t.rows == 4 and len(t.labels) == 4
+    t.values = t.values[:-1]                        # one value lost
+    m = FlightRecord(flight="uncompensated", summary_json='{"summary": {}}', tables=[t])
+    with pytest.raises(ValueError, match=r"'uncompensated'.*'ascent': 7 values for 4 "
+                       r"rows of 2 columns"):
+        record_from_msg(m)
+    m = FlightRecord(flight="nominal_calm", summary_json="{not json")
+    with pytest.raises(ValueError, match="'nominal_calm': summary_json is not JSON"):
+        record_from_msg(m)
+
+
+def test_a_table_is_thinned_to_its_row_limit_keeping_both_ends():
+    from sounding_ros.report.records import thin_table
+    for n, limit in ((10, 3), (2001, 2000), (5000, 2000), (7, 7), (1, 1)):
+        t = thin_table({"i": np.arange(n)}, limit)["i"]
+        assert len(t) <= limit and t[0] == 0 and t[-1] == n - 1, (n, limit, t)
+        assert np.all(np.diff(t) > 0)
+    assert len(thin_table({"i": np.arange(50)}, 0)["i"]) == 50
+
+
+def test_a_solution_without_flight_records_makes_no_report(tmp_path):
+    """A compensator run with record_flights false: the report is refused with the
+    reason, nothing is flown in its place and no folder is written."""
+    from sounding_ros_interfaces.msg import LaunchSolution
+    with pytest.raises(report.ReportError, match="carries no flight records .*"
+                       "record_flights"):
+        report_cmd.run_from_messages(tmp_path / "none", LaunchSolution())
+    assert not (tmp_path / "none").exists()
+
+
+def test_report_from_a_bag_without_a_solution_names_the_file(tmp_path, capsys):
+    """A recording of winds only (no launch solution): refused, naming the file."""
+    from sounding_ros.io.bags import write_wind_bag
+    bag = tmp_path / "winds"
+    write_wind_bag(bag, [load_wind("profile_a")])
+    args = argparse.Namespace(run_dir=str(tmp_path / "r"), from_bag=str(bag),
+                              uncertainty=None, title=None)
+    assert report_cmd.cmd_report(args) == 2
+    err = capsys.readouterr().err
+    assert "no sounding_ros_interfaces/msg/LaunchSolution in the recording" in err, err
+    assert str(bag) in err

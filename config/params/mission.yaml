@@ -24,7 +24,7 @@
     rtol: 1.0e-7
     threads: 2
     queue_depth: 16                 # more requests than threads + this are answered busy
-    max_history_points: 2000
+    max_history_points: 2000        # rows of each history table sent back (thinned beyond)
     descent_model: point_mass
 
 /**/wind_compensator:
@@ -38,6 +38,7 @@
     service_timeout_s: 60.0
     retry_period_s: 2.0
     threads: 2
+    record_flights: true            # the report's flights in the solution (LaunchSolution.flights)
 
 /**/recovery_predictor:
   ros__parameters:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from sounding_ros.files import write_text_atomic
 from sounding_ros.app.processes import ProcessGraph, local_dds_env
+from sounding_ros.app.report_cmd import solution_dict
 
 __all__ = ["run_mission", "format_solution"]
 
@@ -115,7 +116,6 @@ def format_solution(sol, disp=None) -> str:
 def run_mission(args) -> int:
     from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution, Status
 
-    from sounding_ros.ros.convert import environment_from_msg
     from sounding_ros.app.probe import GraphProbe
     from sounding_ros.ros.qos import (DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC,
                                       STATUS)
@@ -190,13 +190,12 @@ def run_mission(args) -> int:
              f"{out / 'bag'}")
         rc = 0 if sol.success and recorded is not None and \
             recorded.state != "write_failed" else 1
-        summary = {"launch_solution": _msg_dict(sol), "landing_dispersion": _msg_dict(disp),
+        summary = {"launch_solution": solution_dict(sol),
+                   "landing_dispersion": _msg_dict(disp),
                    "wind": sol.wind.provenance, "bag": str(out / "bag")}
         try:
             write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-            report = _write_report(out, args, sol, disp,
-                                   environment_from_msg(sol.wind, earth=args.earth),
-                                   params_file)
+            report = _write_report(out, args, sol, disp, params_file)
             if report:
                 _say(f"report {report}")
             maps = _write_maps(out, sol, disp, params_file)
@@ -287,7 +286,7 @@ def _write_maps(out: Path, sol, disp, params_file: Path) -> list[Path]:
     model_file = _node_params(params_file, "recovery_predictor").get("uncertainty") or ""
     model = UncertaintyModel.from_yaml(model_file) if model_file else \
         UncertaintyModel.default()
-    m = LandingMap.of_summaries(site_from_msg(disp.site), _msg_dict(sol), _msg_dict(disp),
+    m = LandingMap.of_summaries(site_from_msg(disp.site), solution_dict(sol), _msg_dict(disp),
                                 model.safety_area)
     return [write_geojson(m, out / "landing.geojson"), write_kml(m, out / "landing.kml")]
 
@@ -297,131 +296,23 @@ def _msg_dict(msg) -> dict:
     return message_to_dict(msg)
 
 
-#: how far the report's mission may be from the graph's compensated flight (m, s): the
-#: same code, settings and wind give the same numbers; a difference means the report
-#: flew another rocket file, Earth or setting than the graph's simulator
-_GRAPH_CHECK_TOL = {"m": 0.5, "s": 0.05}
-
-
-def graph_check(summary: dict, trajectory: dict) -> dict:
-    """The report's mission (its ``summary()``) against the graph's compensated flight
-    (``LaunchSolution.trajectory`` as a dict): the largest differences of the
-    separation, the apogee and every body's landing, and the disagreements beyond
-    :data:`_GRAPH_CHECK_TOL` ("agrees" false then, each named)."""
-    sep = summary.get("separation") or {}
-    pairs = [("separation altitude", "m", sep.get("altitude_m"),
-              trajectory.get("separation_altitude_m")),
-             ("separation time", "s", sep.get("time_s"),
-              trajectory.get("separation_time_s")),
-             ("apogee altitude", "m", summary.get("apogee_altitude_m"),
-              trajectory.get("apogee_altitude_m"))]
-    lands = summary.get("landings") or {}
-    for name, point in zip(trajectory.get("body_names") or (),
-                           trajectory.get("body_landings") or ()):
-        mine = lands.get(name) or {}
-        for k in ("east_m", "north_m"):
-            pairs.append((f"{name} landing {k[:-2]}", "m", mine.get(k), point.get(k)))
-        pairs.append((f"{name} landing time", "s", mine.get("time_s"), point.get("time_s")))
-    worst = {"m": 0.0, "s": 0.0}
-    differ = []
-    for what, unit, a, b in pairs:
-        if a is None and b is None:
-            continue
-        if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
-            differ.append(f"{what}: {a} here, {b} in the graph")
-            continue
-        d = abs(float(a) - float(b))
-        worst[unit] = max(worst[unit], d)
-        if d > _GRAPH_CHECK_TOL[unit]:
-            differ.append(f"{what}: {a:.6g} here, {b:.6g} in the graph")
-    return {"agrees": not differ, "max_difference_m": worst["m"],
-            "max_difference_s": worst["s"], "differences": differ}
-
-
-def _write_report(out: Path, args, sol, disp, env, params_file: Path | None = None):
-    """The HTML report of the run (figures of the compensated mission and dispersion).
-
-    Its figures need the flights' full histories, which the graph's messages do not
-    carry: the main job flies the compensated mission and its two references once more,
-    with the graph simulator's settings (its ``rtol`` and ``descent_model`` in the
-    params file), and checks the mission against the graph's compensated flight
-    (:func:`graph_check`, in the report and on the console)."""
+def _write_report(out: Path, args, sol, disp, params_file: Path | None = None):
+    """The HTML report of the run, drawn from the graph's results only: the launch
+    solution's flight records (the compensated mission and its two references as the
+    trajectory simulator flew them, ``LaunchSolution.flights``), its weighting factors
+    and the landing dispersion; the safety area is the predictor's (its
+    ``uncertainty`` parameter in the params file, else the shipped model's)."""
     try:
-        from sounding_ros.report.html import render_report, write_run
+        from sounding_ros.report.html import ReportError, render_report
     except ImportError:
         return None
-    from sounding_ros.vehicle.rocket import load_rocket
-    d = _msg_dict(disp)
-    entries = {b["body"]: b for b in d.get("bodies") or ()} or {
-        body: d[body] for body in ("sonde", "motor")}
-    from sounding_ros.env.earth import geodetic_to_enu, site_frame
-    from sounding_ros.planning.dispersion import UncertaintyModel
-    dispersion = {"samples": d["samples"], "failed_samples": d["failed_samples"],
-                  "seed": d["seed"], "wall_time_s": d["wall_time_s"],
-                  "descent_model": d["descent_model"],
-                  "failures_by_kind": dict(zip(d["failure_kinds"], d["failure_counts"])),
-                  "samples_en": {}, "bodies": list(entries)}
-    # the safety area the predictor measured P(outside) against (the shipped model's
-    # unless the params file names another), in the launcher's ENU metres
-    area = UncertaintyModel.default().safety_area
-    if area is not None:
-        if area.frame == "geodetic":
-            site = env.site
-            lat = [v[0] for v in area.vertices]
-            lon = [v[1] for v in area.vertices]
-            e, n, _ = geodetic_to_enu(site_frame(site.latitude_deg, site.longitude_deg,
-                                                 site.altitude_m), lat, lon,
-                                      site.altitude_m)
-            dispersion["safety_polygon_en"] = [[float(a), float(b)] for a, b in zip(e, n)]
-        else:
-            dispersion["safety_polygon_en"] = [list(map(float, v)) for v in area.vertices]
-        dispersion["safety_area_name"] = area.name
-    for body, b in entries.items():
-        cov = b["covariance_m2"]
-        dispersion[body] = {
-            "mean_east_m": b["mean"]["east_m"], "mean_north_m": b["mean"]["north_m"],
-            "covariance_m2": [[cov[0], cov[1]], [cov[2], cov[3]]],
-            "ellipses": b["ellipses"], "cep50_m": b["cep50_m"], "cep90_m": b["cep90_m"],
-            "mean_lat_deg": b["mean"]["latitude_deg"],
-            "mean_lon_deg": b["mean"]["longitude_deg"],
-            "probability_outside_safety_area": b["probability_outside_safety_area"]}
-        dispersion["samples_en"][body] = [[e, n] for e, n in zip(b["sample_east_m"],
-                                                                  b["sample_north_m"])]
-    from sounding_ros.planning.compensation import CompensationSettings, weighting_curve
-    from sounding_ros.planning.flights import fly_run
-    rocket = load_rocket(args.rocket)
-    # the weighting curve of Figure 4 (from this machine's cache when it has it)
-    curve = weighting_curve(rocket, env, CompensationSettings(
-        target_q_pa=args.target_q_pa, target_altitude_m=args.target_altitude_m,
-        nominal_azimuth_deg=args.azimuth_deg))
-    from sounding_ros.sim.ascent import FlightOptions
-    from sounding_ros.sim.mission import MissionOptions
-    sim = _node_params(params_file, "trajectory_simulator") if params_file else {}
-    options = MissionOptions(flight=FlightOptions(rtol=float(sim.get("rtol", 1e-7))),
-                             descent_model=str(sim.get("descent_model", "point_mass")))
-    source = f"{params_file}" if sim else "the simulator's defaults"
-    if not sim:
-        _say(f"report: no trajectory_simulator parameters in {params_file}: its flights "
-             f"use the simulator's defaults (rtol {options.flight.rtol:g}, "
-             f"{options.descent_model} descent)")
-    flights = fly_run(rocket, env, elevation_deg=sol.elevation_deg,
-                      azimuth_deg=sol.azimuth_deg,
-                      nominal_elevation_deg=sol.nominal_elevation_deg,
-                      nominal_azimuth_deg=sol.nominal_azimuth_deg,
-                      target_q_pa=args.target_q_pa, options=options)
-    check = graph_check(flights.mission.summary(), _msg_dict(sol.trajectory))
-    if check["agrees"]:
-        _say(f"report: its mission agrees with the graph's compensated flight (largest "
-             f"difference {check['max_difference_m']:.3g} m, "
-             f"{check['max_difference_s']:.3g} s)")
-    else:
-        _say("REPORT DIFFERS FROM THE GRAPH (another rocket file, Earth or params than "
-             "the simulator's?): " + "; ".join(check["differences"]))
-    run_dir = write_run(out, rocket=rocket, env=env, flights=flights, weighting=curve,
-                        dispersion=dispersion, launch_solution=_msg_dict(sol),
-                        extra={"graph_check": check,
-                               "simulator_settings": {
-                                   "rtol": options.flight.rtol,
-                                   "descent_model": options.descent_model,
-                                   "source": source}})
+    from sounding_ros.app.report_cmd import run_from_messages
+    model_file = (_node_params(params_file, "recovery_predictor").get("uncertainty")
+                  if params_file else "") or None
+    try:
+        run_dir = run_from_messages(out, sol, disp, uncertainty=model_file)
+    except ReportError as exc:
+        _say(f"NO REPORT: {exc}")
+        return None
+    _say("report: drawn from the launch solution's flight records (nothing flown again)")
     return render_report(run_dir)

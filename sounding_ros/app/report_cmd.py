@@ -1,4 +1,10 @@
-"""``sounding report``: the HTML report of a run folder, from the command line."""
+"""``sounding report``: the HTML report of a run folder, from the command line; or of
+a recording of the graph (``--from-bag``: the launch solution's flight records and the
+landing dispersion as recorded, nothing flown again).
+
+:func:`run_from_messages` is the one place a run folder is made from the graph's
+messages: the main job (``sounding mission``) and ``--from-bag`` both call it.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +13,23 @@ import sys
 from pathlib import Path
 from sounding_ros.report.html import ReportError, render_report, write_run
 
+#: the message types a report of the graph is made from
+LAUNCH_SOLUTION_TYPE = "sounding_ros_interfaces/msg/LaunchSolution"
+DISPERSION_TYPE = "sounding_ros_interfaces/msg/LandingDispersion"
+
 
 def add_report_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``report RUN_DIR [--title T]`` to an argparse subparsers object."""
+    """Add ``report RUN_DIR [--from-bag BAG] [--uncertainty F] [--title T]``."""
     p = subparsers.add_parser("report", help="draw the figures and write report.html of "
-                              "a run folder (from sounding_ros.report.html.write_run)")
-    p.add_argument("run_dir", help="the run folder")
+                              "a run folder, or first write the folder from a recording "
+                              "of the graph (--from-bag)")
+    p.add_argument("run_dir", help="the run folder (written first with --from-bag)")
+    p.add_argument("--from-bag", default=None, metavar="BAG",
+                   help="a recording of the graph (bag folder or .mcap): its last launch "
+                        "solution, with the flights it carries, and landing dispersion")
+    p.add_argument("--uncertainty", default=None, metavar="YAML",
+                   help="with --from-bag: the recovery predictor's uncertainty model, for "
+                        "its safety area (default: the shipped one)")
     p.add_argument("--title", default=None, help="the page title")
     p.set_defaults(func=cmd_report)
     return p
@@ -20,12 +37,155 @@ def add_report_parser(subparsers) -> argparse.ArgumentParser:
 
 def cmd_report(args) -> int:
     try:
+        if getattr(args, "from_bag", None):
+            sol, disp, notes = read_solution_bag(args.from_bag)
+            for note in notes:
+                print(f"sounding report: WARNING: {note}", file=sys.stderr)
+            if disp is None:
+                print(f"sounding report: WARNING: {args.from_bag} holds no landing "
+                      "dispersion: the report has none", file=sys.stderr)
+            run_from_messages(args.run_dir, sol, disp, uncertainty=args.uncertainty,
+                              what=f"the launch solution recorded in {args.from_bag}")
         path = render_report(args.run_dir, title=args.title)
     except ReportError as exc:
         print(f"sounding report: {exc}", file=sys.stderr)
         return 2
     print(f"report written to {path}")
     return 0
+
+
+def solution_dict(sol) -> dict:
+    """A LaunchSolution as plain data without its flight records and weighting table
+    (what summary.json and the report's launch-solution table hold)."""
+    from sounding_ros.app.echo import message_to_dict
+    d = message_to_dict(sol)
+    d.pop("flights", None)
+    d.pop("weighting", None)
+    return d
+
+
+def dispersion_for_report(disp, site, area) -> dict:
+    """A LandingDispersion message as the report's dispersion dict, with the safety area
+    ``area`` (a ``planning.dispersion`` SafetyArea, or None) in the launcher's ENU m."""
+    from sounding_ros.app.echo import message_to_dict
+    from sounding_ros.env.earth import geodetic_to_enu, site_frame
+    d = message_to_dict(disp)
+    entries = {b["body"]: b for b in d.get("bodies") or ()} or {
+        body: d[body] for body in ("sonde", "motor")}
+    out = {"samples": d["samples"], "failed_samples": d["failed_samples"],
+           "seed": d["seed"], "wall_time_s": d["wall_time_s"],
+           "descent_model": d["descent_model"],
+           "failures_by_kind": dict(zip(d["failure_kinds"], d["failure_counts"])),
+           "samples_en": {}, "bodies": list(entries)}
+    if area is not None:
+        if area.frame == "geodetic":
+            lat = [v[0] for v in area.vertices]
+            lon = [v[1] for v in area.vertices]
+            e, n, _ = geodetic_to_enu(site_frame(site.latitude_deg, site.longitude_deg,
+                                                 site.altitude_m), lat, lon,
+                                      site.altitude_m)
+            out["safety_polygon_en"] = [[float(a), float(b)] for a, b in zip(e, n)]
+        else:
+            out["safety_polygon_en"] = [list(map(float, v)) for v in area.vertices]
+        out["safety_area_name"] = area.name
+    for body, b in entries.items():
+        cov = b["covariance_m2"]
+        out[body] = {
+            "mean_east_m": b["mean"]["east_m"], "mean_north_m": b["mean"]["north_m"],
+            "covariance_m2": [[cov[0], cov[1]], [cov[2], cov[3]]],
+            "ellipses": b["ellipses"], "cep50_m": b["cep50_m"], "cep90_m": b["cep90_m"],
+            "mean_lat_deg": b["mean"]["latitude_deg"],
+            "mean_lon_deg": b["mean"]["longitude_deg"],
+            "probability_outside_safety_area": b["probability_outside_safety_area"]}
+        out["samples_en"][body] = [[e, n] for e, n in zip(b["sample_east_m"],
+                                                         b["sample_north_m"])]
+    return out
+
+
+def run_from_messages(run_dir: str | Path, sol, disp=None, *, uncertainty: str | None = None,
+                      what: str = "the graph's launch solution") -> Path:
+    """The run folder of a launch solution message (its ``flights`` records and
+    ``weighting`` table) and a landing dispersion message (or None): nothing is flown.
+    ``uncertainty``: the predictor's uncertainty model file (its safety area; None:
+    the shipped model). Raises ReportError when the solution carries no records or a
+    record is damaged, naming it."""
+    from sounding_ros.planning.dispersion import UncertaintyModel
+    from sounding_ros.report.html import write_run_records
+    from sounding_ros.ros.convert import (environment_from_msg, record_from_msg,
+                                          table_from_msg)
+    if not sol.flights:
+        raise ReportError(f"{what} carries no flight records (the wind_compensator's "
+                          "record_flights parameter was false): there is nothing to draw "
+                          "the report from")
+    try:
+        records = {m.flight: record_from_msg(m) for m in sol.flights}
+        weighting = None
+        if sol.weighting.rows:
+            cols = table_from_msg(sol.weighting)
+            weighting = {k: v.tolist() for k, v in cols.items()}
+            weighting["simulations"] = int(sol.weighting_simulations)
+            weighting["from_cache"] = bool(sol.weighting_from_cache)
+    except ValueError as exc:
+        raise ReportError(f"{what}: {exc}") from None
+    comp = records.get("compensated")
+    rocket_id = comp.rocket_id if comp is not None else ""
+    parts = rocket_id.split(":")
+    earth = parts[2] if len(parts) > 2 else None
+    env = environment_from_msg(sol.wind, earth=earth)
+    try:
+        model = UncertaintyModel.from_yaml(uncertainty) if uncertainty else \
+            UncertaintyModel.default()
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"uncertainty model {uncertainty}: {exc}") from None
+    dispersion = None if disp is None else dispersion_for_report(disp, env.site,
+                                                                 model.safety_area)
+    source = {"what": what, "flights": {
+        k: {"rocket_id": r.rocket_id, "wind_id": r.wind_id, "status": r.status}
+        for k, r in records.items()}}
+    return write_run_records(
+        run_dir, records=records, env=env, rocket_name=parts[0] or "rocket",
+        rocket_source=rocket_id, target_q_pa=sol.target_dynamic_pressure_pa,
+        nominal_elevation_deg=sol.nominal_elevation_deg,
+        nominal_azimuth_deg=sol.nominal_azimuth_deg, weighting=weighting,
+        dispersion=dispersion, launch_solution=solution_dict(sol),
+        extra={"source": source})
+
+
+def read_solution_bag(path: str | Path):
+    """The last LaunchSolution and the last LandingDispersion (or None) of a recording,
+    as rclpy messages, and the recording's notes (what a cut file dropped). Raises
+    ReportError naming the file when it holds no launch solution or cannot be read."""
+    from rclpy.serialization import deserialize_message
+    from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution
+    from sounding_ros.io.recording import (RecordingError, iter_messages, read_recording,
+                                           recording_files)
+    found: dict[str, tuple] = {}
+    notes: list[str] = []
+    try:
+        files = recording_files(path)
+        for f in files:
+            rec = read_recording(f)
+            notes.extend(rec.notes)
+            for topic, ty, m in iter_messages(rec):
+                if ty in (LAUNCH_SOLUTION_TYPE, DISPERSION_TYPE):
+                    found[ty] = (f, topic, m)
+    except RecordingError as exc:
+        raise ReportError(str(exc)) from None
+    if LAUNCH_SOLUTION_TYPE not in found:
+        raise ReportError(f"{path}: no {LAUNCH_SOLUTION_TYPE} in the recording")
+    out = []
+    for ty, cls in ((LAUNCH_SOLUTION_TYPE, LaunchSolution), (DISPERSION_TYPE,
+                                                            LandingDispersion)):
+        if ty not in found:
+            out.append(None)
+            continue
+        f, topic, m = found[ty]
+        try:
+            out.append(deserialize_message(m.data, cls))
+        except Exception as exc:  # noqa: BLE001 - a message of another definition
+            raise ReportError(f"{f}: {topic} ({ty}, log time {m.log_time_ns} ns) cannot "
+                              f"be decoded with this version's definition: {exc}") from None
+    return out[0], out[1], notes
 
 
 def main_demo(run_dir: str | Path, *, dispersion=None, title: str | None = None,

@@ -42,7 +42,8 @@ from sounding_ros.sim.mission import DESCENT_MODELS, MissionOptions, simulate_mi
 from sounding_ros.vehicle.recovery_system import (DeviceRecovery, RecoverySystem, Separation,
                                                   q_min_pa)
 from sounding_ros.vehicle.rocket import load_rocket
-from sounding_ros.ros.convert import environment_from_msg, summary_to_msg
+from sounding_ros.ros.convert import environment_from_msg, record_to_msg, summary_to_msg
+from sounding_ros.report.records import record_of
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import SERVICE, SERVICE_EVENTS, SIMULATE_SERVICE
@@ -68,7 +69,8 @@ PARAMS = [
     Param("queue_depth", 16, "Requests that may wait for a free thread; one more is "
           "answered busy at once.", (0, 256), read_only=True),
     Param("max_history_points", 2000, "Samples of the time history sent back when a "
-          "request asks for it (decimated).", (10, 1_000_000), live=True),
+          "request asks for it (decimated), and rows of each table of its record.",
+          (10, 1_000_000), live=True),
     Param("descent_model", "point_mass", "Sonde descent: point_mass or two_body."),
     Param("wind_cache_size", WIND_CACHE_SIZE, "Winds kept for requests that name them by wind_id "
           "(one kept is a few kB).", (1, 65536), read_only=True),
@@ -256,6 +258,7 @@ class TrajectorySimulator(Node):
                                        and not self.rocket.staged):
                     res = simulate(self.rocket, env, elevation_deg=req.elevation_deg,
                                    azimuth_deg=req.azimuth_deg % 360.0, options=opts)
+                    flown = res
                     summary = res.summary()
                     resp.success = res.status == "event"
                     resp.message = "" if resp.success else f"flight ended by {res.status}"
@@ -275,7 +278,7 @@ class TrajectorySimulator(Node):
                         azimuth_deg=req.azimuth_deg % 360.0,
                         options=MissionOptions(flight=opts, separation=sep,
                                                descent_model=self.p["descent_model"]))
-                    res = mission.ascent
+                    res, flown = mission.ascent, mission
                     summary = mission.summary()
                     # a plan that fails the separation condition is answered, and said so
                     resp.success = True
@@ -288,6 +291,10 @@ class TrajectorySimulator(Node):
             resp.summary = summary_to_msg(summary)
             if req.with_history:
                 self._fill_history(resp, res)
+                resp.record = record_to_msg(
+                    record_of(flown, env, "", rocket_id=self.rocket_id,
+                              wind_id=resp.wind_id),
+                    self.get_parameter("max_history_points").value)
             with self._lock:
                 self.status.requests_served += 1
             apo = summary.get("apogee_altitude_m")

@@ -23,6 +23,7 @@ and ends with the solution, which is also published latched on the topic.
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import threading
@@ -41,7 +42,9 @@ from sounding_ros_interfaces.srv import SimulateTrajectory
 from sounding_ros.env.environment import Environment
 from sounding_ros.planning.compensation import (CompensationSettings, compensate,
                                                 curve_environment)
-from sounding_ros.ros.convert import environment_from_msg, site_to_msg, wind_to_msg
+from sounding_ros.ros.convert import (environment_from_msg, site_to_msg, table_to_msg,
+                                     wind_to_msg)
+from sounding_ros.sim.mission import MissionOptions
 from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters, watch_live
 from sounding_ros.ros.run import run_node
@@ -71,6 +74,10 @@ PARAMS = [
     Param("retry_period_s", 2.0, "Retry period while the simulator is unavailable, s.",
           (0.1, 600.0)),
     Param("threads", 2, "Evaluations in flight at once.", (1, 64), read_only=True),
+    Param("record_flights", True, "Put the flights of the solution's report in it "
+          "(LaunchSolution.flights: the compensated mission and the uncompensated and "
+          "calm ascents with their histories, two more simulations) and its weighting "
+          "factors.", live=True),
 ]
 
 
@@ -239,8 +246,41 @@ class ServiceEvaluator:
              else resp.summary.motor_landing)
         return np.array([p.east_m, p.north_m])
 
-    def mission(self, elev: float, az: float, env: Environment):
-        return self._call(*self._request(elev, az, env, ascent_only=False))
+    def mission(self, elev: float, az: float, env: Environment, *,
+                with_history: bool = False):
+        req, wind = self._request(elev, az, env, ascent_only=False)
+        req.with_history = with_history
+        return self._call(req, wind)
+
+    def reference(self, elev: float, az: float, *, calm: bool):
+        """The simulator's answer (with its record) for a reference ascent of the report:
+        the setting to apogee in the solution's wind, or in its air with every layer's
+        wind set to zero (``calm``), the target q among the reported crossings."""
+        if calm:
+            wind = "solution_calm"
+            with self._lock:
+                if wind not in self._msgs:
+                    m = copy.deepcopy(self.msg)
+                    for layer in m.layers:
+                        layer.wind_east_mps = layer.wind_north_mps = 0.0
+                        layer.wind_up_mps = 0.0
+                    self._msgs[wind] = m
+                wid = self._wind_ids.get(wind)
+            req = SimulateTrajectory.Request(elevation_deg=float(elev),
+                                             azimuth_deg=float(az))
+            if wid:
+                req.wind_id = wid
+            else:
+                req.wind = self._wind_msg(wind)
+        else:
+            req, wind = self._request(elev, az, self.env, ascent_only=True)
+        req.ascent_only = True
+        req.separation_trigger = SimulateTrajectory.Request.TRIGGER_DEFAULT
+        req.separation_value = math.nan
+        req.q_crossings_pa = sorted(set(MissionOptions().flight.q_crossings_pa)
+                                    | {float(self.s.target_q_pa)}, reverse=True)
+        req.with_history = True
+        return self._call(req, wind)
 
 
 class WindCompensator(Node):
@@ -398,7 +438,9 @@ class WindCompensator(Node):
         res = compensate(None, env, settings, evaluator=ev, progress=step)
         state.update(phase="final flight")
         tell()
-        flight = ev.mission(res.elevation_deg, res.azimuth_deg, env)
+        record = bool(self.p["record_flights"])
+        flight = ev.mission(res.elevation_deg, res.azimuth_deg, env, with_history=record)
+        simulations = ev.count
         out = LaunchSolution()
         out.header.stamp = self.get_clock().now().to_msg()
         out.header.frame_id = "enu"
@@ -415,9 +457,13 @@ class WindCompensator(Node):
         out.objective = res.objective
         out.target_dynamic_pressure_pa = float(res.target_q_pa)
         out.iterations = int(res.iterations)
-        out.simulations = int(ev.count)
+        out.simulations = int(simulations)
         out.trajectory = flight.summary
         out.wind = msg
+        if record:
+            state.update(phase="report flights")
+            tell()
+            self._fill_records(out, ev, res, flight)
         if cancelled is not None and cancelled():
             raise Cancelled("cancelled")
         self.pub.publish(out)
@@ -437,6 +483,32 @@ class WindCompensator(Node):
             + (f"; the simulator answered busy {ev.busy_answers} times, each asked again"
                if ev.busy_answers else "") + ")")
         return out
+
+    def _fill_records(self, out: LaunchSolution, ev: ServiceEvaluator, res,
+                      flight) -> None:
+        """The flights and the weighting curve of the solution's report: the final
+        flight's record, and the uncompensated and calm references flown now."""
+        flights = [("compensated", flight)]
+        for name, calm in (("uncompensated", False), ("nominal_calm", True)):
+            resp = ev.reference(res.nominal_elevation_deg, res.nominal_azimuth_deg,
+                                calm=calm)
+            if not resp.success:
+                self.get_logger().warning(f"the {name} flight of the report failed: "
+                                          f"{resp.message}")
+            flights.append((name, resp))
+        out.flights = []
+        for name, resp in flights:
+            resp.record.flight = name
+            out.flights.append(resp.record)
+        curve = res.weighting
+        if curve is not None:
+            out.weighting = table_to_msg("weighting", {
+                "altitude_m": curve.altitude_m, "factor_range": curve.factor_range,
+                "factor_cross": curve.factor_cross})
+        else:
+            out.weighting.name = "weighting"
+        out.weighting_simulations = int(res.weighting_simulations)
+        out.weighting_from_cache = bool(res.weighting_from_cache)
 
     # -- the action: mission/compensate ------------------------------------------------------
     def _execute(self, goal_handle) -> Compensate.Result:

@@ -44,7 +44,7 @@ import os
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -172,9 +172,13 @@ class CompensationResult:
     trace: list = field(default_factory=list)    # (elevation, azimuth, objective)
     notes: tuple[str, ...] = ()                  # what the method assumed
     method: str = "pattern search"              # or "newton-broyden" (impact), or both
+    #: the weighting curve the compensation used (None: pattern search only); not in
+    #: to_json() (its own to_json() is the report's weighting.json)
+    weighting: WeightingCurve | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict:
-        d = asdict(self)
+        d = asdict(replace(self, weighting=None))
+        d.pop("weighting")
         d["trace"] = [list(map(float, t)) for t in self.trace]
         return d
 
@@ -779,4 +783,4 @@ def compensate(rocket: Rocket | None, env: Environment,
         weighting_simulations=0 if curve is None else curve.simulations,
         weighting_from_cache=bool(curve is not None and curve.from_cache), converged=conv,
         message=msg, trace=trace, notes=_notes(env, curve) + tuple(extra_notes),
-        method=method)
+        method=method, weighting=curve)

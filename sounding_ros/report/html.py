@@ -42,7 +42,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-__all__ = ["write_run", "render_report", "add_report_parser", "cmd_report", "main_demo",
+__all__ = ["write_run", "write_run_records", "render_report", "add_report_parser", "cmd_report", "main_demo",
            "main", "ReportError", "RUN_FILES", "FIGURES"]
 
 #: The files :func:`write_run` may write (the last four only when their data are given).
@@ -152,24 +152,6 @@ def _read_json(path: Path) -> Any:
 
 # -- write_run -------------------------------------------------------------------------
 
-def _track_columns(track, env) -> dict[str, np.ndarray]:
-    """A body's track after separation with lat/lon, airspeed and dynamic pressure, in
-    the environment it flew (its wind and atmosphere)."""
-    from sounding_ros.env.earth import enu_to_geodetic, site_frame
-    site = env.site
-    p, v, alt = track.position_enu_m, track.velocity_enu_mps, track.altitude_m
-    sf = site_frame(site.latitude_deg, site.longitude_deg, site.altitude_m)
-    lat, lon, _ = enu_to_geodetic(sf, p[:, 0], p[:, 1], p[:, 2])
-    air = v - np.asarray(env.wind_enu(alt))
-    airspeed = np.linalg.norm(air, axis=1)
-    rho = np.asarray(env.atmosphere.at(alt).density_kgpm3)
-    return {"time_s": track.time_s, "phase": track.phase, "east_m": p[:, 0],
-            "north_m": p[:, 1], "up_m": p[:, 2], "altitude_m": alt, "lat_deg": lat,
-            "lon_deg": lon, "vel_east_mps": v[:, 0], "vel_north_mps": v[:, 1],
-            "vel_up_mps": v[:, 2], "airspeed_mps": airspeed,
-            "dynamic_pressure_pa": 0.5 * rho * airspeed ** 2}
-
-
 def _wind_columns(env) -> dict[str, np.ndarray]:
     """The measured layers (calm: the two ends of the flight) with the air the flight
     had there (the environment's atmosphere: measured, or US 1976)."""
@@ -186,18 +168,18 @@ def _wind_columns(env) -> dict[str, np.ndarray]:
             "density_kgpm3": np.asarray(air.density_kgpm3)}
 
 
-def _flight_point(res, name: str) -> dict | None:
-    ev = res.event(name)
+def _flight_point(rec, name: str, body: str = "rocket") -> dict | None:
+    ev = rec.event(name, body)
     if ev is None:
         return None
-    return {"time_s": ev.time_s, "altitude_m": ev.altitude_m, "east_m": float(ev.state[0]),
-            "north_m": float(ev.state[1])}
+    return {"time_s": ev["time_s"], "altitude_m": ev["altitude_m"], "east_m": ev["east_m"],
+            "north_m": ev["north_m"]}
 
 
-def _flight_info(res, target_q: float) -> dict:
-    return {"elevation_deg": res.elevation_deg, "azimuth_deg": res.azimuth_deg,
-            "status": res.status, "target_q_point": _flight_point(res, f"q_{target_q:g}"),
-            "apogee": _flight_point(res, "apogee"), "wall_time_s": res.wall_time_s}
+def _flight_info(rec, target_q: float) -> dict:
+    return {"elevation_deg": rec.elevation_deg, "azimuth_deg": rec.azimuth_deg,
+            "status": rec.status, "target_q_point": _flight_point(rec, f"q_{target_q:g}"),
+            "apogee": _flight_point(rec, "apogee"), "wall_time_s": rec.wall_time_s}
 
 
 def _as_dict(obj: Any) -> dict | None:
@@ -241,20 +223,52 @@ def write_run(run_dir: str | Path, *, rocket, env, flights, compensation=None,
     ``CompensationResult`` or its ``to_json()`` dict; ``weighting``: a ``WeightingCurve``
     or its dict; ``dispersion``: the dispersion summary dict (or an object with
     ``summary()``/``to_json()``, or a JSON file path), written as given. Returns the
-    folder. Nothing here simulates.
+    folder. Nothing here simulates: the flights become records
+    (``report.records.record_of``) and :func:`write_run_records` writes them.
     """
+    from sounding_ros.report.records import record_of
+    records = {"compensated": record_of(flights.mission, env, "compensated"),
+               "uncompensated": record_of(flights.uncompensated, env, "uncompensated"),
+               "nominal_calm": record_of(flights.calm, env, "nominal_calm")}
+    return write_run_records(
+        run_dir, records=records, env=env, rocket_name=rocket.name,
+        rocket_source=str(rocket.source or ""), target_q_pa=flights.target_q_pa,
+        nominal_elevation_deg=flights.nominal_elevation_deg,
+        nominal_azimuth_deg=flights.nominal_azimuth_deg, compensation=compensation,
+        weighting=weighting, dispersion=dispersion, launch_solution=launch_solution,
+        extra=extra)
+
+
+def write_run_records(run_dir: str | Path, *, records: Mapping[str, Any], env,
+                      rocket_name: str, rocket_source: str = "", target_q_pa: float,
+                      nominal_elevation_deg: float, nominal_azimuth_deg: float,
+                      compensation=None, weighting=None, dispersion=None,
+                      launch_solution: Mapping | None = None,
+                      extra: Mapping | None = None) -> Path:
+    """Write a run folder from flight records (``report.records.FlightRecord``):
+    ``records`` maps "compensated" (a mission), "uncompensated" and "nominal_calm" (to
+    apogee, the target q among their crossings) to the record of that flight, made
+    here or received from the graph (``LaunchSolution.flights``). ``env``: the
+    environment they flew (its wind and air go into wind.csv). Returns the folder."""
     t0 = time.perf_counter()
+    missing = [k for k in ("compensated", "uncompensated", "nominal_calm")
+               if k not in records]
+    if missing:
+        raise ReportError(f"{run_dir}: no record of the {', '.join(missing)} flight(s): a "
+                          "report needs the compensated mission and both references")
     run = Path(run_dir)
     run.mkdir(parents=True, exist_ok=True)
     site, wind = env.site, env.wind
     comp = _as_dict(compensation)
     curve = _as_dict(weighting)
     disp = _as_dict(dispersion)
-    mission, unc, calm = flights.mission, flights.uncompensated, flights.calm
-    target_q = flights.target_q_pa
-    elevation_deg, azimuth_deg = flights.elevation_deg, flights.azimuth_deg
-    nominal_elevation_deg = flights.nominal_elevation_deg
-    nominal_azimuth_deg = flights.nominal_azimuth_deg
+    mission, unc, calm = (records["compensated"], records["uncompensated"],
+                          records["nominal_calm"])
+    if not mission.mission:
+        raise ReportError(f"{run_dir}: the compensated flight's record holds an ascent, "
+                          "not a mission (no recovery phases)")
+    target_q = float(target_q_pa)
+    elevation_deg, azimuth_deg = mission.elevation_deg, mission.azimuth_deg
     target_alt = None
     for src in (comp or {}, launch_solution or {}):
         if src.get("target_altitude_m") is not None:
@@ -263,24 +277,19 @@ def write_run(run_dir: str | Path, *, rocket, env, flights, compensation=None,
 
     files = []
 
-    def csv_out(name: str, cols: Mapping) -> None:
+    def csv_out(name: str, cols: Mapping | None) -> None:
+        if cols is None:
+            return
         _write_csv(run / name, cols)
         files.append(name)
 
-    rail = mission.ascent.rail
-    csv_out("rail.csv", {"time_s": rail.time_s, "travel_m": rail.travel_m,
-                         "velocity_mps": rail.velocity_mps,
-                         "sinking_angle_deg": rail.sinking_angle_deg,
-                         "sinking_rate_deg_s": rail.sinking_rate_deg_s})
-    csv_out("ascent.csv", mission.ascent.history())
-    csv_out("uncompensated_ascent.csv", unc.history())
-    csv_out("nominal_calm_ascent.csv", calm.history())
-    csv_out("distance.csv", {"time_since_separation_s": mission.distance_time_s,
-                             "rocket_sonde_distance_m": mission.distance_m})
-    for name, track in (("sonde_track.csv", mission.sonde), ("motor_track.csv",
-                                                               mission.motor)):
-        if track is not None:
-            csv_out(name, _track_columns(track, env))
+    csv_out("rail.csv", mission.table("rail"))
+    csv_out("ascent.csv", mission.table("ascent"))
+    csv_out("uncompensated_ascent.csv", unc.table("ascent"))
+    csv_out("nominal_calm_ascent.csv", calm.table("ascent"))
+    csv_out("distance.csv", mission.table("distance"))
+    csv_out("sonde_track.csv", mission.table("sonde_track"))
+    csv_out("motor_track.csv", mission.table("motor_track"))
     csv_out("wind.csv", _wind_columns(env))
     for name, data in (("weighting.json", curve), ("compensation.json", comp),
                        ("dispersion.json", disp)):
@@ -289,17 +298,18 @@ def write_run(run_dir: str | Path, *, rocket, env, flights, compensation=None,
             files.append(name)
 
     setting = {"elevation_deg": elevation_deg, "azimuth_deg": azimuth_deg,
-               "nominal_elevation_deg": nominal_elevation_deg,
-               "nominal_azimuth_deg": nominal_azimuth_deg,
+               "nominal_elevation_deg": float(nominal_elevation_deg),
+               "nominal_azimuth_deg": float(nominal_azimuth_deg),
                "target_dynamic_pressure_pa": target_q}
     if target_alt is not None:
         setting["target_altitude_m"] = target_alt
-    summary = mission.summary()
+    summary = json.loads(json.dumps(_plain(mission.summary)))
+    rail = mission.rail or {}
     from sounding_ros import __version__
     summary["run"] = {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "sounding_ros_version": __version__,
-        "rocket": rocket.name, "rocket_source": str(rocket.source or ""),
+        "rocket": rocket_name, "rocket_source": rocket_source,
         "wind": {"provenance": "calm air" if wind is None else wind.provenance,
                  "source": "synthetic" if wind is None else wind.source,
                  "layers": 0 if wind is None else wind.n_layers},
@@ -307,9 +317,9 @@ def write_run(run_dir: str | Path, *, rocket, env, flights, compensation=None,
                  "lon_deg": site.longitude_deg, "altitude_m": site.altitude_m},
         "setting": setting,
         "target_q_pa": target_q, "target_altitude_m": target_alt,
-        "rail": {"front_exit_time_s": rail.front_exit_time_s,
-                 "exit_time_s": rail.exit_time_s,
-                 "exit_velocity_mps": rail.exit_velocity_mps},
+        "rail": {"front_exit_time_s": rail.get("front_exit_time_s"),
+                 "exit_time_s": rail.get("exit_time_s"),
+                 "exit_velocity_mps": rail.get("exit_velocity_mps")},
         "flights": {
             "compensated": {"elevation_deg": elevation_deg, "azimuth_deg": azimuth_deg,
                             "target_q_point": _mission_q_point(mission, target_q)},
@@ -328,22 +338,17 @@ def write_run(run_dir: str | Path, *, rocket, env, flights, compensation=None,
     return run
 
 
-def _mission_q_point(mission, target_q: float) -> dict | None:
+def _mission_q_point(rec, target_q: float) -> dict | None:
     """Where the mission crosses the target q on the way up (rocket, else motor)."""
-    pt = _flight_point(mission.ascent, f"q_{target_q:g}")
+    pt = _flight_point(rec, f"q_{target_q:g}")
     if pt is not None:
         return pt
-    sep = mission.ascent.event("separation")
-    if sep is not None and mission.separation.trigger == "dynamic_pressure" and \
-            abs(float(mission.separation.trigger_value) - target_q) < 1e-9:
-        return _flight_point(mission.ascent, "separation")
-    for ev in mission.motor_events:
-        if ev.name == f"q_{target_q:g}" and mission.motor is not None:
-            tr, t = mission.motor, ev.time_s
-            return {"time_s": t, "altitude_m": ev.altitude_m,
-                    "east_m": float(np.interp(t, tr.time_s, tr.position_enu_m[:, 0])),
-                    "north_m": float(np.interp(t, tr.time_s, tr.position_enu_m[:, 1]))}
-    return None
+    sep = rec.summary.get("separation") or {}
+    trigger_value = sep.get("trigger_value")
+    if rec.event("separation") is not None and sep.get("trigger") == "dynamic_pressure" \
+            and trigger_value is not None and abs(float(trigger_value) - target_q) < 1e-9:
+        return _flight_point(rec, "separation")
+    return _flight_point(rec, f"q_{target_q:g}", body="motor")
 
 
 # -- number formatting ---------------------------------------------------------------
@@ -1319,27 +1324,18 @@ def render_report(run_dir: str | Path, *, title: str | None = None) -> Path:
     return out
 
 
-def _graph_check_html(m: Mapping) -> str:
-    """How the report's flights relate to the graph's (the main job's run folders)."""
-    extra = m.get("extra") or {}
-    check = extra.get("graph_check")
-    if not isinstance(check, Mapping):
+def _source_html(m: Mapping) -> str:
+    """Where the report's flights come from (the graph's run folders say which solution
+    and simulator; a folder written from flights flown in-process says nothing)."""
+    src = (m.get("extra") or {}).get("source")
+    if not isinstance(src, Mapping):
         return ""
-    st = extra.get("simulator_settings") or {}
-    how = (f"The figures' flights were flown again for this report with the graph "
-           f"simulator's settings (rtol {_f(st.get('rtol'), 'g')}, descent model "
-           f"{_esc(st.get('descent_model', 'n/a'))}, from "
-           f"{_esc(st.get('source', 'n/a'))}): the graph's messages carry no full "
-           "histories. ")
-    if check.get("agrees"):
-        return (f'<p class="meta" id="graph-check">{how}The mission agrees with the '
-                f"graph's compensated flight (largest difference "
-                f"{_f(check.get('max_difference_m'), '.3g')} m, "
-                f"{_f(check.get('max_difference_s'), '.3g')} s).</p>")
-    items = "".join(f"<li>{_esc(d)}</li>" for d in check.get("differences") or ())
-    return (f'<div id="graph-check"><p><span class="fail">The report differs from the '
-            f"graph</span> {how}These differ from the graph's compensated flight (the "
-            f"launch solution above is the graph's):</p><ul>{items}</ul></div>")
+    recs = "; ".join(f"{_esc(k)}: simulator {_esc(v.get('rocket_id', 'n/a'))}, wind "
+                     f"{_esc(v.get('wind_id', 'n/a'))}"
+                     for k, v in (src.get("flights") or {}).items())
+    return (f'<p class="meta" id="source">Every figure and table is drawn from '
+            f"{_esc(src.get('what', 'the graph'))}, as the trajectory simulator flew it "
+            f"(nothing was flown again for this report): {recs}.</p>")
 
 
 def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
@@ -1363,7 +1359,7 @@ def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
            f'{_esc(m.get("earth_model", "n/a"))}; descent model '
            f'{_esc(m.get("descent_model", "n/a"))}; run written '
            f'{_esc(info.get("created_utc", "n/a"))}.</p></header>',
-           status, _graph_check_html(m),
+           status, _source_html(m),
            '<section id="launch-solution"><h2>Launch solution</h2>',
            _launch_solution_html(run), "</section>",
            f'<section id="events"><h2>Events of the mission (launcher at '

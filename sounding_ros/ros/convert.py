@@ -174,3 +174,95 @@ def summary_to_msg(summary: dict):
         "separation_velocity_mps", "jettisoned_mass_kg")})
         for r in summary.get("staging") or ()]
     return m
+
+
+# -- flight records (the report's data) -------------------------------------------------
+
+def table_to_msg(name: str, columns, max_rows: int = 0):
+    """A table of equal-length columns (``report.records``; a "phase" text column goes
+    into labels) as HistoryTable, thinned to ``max_rows`` (0: every row)."""
+    from sounding_ros_interfaces.msg import HistoryTable
+    from sounding_ros.report.records import thin_table
+    cols = thin_table(columns, max_rows)
+    m = HistoryTable(name=str(name))
+    numeric = {k: v for k, v in cols.items() if k != "phase"}
+    bad = [k for k, v in numeric.items() if v.dtype.kind not in "fiub"]
+    if bad:
+        raise ValueError(f"table {name!r}: column(s) {bad} are not numeric")
+    rows = len(next(iter(cols.values()))) if cols else 0
+    m.columns = list(numeric)
+    m.rows = rows
+    if numeric:
+        m.values = np.column_stack([np.asarray(v, dtype=float) for v in
+                                    numeric.values()]).ravel().tolist()
+    if "phase" in cols:
+        m.labels = [str(x) for x in cols["phase"]]
+    return m
+
+
+def table_from_msg(m) -> dict[str, np.ndarray]:
+    """A HistoryTable's columns (and "phase" from its labels). Raises ValueError naming
+    the table when its values do not make rows x columns."""
+    ncol = len(m.columns)
+    values = np.asarray(m.values, dtype=float)
+    if values.size != int(m.rows) * ncol:
+        raise ValueError(f"table {m.name!r}: {values.size} values for {m.rows} rows of "
+                         f"{ncol} columns")
+    if m.labels and len(m.labels) != int(m.rows):
+        raise ValueError(f"table {m.name!r}: {len(m.labels)} labels for {m.rows} rows")
+    grid = values.reshape(int(m.rows), ncol) if ncol else np.zeros((int(m.rows), 0))
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(m.columns):
+        if j == 1 and m.labels:
+            out["phase"] = np.array(list(m.labels), dtype=str)
+        out[str(name)] = grid[:, j].copy()
+    if m.labels and "phase" not in out:
+        out["phase"] = np.array(list(m.labels), dtype=str)
+    return out
+
+
+def record_to_msg(rec, max_rows: int = 0):
+    """A ``report.records.FlightRecord`` as FlightRecord (tables thinned to
+    ``max_rows`` each; 0: every row)."""
+    import json
+    from sounding_ros_interfaces.msg import FlightRecord as FlightRecordMsg
+    from sounding_ros.report.html import _plain
+    m = FlightRecordMsg(flight=rec.flight, elevation_deg=float(rec.elevation_deg),
+                        azimuth_deg=float(rec.azimuth_deg), rocket_id=rec.rocket_id,
+                        wind_id=rec.wind_id, status=rec.status, mission=bool(rec.mission))
+    m.summary_json = json.dumps(_plain({"summary": rec.summary, "rail": rec.rail,
+                                        "events": list(rec.events),
+                                        "wall_time_s": rec.wall_time_s}),
+                                allow_nan=False)
+    m.tables = [table_to_msg(name, cols, max_rows) for name, cols in rec.tables.items()]
+    return m
+
+
+def record_from_msg(m, flight: str | None = None):
+    """A FlightRecord message as ``report.records.FlightRecord`` (null numbers as NaN in
+    the events). Raises ValueError naming the flight and the field that is damaged."""
+    import json
+    from sounding_ros.report.records import FlightRecord
+    name = flight or m.flight
+    try:
+        doc = json.loads(m.summary_json)
+    except ValueError as exc:
+        raise ValueError(f"flight record {name!r}: summary_json is not JSON ({exc})") \
+            from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("summary"), dict):
+        raise ValueError(f"flight record {name!r}: summary_json has no 'summary' object")
+    events = []
+    for e in doc.get("events") or ():
+        events.append({k: (math.nan if v is None and k not in ("name", "body") else v)
+                       for k, v in e.items()})
+    tables = {}
+    for t in m.tables:
+        try:
+            tables[str(t.name)] = table_from_msg(t)
+        except ValueError as exc:
+            raise ValueError(f"flight record {name!r}: {exc}") from None
+    wall = doc.get("wall_time_s")
+    return FlightRecord(name, float(m.elevation_deg), float(m.azimuth_deg), str(m.status),
+                        bool(m.mission), doc["summary"], doc.get("rail"), tuple(events),
+                        tables, math.nan if wall is None else float(wall),
+                        str(m.rocket_id), str(m.wind_id))
