@@ -615,6 +615,10 @@ def test_a_damaged_record_is_refused_naming_its_table():
     m = FlightRecord(flight="nominal_calm", summary_json="{not json")
     with pytest.raises(ValueError, match="'nominal_calm': summary_json is not JSON"):
         record_from_msg(m)
+    m = FlightRecord(flight="uncompensated", status="failed: simulation failed: x")
+    with pytest.raises(ValueError, match=r"'uncompensated' is empty \(status 'failed: "
+                       r"simulation failed: x'\)"):
+        record_from_msg(m)
 
 
 def test_a_table_is_thinned_to_its_row_limit_keeping_both_ends():

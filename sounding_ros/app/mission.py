@@ -195,7 +195,7 @@ def run_mission(args) -> int:
                    "wind": sol.wind.provenance, "bag": str(out / "bag")}
         try:
             write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-            report = _write_report(out, args, sol, disp, params_file)
+            report = _write_report(out, sol, disp, params_file)
             if report:
                 _say(f"report {report}")
             maps = _write_maps(out, sol, disp, params_file)
@@ -296,7 +296,7 @@ def _msg_dict(msg) -> dict:
     return message_to_dict(msg)
 
 
-def _write_report(out: Path, args, sol, disp, params_file: Path | None = None):
+def _write_report(out: Path, sol, disp, params_file: Path | None = None):
     """The HTML report of the run, drawn from the graph's results only: the launch
     solution's flight records (the compensated mission and its two references as the
     trajectory simulator flew them, ``LaunchSolution.flights``), its weighting factors

@@ -495,6 +495,8 @@ class WindCompensator(Node):
             if not resp.success:
                 self.get_logger().warning(f"the {name} flight of the report failed: "
                                           f"{resp.message}")
+                if not resp.record.summary_json:     # nothing flown: say why in it
+                    resp.record.status = f"failed: {resp.message}"
             flights.append((name, resp))
         out.flights = []
         for name, resp in flights:

@@ -244,6 +244,9 @@ def record_from_msg(m, flight: str | None = None):
     import json
     from sounding_ros.report.records import FlightRecord
     name = flight or m.flight
+    if not m.summary_json:
+        raise ValueError(f"flight record {name!r} is empty (status {m.status!r}): the "
+                         "simulator flew nothing for it")
     try:
         doc = json.loads(m.summary_json)
     except ValueError as exc:
