@@ -140,6 +140,27 @@ def test_a_target_no_setting_reaches_is_a_failure_not_a_convergence(paper, curve
     assert not (res.residual_m <= CompensationSettings().acceptable_m)
 
 
+def test_the_launchers_tilt_limit_is_kept_and_named(paper, curve):
+    """Profile A needs the paper rocket 10.8 deg from the vertical (79.18 deg). A
+    launcher that tilts 5 deg at most is never set beyond it, and the result is a
+    failure that names the limit; one that tilts 15 deg gets the same solution as the
+    default's. A limit beyond the search's range is refused, naming the field."""
+    env = load_environment("profile_a", SITE)
+    free = compensate(paper, env)
+    assert free.converged and 90.0 - free.elevation_deg > 10.0
+    tight = compensate(paper, env, CompensationSettings(max_tilt_deg=5.0))
+    assert not tight.converged
+    assert "tilt limit stops it: 5 deg from the vertical (elevation 85 deg)" in \
+        tight.message, tight.message
+    assert min(t[0] for t in tight.trace) >= 85.0 - 1e-9      # no setting beyond it
+    assert tight.elevation_deg == pytest.approx(85.0, abs=1e-9)
+    loose = compensate(paper, env, CompensationSettings(max_tilt_deg=15.0))
+    assert loose.converged
+    assert loose.elevation_deg == pytest.approx(free.elevation_deg, abs=1e-3)
+    with pytest.raises(ValueError, match=r"max_tilt_deg = 85.0: must be in \(0, 80\]"):
+        CompensationSettings(max_tilt_deg=85.0)
+
+
 def test_an_unreachable_altitude_is_refused_or_failed(paper, curve):
     """A target above what a vertical launch reaches is refused up front with the
     reason; a nearly reachable one that the search misses is reported as failed."""

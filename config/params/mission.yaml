@@ -35,6 +35,7 @@
     impact_body: motor
     nominal_elevation_deg: 0.0      # 0: the elevation that meets the target in calm air
     nominal_azimuth_deg: 0.0
+    max_tilt_deg: 80.0              # the launcher's largest tilt from the vertical (90 - lowest elevation)
     service_timeout_s: 60.0
     retry_period_s: 2.0
     threads: 2

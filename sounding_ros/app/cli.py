@@ -225,7 +225,7 @@ def cmd_compensate(args) -> int:
         target_q_pa=args.target_q_pa, target_altitude_m=args.target_altitude_m,
         objective="separation_altitude" if args.objective == "separation" else "impact",
         impact_body=args.impact_body, nominal_elevation_deg=args.nominal_elevation_deg,
-        nominal_azimuth_deg=args.azimuth_deg)
+        nominal_azimuth_deg=args.azimuth_deg, max_tilt_deg=args.max_tilt_deg)
     res = compensate(rocket, env, settings, use_cache=not args.no_cache,
                      pattern_search_only=args.pattern_search_only)
     from sounding_ros.env.wind import speed_and_direction_from
@@ -330,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--nominal-elevation-deg", type=float, default=None,
                    help="no-wind setting to start from (default: the elevation that meets "
                    "the target in calm air)")
+    c.add_argument("--max-tilt-deg", type=float, default=80.0,
+                   help="the launcher's largest tilt from the vertical, deg (90 - its "
+                   "lowest elevation; default 80): a solution beyond it is refused")
     c.add_argument("--no-cache", action="store_true", help="recompute the weighting factors")
     c.add_argument("--pattern-search-only", action="store_true",
                    help="skip the wind weighting (for comparison)")

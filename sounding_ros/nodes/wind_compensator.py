@@ -70,6 +70,9 @@ PARAMS = [
           "that meets the target in calm air).", (0.0, 90.0), live=True),
     Param("nominal_azimuth_deg", 0.0, "Launch azimuth, deg clockwise from north.",
           (-360.0, 360.0), live=True),
+    Param("max_tilt_deg", 80.0, "The launcher's largest tilt from the vertical, deg (90 - "
+          "its lowest elevation): a solution beyond it is refused, saying so.",
+          (0.1, 80.0), live=True),
     Param("service_timeout_s", 60.0, "How long one evaluation may take, s.", (1.0, 3600.0)),
     Param("retry_period_s", 2.0, "Retry period while the simulator is unavailable, s.",
           (0.1, 600.0)),
@@ -329,7 +332,8 @@ class WindCompensator(Node):
             target_q_pa=p["target_q_pa"], target_altitude_m=p["target_altitude_m"],
             objective=p["objective"], impact_body=p["impact_body"],
             nominal_elevation_deg=p["nominal_elevation_deg"] or None,
-            nominal_azimuth_deg=p["nominal_azimuth_deg"], threads=p["threads"])
+            nominal_azimuth_deg=p["nominal_azimuth_deg"], threads=p["threads"],
+            max_tilt_deg=p["max_tilt_deg"])
 
     def _check_settings(self, changes: dict) -> str | None:
         p = dict(self.p, **changes)

@@ -105,6 +105,15 @@ class CompensationSettings:
     max_iterations: int = 60
     rtol: float = 1e-7
     threads: int = 2
+    # the launcher's largest tilt from the vertical, deg (90 - its lowest elevation): no
+    # setting beyond it is flown, and a solution that would need more is refused,
+    # saying so. The default, 80 (elevations down to 10 deg), is no launcher's: give
+    # the range's own
+    max_tilt_deg: float = 80.0
+
+    @property
+    def min_elevation_deg(self) -> float:
+        return 90.0 - self.max_tilt_deg
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
@@ -113,6 +122,9 @@ class CompensationSettings:
             raise ValueError(f"impact_body = {self.impact_body!r}: must be motor or sonde")
         if not self.target_q_pa > 0.0:
             raise ValueError(f"target_q_pa = {self.target_q_pa!r}: must be positive")
+        if not (0.0 < self.max_tilt_deg <= 80.0):
+            raise ValueError(f"max_tilt_deg = {self.max_tilt_deg!r}: must be in (0, 80] "
+                             "(deg from the vertical; elevations down to 10 deg)")
         if not (0.0 < self.contraction < 1.0):
             raise ValueError(f"contraction = {self.contraction!r}: must be in (0, 1)")
         if not self.expansion >= 1.0:
@@ -459,16 +471,13 @@ def ballistic_wind(curve: WeightingCurve, env: Environment,
 
 # -- pattern search (eq 28) ------------------------------------------------------------------
 
-ELEVATION_BOUNDS_DEG = (10.0, 90.0)
-
-
 def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
                     slope: float | None = None, progress=None):
     """Poll x +- l e_k; move and expand on success, contract by beta on failure.
 
     The first mesh is ``initial_mesh_deg``, or, given the objective's slope (m/deg),
     the step that the slope predicts would close the error (bounded to [mesh_tol, 2])."""
-    x = _clamp_elevation(np.array(x0, float))
+    x = _clamp_elevation(np.array(x0, float), s.min_elevation_deg)
     fx = f(x)
     mesh = s.initial_mesh_deg
     if slope and math.isfinite(fx) and abs(slope) > 0.0:
@@ -489,8 +498,7 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
                 for sign in (1.0, -1.0):
                     p = x.copy()
                     p[k] += sign * mesh
-                    if k == 0 and not (ELEVATION_BOUNDS_DEG[0] <= p[0]
-                                       <= ELEVATION_BOUNDS_DEG[1]):
+                    if k == 0 and not (s.min_elevation_deg <= p[0] <= 90.0):
                         continue  # outside the launcher's range: not polled
                     polls.append(p)
             values = list(pool.map(f, polls))
@@ -518,13 +526,10 @@ def _pattern_search(f, x0: np.ndarray, s: CompensationSettings, threads: int,
 NOISE_STEP_DEG = 1e-3
 
 
-def _clamp_elevation(x: np.ndarray) -> np.ndarray:
-    x[0] = min(max(x[0], ELEVATION_BOUNDS_DEG[0]), ELEVATION_BOUNDS_DEG[1])
+def _clamp_elevation(x: np.ndarray, lowest_deg: float = 10.0) -> np.ndarray:
+    """The setting x (elevation first) with its elevation in [lowest_deg, 90]."""
+    x[0] = min(max(x[0], lowest_deg), 90.0)
     return x
-
-
-#: the launcher's largest tilt from the vertical (the lowest elevation), deg
-MAX_TILT_DEG = 90.0 - ELEVATION_BOUNDS_DEG[0]
 
 
 def tilt_from_setting(elevation_deg: float, azimuth_deg: float) -> np.ndarray:
@@ -546,10 +551,11 @@ def setting_from_tilt(tilt: np.ndarray, azimuth_if_vertical_deg: float = 0.0
     return 90.0 - r, math.degrees(math.atan2(tilt[0], tilt[1]))
 
 
-def _clamp_tilt(t: np.ndarray) -> np.ndarray:
+def _clamp_tilt(t: np.ndarray, max_tilt_deg: float = 80.0) -> np.ndarray:
+    """The tilt vector t shortened to at most ``max_tilt_deg``."""
     r = float(math.hypot(t[0], t[1]))
-    if r > MAX_TILT_DEG:
-        t *= MAX_TILT_DEG / r
+    if r > max_tilt_deg:
+        t *= max_tilt_deg / r
     return t
 
 
@@ -692,7 +698,7 @@ def compensate(rocket: Rocket | None, env: Environment,
             # range error by elevation, cross error by azimuth (rotation about the pad)
             de = -float(shift @ rng) / float(de_dir @ rng) if abs(de_dir @ rng) > 1e-9 else 0.0
             da = -math.degrees(float(shift @ cross) / radius) if radius > 1.0 else 0.0
-        prelim = (min(90.0, e0 + de), a0 + da)
+        prelim = (min(90.0, max(s.min_elevation_deg, e0 + de)), a0 + da)
     extra_notes: list[str] = []
     if not all(map(math.isfinite, prelim)):
         if s.objective == "separation_altitude":
@@ -752,7 +758,8 @@ def compensate(rocket: Rocket | None, env: Environment,
                 tk[k] += 0.25                       # deg of tilt east, north
                 cols.append((G(tk) - g0) / 0.25)
             tt, fx, it, conv, ttrace = _broyden(
-                G, tilt0, np.column_stack(cols), s, f0=g0, clamp=_clamp_tilt,
+                G, tilt0, np.column_stack(cols), s, f0=g0,
+                clamp=lambda t: _clamp_tilt(t, s.max_tilt_deg),
                 progress=lambda i, t, fx: say("newton", i, *setting_from_tilt(t, az_v), fx))
             x = np.array(setting_from_tilt(tt, az_v))
             trace = [(*setting_from_tilt(np.array(p[:2]), az_v), p[2]) for p in ttrace]
@@ -769,6 +776,10 @@ def compensate(rocket: Rocket | None, env: Environment,
     residual = (abs(after["altitude_m"] - s.target_altitude_m)
                 if s.objective == "separation_altitude" else fx)
     conv, msg = _verdict(conv, it, residual, s)
+    if not conv and 90.0 - elev >= s.max_tilt_deg - 1e-6:
+        msg += (f"; the launcher's tilt limit stops it: {s.max_tilt_deg:g} deg from the "
+                f"vertical (elevation {s.min_elevation_deg:g} deg), where the best setting "
+                "lies")
     return CompensationResult(
         elevation_deg=elev, azimuth_deg=_azimuth(az), preliminary_elevation_deg=prelim[0],
         preliminary_azimuth_deg=_azimuth(prelim[1]), nominal_elevation_deg=e0,
