@@ -161,6 +161,18 @@ def test_the_launchers_tilt_limit_is_kept_and_named(paper, curve):
         CompensationSettings(max_tilt_deg=85.0)
 
 
+def test_the_cli_says_when_there_is_no_ballistic_wind(capsys):
+    """Calisto never falls to q = 10 Pa on the way up: the weighting gives no ballistic
+    wind and no preliminary, and the command says so instead of printing NaN."""
+    from sounding_ros.app.cli import main
+    assert main(["compensate", "--rocket", "calisto", "--objective", "impact",
+                 "--wind", "profile_a"]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower(), out
+    assert "no ballistic wind" in out and "the nominal: no wind weighting" in out, out
+    assert "q = 10 Pa not reached on the way up" in out, out
+
+
 def test_an_unreachable_altitude_is_refused_or_failed(paper, curve):
     """A target above what a vertical launch reaches is refused up front with the
     reason; a nearly reachable one that the search misses is reported as failed."""

@@ -229,20 +229,33 @@ def cmd_compensate(args) -> int:
     res = compensate(rocket, env, settings, use_cache=not args.no_cache,
                      pattern_search_only=args.pattern_search_only)
     from sounding_ros.env.wind import speed_and_direction_from
-    speed, dfrom = speed_and_direction_from(res.ballistic_wind_east_mps,
-                                            res.ballistic_wind_north_mps)
-    print(f"wind {wind.provenance}: ballistic wind {res.ballistic_wind_range_mps:+.2f} m/s "
-          f"downrange, {res.ballistic_wind_cross_mps:+.2f} m/s cross (from {dfrom:05.1f} "
-          f"deg at {speed:.1f} m/s; azimuths clockwise from north)")
+    q = f"q = {res.target_q_pa:g} Pa"
+
+    def at_q(alt: float) -> str:
+        return f"{q} at {alt:,.1f} m" if math.isfinite(alt) else \
+            f"{q} not reached on the way up"
+    if math.isfinite(res.ballistic_wind_east_mps):
+        speed, dfrom = speed_and_direction_from(res.ballistic_wind_east_mps,
+                                                res.ballistic_wind_north_mps)
+        print(f"wind {wind.provenance}: ballistic wind {res.ballistic_wind_range_mps:+.2f} "
+              f"m/s downrange, {res.ballistic_wind_cross_mps:+.2f} m/s cross (from "
+              f"{dfrom:05.1f} deg at {speed:.1f} m/s; azimuths clockwise from north)")
+    else:
+        print(f"wind {wind.provenance}: no ballistic wind (the weighting factors are "
+              f"flight-path angles at {q}, which this flight never reaches on the way up)"
+              if not args.pattern_search_only else
+              f"wind {wind.provenance}: no wind weighting (--pattern-search-only)")
     print(f"  nominal     elevation {res.nominal_elevation_deg:.4f} deg  azimuth "
-          f"{res.nominal_azimuth_deg:.3f} deg  (q = {res.target_q_pa:g} Pa at "
-          f"{res.altitude_at_target_q_before_m:,.1f} m in this wind)")
+          f"{res.nominal_azimuth_deg:.3f} deg  ({at_q(res.altitude_at_target_q_before_m)} "
+          "in this wind)")
+    weighted = math.isfinite(res.ballistic_wind_east_mps)
     print(f"  preliminary elevation {res.preliminary_elevation_deg:.4f} deg  azimuth "
-          f"{res.preliminary_azimuth_deg:.3f} deg  (wind weighting)")
+          f"{res.preliminary_azimuth_deg:.3f} deg  ("
+          + ("wind weighting)" if weighted else "the nominal: no wind weighting)"))
     label = "compensated" if res.converged else "best found "
     print(f"  {label} elevation {res.elevation_deg:.4f} deg  azimuth "
-          f"{res.azimuth_deg:.3f} deg  (q = {res.target_q_pa:g} Pa at "
-          f"{res.altitude_at_target_q_after_m:,.1f} m; residual {res.residual_m:.2f} m)")
+          f"{res.azimuth_deg:.3f} deg  ({at_q(res.altitude_at_target_q_after_m)}; "
+          f"residual {res.residual_m:.2f} m)")
     label = "pattern-search" if res.method == "pattern search" else res.method
     print(f"  {res.iterations} {label} iterations, {res.simulations} simulations "
           f"({res.weighting_simulations} for the weighting factors"
