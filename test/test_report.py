@@ -651,3 +651,20 @@ def test_report_from_a_bag_without_a_solution_names_the_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no sounding_ros_interfaces/msg/LaunchSolution in the recording" in err, err
     assert str(bag) in err
+
+
+def test_echo_without_arrays_shows_the_records_as_their_length():
+    """``sounding echo --no-arr``: the launch solution's flight records and tables are
+    shown as their length, its scalars and nested scalars as they are."""
+    from sounding_ros.app.echo import message_to_dict
+    from sounding_ros.ros.convert import table_to_msg
+    from sounding_ros_interfaces.msg import FlightRecord, LaunchSolution
+    sol = LaunchSolution(elevation_deg=79.5, flights=[FlightRecord(flight="compensated")])
+    sol.weighting = table_to_msg("weighting", {"altitude_m": np.arange(3.0)})
+    d = message_to_dict(sol, 0)
+    assert d["elevation_deg"] == 79.5 and d["flights"] == "<sequence of 1>"
+    assert d["weighting"]["values"] == "<sequence of 3>" and d["weighting"]["rows"] == 3
+    assert d["trajectory"]["body_names"] == []
+    full = message_to_dict(sol)
+    assert full["flights"][0]["flight"] == "compensated"
+    assert full["weighting"]["values"] == [0.0, 1.0, 2.0]

@@ -28,19 +28,23 @@ def _count(text: str) -> int:
     return n
 
 
-def message_to_dict(msg) -> dict:
-    """A rosidl message as plain JSON-able data (NaN as null)."""
+def message_to_dict(msg, max_array: int | None = None) -> dict:
+    """A rosidl message as plain JSON-able data (NaN as null). ``max_array``: a sequence
+    longer than this is shown as "<sequence of N>" (``--no-arr``: 0, every non-empty one,
+    as ``ros2 topic echo --no-arr``); None: every element."""
     out = {}
     for name in msg.get_fields_and_field_types():
-        out[name] = _value(getattr(msg, name))
+        out[name] = _value(getattr(msg, name), max_array)
     return out
 
 
-def _value(v):
+def _value(v, max_array: int | None = None):
     if hasattr(v, "get_fields_and_field_types"):
-        return message_to_dict(v)
+        return message_to_dict(v, max_array)
     if isinstance(v, (list, tuple)) or type(v).__name__ in ("ndarray", "array"):
-        return [_value(x) for x in v]
+        if max_array is not None and len(v) > max_array:
+            return f"<sequence of {len(v)}>"
+        return [_value(x, max_array) for x in v]
     if isinstance(v, float):
         return None if math.isnan(v) else v
     if isinstance(v, bytes):
@@ -62,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--volatile", action="store_true",
                    help="do not ask for latched (transient-local) samples")
     p.add_argument("--output", help="write the JSON lines here instead of stdout")
+    p.add_argument("--no-arr", action="store_true",
+                   help="show each non-empty sequence as its length (a launch solution's "
+                   "flight records are a megabyte)")
     args, ros_args = p.parse_known_args(argv)
     from sounding_ros.ros.schemas import SchemaError, message_class
     try:
@@ -81,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
 
         def on_msg(msg) -> None:
             nonlocal seen
-            out.write(json.dumps(message_to_dict(msg)) + "\n")
+            out.write(json.dumps(message_to_dict(msg, 0 if args.no_arr else None)) + "\n")
             out.flush()
             seen += 1
             if args.count and seen >= args.count:
