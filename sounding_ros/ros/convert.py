@@ -201,8 +201,9 @@ def table_to_msg(name: str, columns, max_rows: int = 0):
 
 
 def table_from_msg(m) -> dict[str, np.ndarray]:
-    """A HistoryTable's columns (and "phase" from its labels). Raises ValueError naming
-    the table when its values do not make rows x columns."""
+    """A HistoryTable's columns, and "phase" from its labels put second, after the first
+    column (time_s), where every history table of ``report.records`` has it. Raises
+    ValueError naming the table when its values do not make rows x columns."""
     ncol = len(m.columns)
     values = np.asarray(m.values, dtype=float)
     if values.size != int(m.rows) * ncol:
