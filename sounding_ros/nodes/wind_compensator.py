@@ -215,6 +215,12 @@ class ServiceEvaluator:
             with self._lock:
                 if wind not in self._msgs:
                     self._msgs[wind] = wind_to_msg(env.wind or WindProfile.calm(), env.site)
+        return self._request_for(req, wind, ascent_only=ascent_only), wind
+
+    def _request_for(self, req: SimulateTrajectory.Request, wind: str, *,
+                     ascent_only: bool) -> SimulateTrajectory.Request:
+        """``req`` flying the wind kept under the key ``wind``: by its ``wind_id`` once
+        the simulator gave one, else the message itself."""
         with self._lock:
             wid = self._wind_ids.get(wind)
         if wid:
@@ -225,7 +231,7 @@ class ServiceEvaluator:
         if ascent_only:
             req.separation_trigger = SimulateTrajectory.Request.TRIGGER_DYNAMIC_PRESSURE
             req.separation_value = float(self.s.target_q_pa)
-        return req, wind
+        return req
 
     def fingerprint(self) -> str:
         if self._rocket_id is None:
@@ -268,16 +274,10 @@ class ServiceEvaluator:
                         layer.wind_east_mps = layer.wind_north_mps = 0.0
                         layer.wind_up_mps = 0.0
                     self._msgs[wind] = m
-                wid = self._wind_ids.get(wind)
-            req = SimulateTrajectory.Request(elevation_deg=float(elev),
-                                             azimuth_deg=float(az))
-            if wid:
-                req.wind_id = wid
-            else:
-                req.wind = self._wind_msg(wind)
+            req = self._request_for(SimulateTrajectory.Request(
+                elevation_deg=float(elev), azimuth_deg=float(az)), wind, ascent_only=True)
         else:
             req, wind = self._request(elev, az, self.env, ascent_only=True)
-        req.ascent_only = True
         req.separation_trigger = SimulateTrajectory.Request.TRIGGER_DEFAULT
         req.separation_value = math.nan
         req.q_crossings_pa = sorted(set(MissionOptions().flight.q_crossings_pa)
