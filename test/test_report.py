@@ -668,3 +668,33 @@ def test_echo_without_arrays_shows_the_records_as_their_length():
     full = message_to_dict(sol)
     assert full["flights"][0]["flight"] == "compensated"
     assert full["weighting"]["values"] == [0.0, 1.0, 2.0]
+
+
+def test_thinned_tables_are_said_in_the_report(run, tmp_path):
+    """A record sent thinned (the simulator's max_history_points) says which tables
+    lost rows and how many; the run folder made from it carries that, the console
+    notes and the page name it."""
+    from sounding_ros.app.report_cmd import run_from_messages, thinning_notes
+    from sounding_ros.report.records import record_of
+    from sounding_ros.ros.convert import environment_to_msg, record_from_msg, record_to_msg
+    from sounding_ros_interfaces.msg import LaunchSolution
+    f = run.flights
+    sol = LaunchSolution(target_dynamic_pressure_pa=f.target_q_pa,
+                         nominal_elevation_deg=f.nominal_elevation_deg,
+                         nominal_azimuth_deg=f.nominal_azimuth_deg,
+                         wind=environment_to_msg(run.env))
+    for name, res, rows in (("compensated", f.mission, 50), ("uncompensated",
+                            f.uncompensated, 0), ("nominal_calm", f.calm, 0)):
+        m = record_to_msg(record_of(res, run.env, name), rows)
+        m.flight = name
+        sol.flights.append(m)
+    back = record_from_msg(sol.flights[0])
+    n = len(f.mission.ascent.history()["time_s"])
+    assert back.thinned["ascent"][1] == n and back.thinned["ascent"][0] <= 50 < n
+    assert record_from_msg(sol.flights[1]).thinned == {}
+    out = run_from_messages(tmp_path / "thin", sol)
+    [note] = thinning_notes(out)
+    assert note.startswith("the compensated flight's tables are thinned") and \
+        f"ascent {back.thinned['ascent'][0]} of {n} rows" in note, note
+    page = report.render_report(out).read_text()
+    assert "thinned to the simulator" in page

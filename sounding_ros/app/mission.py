@@ -306,7 +306,7 @@ def _write_report(out: Path, sol, disp, params_file: Path | None = None):
         from sounding_ros.report.html import ReportError, render_report
     except ImportError:
         return None
-    from sounding_ros.app.report_cmd import run_from_messages
+    from sounding_ros.app.report_cmd import run_from_messages, thinning_notes
     model_file = (_node_params(params_file, "recovery_predictor").get("uncertainty")
                   if params_file else "") or None
     try:
@@ -315,4 +315,6 @@ def _write_report(out: Path, sol, disp, params_file: Path | None = None):
         _say(f"NO REPORT: {exc}")
         return None
     _say("report: drawn from the launch solution's flight records (nothing flown again)")
+    for note in thinning_notes(run_dir):
+        _say(f"report: NOTE {note}")
     return render_report(run_dir)

@@ -46,6 +46,8 @@ def cmd_report(args) -> int:
                       "dispersion: the report has none", file=sys.stderr)
             run_from_messages(args.run_dir, sol, disp, uncertainty=args.uncertainty,
                               what=f"the launch solution recorded in {args.from_bag}")
+            for note in thinning_notes(args.run_dir):
+                print(f"sounding report: NOTE {note}", file=sys.stderr)
         path = render_report(args.run_dir, title=args.title)
     except ReportError as exc:
         print(f"sounding report: {exc}", file=sys.stderr)
@@ -140,7 +142,8 @@ def run_from_messages(run_dir: str | Path, sol, disp=None, *, uncertainty: str |
     dispersion = None if disp is None else dispersion_for_report(disp, env.site,
                                                                  model.safety_area)
     source = {"what": what, "flights": {
-        k: {"rocket_id": r.rocket_id, "wind_id": r.wind_id, "status": r.status}
+        k: {"rocket_id": r.rocket_id, "wind_id": r.wind_id, "status": r.status,
+            "thinned": {t: list(v) for t, v in r.thinned.items()}}
         for k, r in records.items()}}
     return write_run_records(
         run_dir, records=records, env=env, rocket_name=parts[0] or "rocket",
@@ -149,6 +152,25 @@ def run_from_messages(run_dir: str | Path, sol, disp=None, *, uncertainty: str |
         nominal_azimuth_deg=sol.nominal_azimuth_deg, weighting=weighting,
         dispersion=dispersion, launch_solution=solution_dict(sol),
         extra={"source": source})
+
+
+def thinning_notes(run_dir: str | Path) -> list[str]:
+    """What the run folder's flight records lost to the simulator's
+    ``max_history_points`` (one line per flight with a thinned table; none: every row)."""
+    import json
+    try:
+        m = json.loads((Path(run_dir) / "mission.json").read_text())
+    except (OSError, ValueError):
+        return []
+    out = []
+    for flight, f in (((m.get("extra") or {}).get("source") or {}).get("flights")
+                      or {}).items():
+        parts = [f"{t} {kept} of {flown} rows" for t, (kept, flown) in
+                 (f.get("thinned") or {}).items()]
+        if parts:
+            out.append(f"the {flight} flight's tables are thinned to the simulator's "
+                       f"max_history_points: " + ", ".join(parts))
+    return out
 
 
 def read_solution_bag(path: str | Path):

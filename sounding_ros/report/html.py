@@ -7,6 +7,8 @@ Two steps, joined only by plain files in a *run folder*:
    nominal (uncompensated) setting in the same wind and in calm air, to apogee), the
    environment's wind and air, and whatever compensation, weighting curve and
    dispersion results the caller hands over. The report never simulates.
+   :func:`write_run_records` does the same from flight records (``report.records``),
+   those the graph's messages carry included (``app.report_cmd.run_from_messages``).
 2. :func:`render_report` reads only those files, draws PNG figures into
    ``RUN/figures/`` (matplotlib, Agg canvas; no pyplot, no global state) and writes
    ``RUN/report.html``: one self-contained page (figures embedded as base64 data URIs,
@@ -42,8 +44,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-__all__ = ["write_run", "write_run_records", "render_report", "add_report_parser", "cmd_report", "main_demo",
-           "main", "ReportError", "RUN_FILES", "FIGURES"]
+__all__ = ["write_run", "write_run_records", "render_report", "add_report_parser",
+           "cmd_report", "main_demo", "main", "ReportError", "RUN_FILES", "FIGURES"]
 
 #: The files :func:`write_run` may write (the last four only when their data are given).
 RUN_FILES = ("mission.json", "rail.csv", "ascent.csv", "uncompensated_ascent.csv",
@@ -1330,8 +1332,13 @@ def _source_html(m: Mapping) -> str:
     src = (m.get("extra") or {}).get("source")
     if not isinstance(src, Mapping):
         return ""
+    def thinned(v: Mapping) -> str:
+        parts = [f"{_esc(t)} {kept} of {flown} rows" for t, (kept, flown) in
+                 (v.get("thinned") or {}).items()]
+        return (" (thinned to the simulator's max_history_points: " + ", ".join(parts)
+                + ")") if parts else ""
     recs = "; ".join(f"{_esc(k)}: simulator {_esc(v.get('rocket_id', 'n/a'))}, wind "
-                     f"{_esc(v.get('wind_id', 'n/a'))}"
+                     f"{_esc(v.get('wind_id', 'n/a'))}{thinned(v)}"
                      for k, v in (src.get("flights") or {}).items())
     return (f'<p class="meta" id="source">Every figure and table is drawn from '
             f"{_esc(src.get('what', 'the graph'))}, as the trajectory simulator flew it "

@@ -44,6 +44,8 @@ class FlightRecord:
     wall_time_s: float = math.nan
     rocket_id: str = ""
     wind_id: str = ""
+    #: the tables sent thinned (name -> (rows kept, rows flown)); empty: every row
+    thinned: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
     def event(self, name: str, body: str = "rocket") -> Mapping[str, Any] | None:
         """The first event ``name`` of ``body`` ("rocket": the ascent; "motor"), or None."""

@@ -231,11 +231,14 @@ def record_to_msg(rec, max_rows: int = 0):
     m = FlightRecordMsg(flight=rec.flight, elevation_deg=float(rec.elevation_deg),
                         azimuth_deg=float(rec.azimuth_deg), rocket_id=rec.rocket_id,
                         wind_id=rec.wind_id, status=rec.status, mission=bool(rec.mission))
+    m.tables = [table_to_msg(name, cols, max_rows) for name, cols in rec.tables.items()]
+    thinned = {t.name: [int(t.rows), len(next(iter(rec.tables[t.name].values())))]
+               for t in m.tables if rec.tables[t.name]}
+    thinned = {k: v for k, v in thinned.items() if v[0] < v[1]}
     m.summary_json = json.dumps(_plain({"summary": rec.summary, "rail": rec.rail,
                                         "events": list(rec.events),
-                                        "wall_time_s": rec.wall_time_s}),
-                                allow_nan=False)
-    m.tables = [table_to_msg(name, cols, max_rows) for name, cols in rec.tables.items()]
+                                        "wall_time_s": rec.wall_time_s,
+                                        "thinned": thinned}), allow_nan=False)
     return m
 
 
@@ -266,7 +269,8 @@ def record_from_msg(m, flight: str | None = None):
         except ValueError as exc:
             raise ValueError(f"flight record {name!r}: {exc}") from None
     wall = doc.get("wall_time_s")
+    thinned = {str(k): (int(v[0]), int(v[1])) for k, v in (doc.get("thinned") or {}).items()}
     return FlightRecord(name, float(m.elevation_deg), float(m.azimuth_deg), str(m.status),
                         bool(m.mission), doc["summary"], doc.get("rail"), tuple(events),
                         tables, math.nan if wall is None else float(wall),
-                        str(m.rocket_id), str(m.wind_id))
+                        str(m.rocket_id), str(m.wind_id), thinned)
