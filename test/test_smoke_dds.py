@@ -208,3 +208,63 @@ def test_parameters_take_integers_for_floats_refuse_bad_values_and_are_read_only
     assert bad.returncode == 2
     log = bad.log()
     assert "site_altitude_m" in log and "Traceback" not in log, log
+
+
+def _run_node_script(body: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    from harness import next_domain_id
+    from sounding_ros.app.processes import local_dds_env
+    code = textwrap.dedent("""
+        import sys, time
+        from rclpy.node import Node
+        from sounding_ros.ros import run
+    """) + textwrap.dedent(body)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=timeout, env=local_dds_env(next_domain_id()))
+
+
+def test_a_node_refused_in_its_constructor_is_destroyed_before_the_exit():
+    """A constructor that fails after rclpy's Node.__init__ (as the nodes do on a bad
+    parameter) exits 2 with the error, and what it had made is destroyed at once, not
+    left to the order its references happen to drop in."""
+    out = _run_node_script("""
+        from std_msgs.msg import String
+        made = []
+        class Refused(Node):
+            def __init__(self):
+                super().__init__("refused")
+                made.append(self.create_publisher(String, "chatter", 1))
+                raise ValueError("parameter x = 3: too big")
+        rc = run.run_node(Refused, "refused", args=[])
+        from rclpy.exceptions import InvalidHandle
+        try:
+            made[0].get_subscription_count()
+            state = "publisher still alive"
+        except InvalidHandle:
+            state = "publisher destroyed"
+        except Exception as exc:  # alive, only its context is gone
+            state = f"publisher not destroyed ({exc})"
+        print(rc, state)
+    """)
+    assert out.returncode == 0, out.stderr
+    assert "refused: configuration error: parameter x = 3: too big" in out.stderr
+    assert out.stdout.strip().startswith("2 publisher destroyed"), out.stdout
+
+
+def test_a_node_whose_teardown_hangs_exits_with_its_stacks():
+    """A node told to stop must stop: a teardown stuck past the exit watchdog ends the
+    process with status 1 and every thread's stack on stderr, naming where it hung."""
+    out = _run_node_script("""
+        import signal, threading
+        run.EXIT_WATCHDOG_S = 2.0
+        class Stuck(Node):
+            def __init__(self):
+                super().__init__("stuck")
+                self.create_timer(0.2, lambda: signal.raise_signal(signal.SIGINT))
+            def destroy_node(self):
+                threading.Event().wait()  # a teardown that never ends
+        run.run_node(Stuck, "stuck", args=[])
+        print("exited normally")
+    """, timeout=30)
+    assert out.returncode == 1, (out.returncode, out.stdout, out.stderr[-2000:])
+    assert "exited normally" not in out.stdout
+    assert "Timeout" in out.stderr and "destroy_node" in out.stderr, out.stderr[-2000:]
