@@ -535,7 +535,8 @@ def test_the_landing_map_is_drawn_in_latitude_and_longitude(run):
 
 def test_the_report_of_a_two_stage_vehicle_shows_every_body(tmp_path):
     """The Nike-Apache (no sonde): the report's events list the staging and the spent
-    Nike's landing, and its dispersion table and landing map carry both bodies."""
+    Nike's landing, its dispersion table and landing map carry both bodies, and the
+    Nike's fall is a track of its own (CSV, Figure 8, the records' messages)."""
     from sounding_ros.env.environment import Environment
     from sounding_ros.planning.dispersion import run_dispersion
     from sounding_ros.vehicle.rocket import load_rocket
@@ -563,6 +564,31 @@ def test_the_report_of_a_two_stage_vehicle_shows_every_body(tmp_path):
     rows = table.split("<tr")[2:]                     # after the header row
     assert [r.split(">", 2)[2].split("<", 1)[0] for r in rows] == ["rocket", "nike"]
     assert (run / "figures").is_dir() and any((run / "figures").glob("*landing_map*"))
+    # the spent Nike's fall is in the folder, from its separation to its landing
+    mission = json.loads((run / "mission.json").read_text())
+    assert mission["run"]["stage_tracks"] == {"nike": "stage_track_nike.csv"}
+    assert "stage_track_nike.csv" in mission["run"]["files"]
+    fall = report._read_csv(run / "stage_track_nike.csv")
+    nike_sep = next(st for st in mission["staging"] if st["stage"] == "nike")
+    land = mission["landings"]["nike"]
+    assert fall["time_s"][0] == pytest.approx(nike_sep["separation_time_s"], abs=1e-6)
+    assert fall["time_s"][-1] == pytest.approx(land["time_s"], abs=1e-3)
+    for k in ("east_m", "north_m"):
+        assert fall[k][-1] == pytest.approx(land[k], abs=1e-3)
+    assert fall["altitude_m"][-1] == pytest.approx(env.site.altitude_m, abs=0.05)
+    assert np.all(np.diff(fall["time_s"]) > 0)
+    # and it crosses the graph's messages whole
+    from sounding_ros.report.records import record_of, stage_track_table
+    from sounding_ros.ros.convert import record_from_msg, record_to_msg
+    from sounding_ros_interfaces.msg import FlightRecord
+    from rclpy.serialization import deserialize_message, serialize_message
+    rec = record_of(flights.mission, env, "compensated")
+    back = record_from_msg(deserialize_message(serialize_message(record_to_msg(rec)),
+                                               FlightRecord))
+    name = stage_track_table("nike")
+    assert set(back.tables) == set(rec.tables) and name in back.tables
+    np.testing.assert_array_equal(back.tables[name]["altitude_m"],
+                                  rec.tables[name]["altitude_m"])
 
 
 def test_the_records_as_messages_make_the_same_run_folder(run, tmp_path):

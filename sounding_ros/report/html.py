@@ -37,6 +37,7 @@ import dataclasses
 import html
 import json
 import math
+import re
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -44,10 +45,14 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from sounding_ros.report.records import STAGE_TRACK_PREFIX, stage_track_table
+
 __all__ = ["write_run", "write_run_records", "render_report", "add_report_parser",
            "cmd_report", "main_demo", "main", "ReportError", "RUN_FILES", "FIGURES"]
 
-#: The files :func:`write_run` may write (the last four only when their data are given).
+#: The files :func:`write_run` may write (the last four only when their data are given),
+#: besides one stage_track_<stage>.csv per jettisoned stage (mission.json's
+#: run.stage_tracks names them).
 RUN_FILES = ("mission.json", "rail.csv", "ascent.csv", "uncompensated_ascent.csv",
              "nominal_calm_ascent.csv", "distance.csv", "sonde_track.csv",
              "motor_track.csv", "wind.csv", "weighting.json", "compensation.json",
@@ -292,6 +297,9 @@ def write_run_records(run_dir: str | Path, *, records: Mapping[str, Any], env,
     csv_out("distance.csv", mission.table("distance"))
     csv_out("sonde_track.csv", mission.table("sonde_track"))
     csv_out("motor_track.csv", mission.table("motor_track"))
+    stage_tracks = _stage_track_files(mission)
+    for stage, name in stage_tracks.items():
+        csv_out(name, mission.table(stage_track_table(stage)))
     csv_out("wind.csv", _wind_columns(env))
     for name, data in (("weighting.json", curve), ("compensation.json", comp),
                        ("dispersion.json", disp)):
@@ -327,6 +335,7 @@ def write_run_records(run_dir: str | Path, *, records: Mapping[str, Any], env,
                             "target_q_point": _mission_q_point(mission, target_q)},
             "uncompensated": _flight_info(unc, target_q),
             "nominal_calm": _flight_info(calm, target_q)},
+        "stage_tracks": stage_tracks,
         "files": files + ["mission.json"],
     }
     summary["launch_solution"] = (dict(launch_solution) if launch_solution is not None
@@ -338,6 +347,24 @@ def write_run_records(run_dir: str | Path, *, records: Mapping[str, Any], env,
     summary["run"]["write_wall_time_s"] = time.perf_counter() - t0
     _write_json(run / "mission.json", summary)
     return run
+
+
+def _stage_track_files(rec) -> dict[str, str]:
+    """Each jettisoned stage whose fall the record holds -> its CSV's name
+    (stage_track_<stage>.csv, the name cut to letters, digits, '-', '_' and '.', and
+    numbered when two stages' names cut to the same)."""
+    out: dict[str, str] = {}
+    for tname in rec.tables:
+        if not tname.startswith(STAGE_TRACK_PREFIX):
+            continue
+        stage = tname[len(STAGE_TRACK_PREFIX):]
+        base = "stage_track_" + (re.sub(r"[^A-Za-z0-9_.-]+", "_", stage).strip("._")
+                                 or "stage")
+        name, i = f"{base}.csv", 2
+        while name in out.values():
+            name, i = f"{base}_{i}.csv", i + 1
+        out[stage] = name
+    return out
 
 
 def _mission_q_point(rec, target_q: float) -> dict | None:
@@ -471,6 +498,29 @@ def _after_separation_until_apogee(track: Mapping | None, t_sep: float | None,
     return {k: v[keep] for k, v in track.items()}
 
 
+def _stage_inset(ax, x: np.ndarray, h: np.ndarray, falls: list) -> None:
+    """A zoomed inset of the jettisoned stages' falls (and the ascent near them) when
+    they are too small to see at the scale of the whole flight."""
+    fx = np.concatenate([f[0] for f in falls])
+    fh = np.concatenate([f[1] for f in falls])
+    span = max(float(np.ptp(fx)), float(np.ptp(fh)), 1e-3)
+    if span > 0.1 * max(float(np.nanmax(x)), float(np.nanmax(h)), 1e-3):
+        return
+    pad = 0.15 * span
+    x0, x1 = float(np.min(fx)) - pad, float(np.max(fx)) + pad
+    h0, h1 = float(np.min(fh)) - pad, float(np.max(fh)) + pad
+    ins = ax.inset_axes([0.33, 0.26, 0.3, 0.32])
+    near = (x >= x0) & (x <= x1) & (h <= h1)
+    ins.plot(x[near], h[near], color=_COLOURS["compensated"], lw=1.2)
+    for fxs, fhs, col, _ in falls:
+        ins.plot(fxs, fhs, color=col, ls="-.", lw=1.4)
+    ins.set_xlim(x0, x1)
+    ins.set_ylim(h0, h1)
+    ins.set_title("jettisoned stages (zoomed, km)", fontsize=7)
+    ins.tick_params(labelsize=6)
+    ins.grid(True, alpha=0.3)
+
+
 def _fig_ascent(run: _Run, path: Path) -> bool:
     asc = run.csv("ascent.csv")
     if asc is None or asc["time_s"].size < 2:
@@ -497,6 +547,18 @@ def _fig_ascent(run: _Run, path: Path) -> bool:
     if motor is not None:
         ax2.plot(motor["dynamic_pressure_pa"], motor["altitude_m"] / 1000.0, color=c,
                  ls="--", lw=1.2, label="spent motor to apogee")
+    stages = run.info.get("stage_tracks") or {}
+    falls = []
+    for stage, name in stages.items():
+        fall = run.csv(name)
+        if fall is None or fall["time_s"].size < 2:
+            continue
+        falls.append((_downrange_km(fall), fall["altitude_m"] / 1000.0,
+                      _body_colour(stage, ["sonde", "motor", *stages]), stage))
+        ax1.plot(*falls[-1][:2], color=falls[-1][2], ls="-.", lw=1.6,
+                 label=f"{stage} (jettisoned) to the ground")
+    if falls:
+        _stage_inset(ax1, x, h, falls)
     # events
     if t_sep is not None:
         xs = float(np.interp(t_sep, asc["time_s"], x))

@@ -17,13 +17,21 @@ from typing import Any, Mapping
 import numpy as np
 
 __all__ = ["FlightRecord", "record_of", "track_columns", "thin_table",
-           "TABLE_NAMES", "RUN_FLIGHTS"]
+           "TABLE_NAMES", "RUN_FLIGHTS", "STAGE_TRACK_PREFIX", "stage_track_table"]
 
 #: the flights of a launch solution's report, in the order they are recorded
 RUN_FLIGHTS = ("compensated", "uncompensated", "nominal_calm")
 
-#: the tables a record may hold
+#: the tables a record may hold, besides one per jettisoned stage (stage_track_table)
 TABLE_NAMES = ("rail", "ascent", "distance", "sonde_track", "motor_track")
+
+#: a jettisoned stage's fall, from its separation to the ground: "stage_track:<stage>"
+STAGE_TRACK_PREFIX = "stage_track:"
+
+
+def stage_track_table(stage: str) -> str:
+    """The name of the table that holds the fall of the jettisoned stage ``stage``."""
+    return STAGE_TRACK_PREFIX + stage
 
 
 @dataclass(frozen=True)
@@ -104,6 +112,8 @@ def record_of(result, env, flight: str, *, rocket_id: str = "",
         for name, track in (("sonde_track", result.sonde), ("motor_track", result.motor)):
             if track is not None:
                 tables[name] = track_columns(track, env)
+        for stage, track in result.stages.items():
+            tables[stage_track_table(stage)] = track_columns(track, env)
         events = _events(asc, "rocket")
         motor = result.motor
         for ev in result.motor_events:
