@@ -454,6 +454,61 @@ def test_kml(with_area, tmp_path):
         assert -180 <= lon <= 180 and -90 <= lat <= 90
 
 
+def test_the_maps_carry_the_nominal_flights_paths_in_3d(paper, env, with_area, tmp_path):
+    """Given the nominal mission's record, GeoJSON and KML hold one line per body (the
+    ascent, the sonde, the motor) in longitude, latitude and altitude: the ascent starts
+    at the launcher, each line's points are its table's ENU points taken to WGS-84 by
+    pyproj (an independent geodesy), and the sonde's ends where the map's nominal sonde
+    landing is."""
+    import pyproj
+    from sounding_ros.report.records import record_of
+    rec = record_of(simulate_mission(paper, env, elevation_deg=85.0, azimuth_deg=0.0), env,
+                    "compensated")
+    m = exports.LandingMap.of_result(with_area).with_tracks(rec)
+    gj = json.loads(exports.write_geojson(m, tmp_path / "t.geojson").read_text())
+    lines = {f["properties"]["body"]: f for f in gj["features"]
+             if f["properties"]["kind"] == "track"}
+    assert set(lines) == {"ascent", "sonde", "motor"}
+    assert all(f["geometry"]["type"] == "LineString" for f in lines.values())
+    to_geo = pyproj.Transformer.from_pipeline(
+        f"+proj=pipeline +step +inv +proj=topocentric +ellps=WGS84 "
+        f"+lat_0={SITE.latitude_deg} +lon_0={SITE.longitude_deg} +h_0={SITE.altitude_m} "
+        f"+step +inv +proj=cart +ellps=WGS84")
+    for body, table in (("ascent", "ascent"), ("sonde", "sonde_track"),
+                        ("motor", "motor_track")):
+        cols = rec.table(table)
+        pts = np.array(lines[body]["geometry"]["coordinates"])
+        assert pts.shape == (cols["time_s"].size, 3)
+        lon, lat, _ = to_geo.transform(cols["east_m"], cols["north_m"], cols["up_m"])
+        assert np.max(np.abs(pts[:, 0] - lon)) < 1e-7 and np.max(np.abs(pts[:, 1] - lat)) \
+            < 1e-7, body
+        assert lines[body]["properties"]["end_time_s"] == pytest.approx(cols["time_s"][-1])
+    # the ascent's table starts as the rocket leaves the 6 m rail, 85 deg up, due north
+    start = lines["ascent"]["geometry"]["coordinates"][0]
+    assert start[:2] == pytest.approx([SITE.longitude_deg, SITE.latitude_deg], abs=2e-5)
+    assert SITE.altitude_m < start[2] < SITE.altitude_m + 10.0
+    # the sonde's line ends at the mission's landing; the map's nominal landing is the
+    # dispersion's, flown at the samples' tolerances: 1.4 m away here
+    land = rec.summary["sonde_landing"]
+    end = lines["sonde"]["geometry"]["coordinates"][-1]
+    assert end[:2] == pytest.approx([land["lon_deg"], land["lat_deg"]], abs=1e-8)
+    nominal = m.bodies["sonde"].nominal
+    assert end[:2] == pytest.approx([nominal["lon_deg"], nominal["lat_deg"]], abs=3e-5)
+    assert end[2] == pytest.approx(SITE.altitude_m, abs=0.05)
+    # KML: the same lines, drawn at their altitude (absolute), not on the ground
+    root = ET.parse(exports.write_kml(m, tmp_path / "t.kml")).getroot()
+    ns = {"k": exports.KML_NS}
+    ls = root.findall(".//k:LineString", ns)
+    assert len(ls) == 3
+    assert all(x.find("k:altitudeMode", ns).text == "absolute" for x in ls)
+    top = max(float(p.split(",")[2]) for x in ls for p in x.find("k:coordinates",
+                                                                   ns).text.split())
+    assert top == pytest.approx(rec.summary["apogee_altitude_m"], abs=50.0)
+    # without a record the maps hold the landings only
+    plain = json.loads(exports.write_geojson(with_area, tmp_path / "p.geojson").read_text())
+    assert not [f for f in plain["features"] if f["properties"]["kind"] == "track"]
+
+
 def test_csv(serial, tmp_path):
     path = exports.write_csv(serial, tmp_path / "d.csv")
     with open(path, newline="") as fh:

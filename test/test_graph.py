@@ -535,8 +535,9 @@ def test_parameters_set_at_run_time_take_effect_or_are_refused(ros_graph):
 def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
     """landing.geojson and landing.kml beside the report, from the published results: the
     samples' latitude and longitude agree with pyproj's conversion of their east/north
-    on the ground (an independent geodesy), the KML holds the same placemarks. The
-    report is drawn from the graph's flights, and from the recording alone the same."""
+    on the ground (an independent geodesy), the flight's paths end where its landings
+    are, the KML holds the same placemarks. The report is drawn from the graph's
+    flights, and from the recording alone the same."""
     import json
     import xml.etree.ElementTree as ET
     import pyproj
@@ -591,6 +592,14 @@ def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
         assert len(kinds[("ellipse", body)]) == 3
         assert len(kinds[("mean", body)]) == 1 and len(kinds[("nominal", body)]) == 1
     assert len(kinds[("safety_area", None)]) == 1
+    # the compensated flight's paths in 3-D, from the solution's record (thinned, both
+    # ends kept): the sonde's ends at the landing the solution reports
+    for body in ("ascent", "sonde", "motor"):
+        assert len(kinds[("track", body)]) == 1, body
+    land = dict(zip(traj["body_names"], traj["body_landings"]))["sonde"]
+    end = kinds[("track", "sonde")][0]["geometry"]["coordinates"][-1]
+    assert end[:2] == pytest.approx([land["longitude_deg"], land["latitude_deg"]],
+                                    abs=1e-7)
     site = gj["properties"]["site"]
     to_geo = pyproj.Transformer.from_pipeline(
         f"+proj=pipeline +step +inv +proj=topocentric +ellps=WGS84 "

@@ -12,7 +12,12 @@ Content (GeoJSON features / KML placemarks, each with ``kind`` and ``body`` prop
 * ``mean``: the mean landing point of each body; ``nominal``: the unperturbed mission's;
 * ``ellipse``: the 1/2/3-sigma ellipses of each body as polygons (``sigma``,
   ``probability``, semi-axes, angle);
-* ``safety_area``: the range-safety polygon, when the model has one.
+* ``safety_area``: the range-safety polygon, when the model has one;
+* ``track``: when the map is given the nominal mission's flight record
+  (:meth:`LandingMap.with_tracks`), each body's path in 3-D as a line: the ascent, the
+  sonde and the motor after separation, each jettisoned stage to the ground
+  (``[lon, lat, altitude]``; KML ``altitudeMode`` absolute: the tables' altitude above
+  mean sea level).
 
 The CSV has one row per sample: its index, status, failure kind and reason, every drawn
 input (the names of ``dispersion.PARAMETERS``), the wind perturbation's RMS per
@@ -26,7 +31,7 @@ import csv
 import json
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +44,8 @@ from sounding_ros.env.site import LaunchSite
 from sounding_ros.planning.geometry import _ground_geodetic
 
 __all__ = ["to_geojson", "write_geojson", "to_kml", "write_kml", "write_csv",
-           "write_exports", "KML_NS", "LandingMap", "BodyLandings"]
+           "write_exports", "KML_NS", "LandingMap", "BodyLandings", "FlightTrack",
+           "tracks_of_record"]
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 _COLOURS = {"sonde": "ff2f8fff", "motor": "ff3030e0", "rocket": "ff2f8fff"}  # aabbggrr
@@ -50,6 +56,16 @@ _MORE_CSS = ("#30c030", "#3080c0", "#c0c030", "#c030c0")
 #: path options); other GeoJSON readers ignore it
 _CSS = {"sonde": "#ff8f2f", "motor": "#e03030", "rocket": "#ff8f2f",
         "safety_area": "#e01010"}
+#: the ascent's line (the report's colour of the compensated flight)
+_ASCENT_CSS, _ASCENT_KML = "#1f5fbf", "ffbf5f1f"
+
+
+def _track_css(track, m) -> str:
+    return _ASCENT_CSS if track.name == "ascent" else _css(track.name, m)
+
+
+def _track_kml(track, m) -> str:
+    return _ASCENT_KML if track.name == "ascent" else _kml_colour(track.name, m)
 
 
 def _css(body: str, m) -> str:
@@ -57,14 +73,14 @@ def _css(body: str, m) -> str:
     if body in _CSS:
         return _CSS[body]
     extra = [b for b in m.bodies if b not in _CSS]
-    return _MORE_CSS[extra.index(body) % len(_MORE_CSS)]
+    return _MORE_CSS[extra.index(body) % len(_MORE_CSS) if body in extra else 0]
 
 
 def _kml_colour(body: str, m) -> str:
     if body in _COLOURS:
         return _COLOURS[body]
     extra = [b for b in m.bodies if b not in _COLOURS]
-    return _MORE_KML[extra.index(body) % len(_MORE_KML)]
+    return _MORE_KML[extra.index(body) % len(_MORE_KML) if body in extra else 0]
 
 
 def _styled(name: str, colour: str, **style) -> dict:
@@ -87,6 +103,43 @@ class BodyLandings:
 
 
 @dataclass(frozen=True)
+class FlightTrack:
+    """One body's nominal path: WGS-84 longitude/latitude (deg), altitude above mean sea
+    level (m) and time since ignition (s), from a flight record's table."""
+    name: str            # "ascent", "sonde", "motor" or a jettisoned stage's name
+    label: str
+    time_s: np.ndarray
+    lon_deg: np.ndarray
+    lat_deg: np.ndarray
+    altitude_m: np.ndarray
+
+
+def tracks_of_record(record) -> tuple[FlightTrack, ...]:
+    """The paths of a mission's record (``report.records.FlightRecord``): the ascent,
+    the sonde and the motor after separation, each jettisoned stage; rows with a
+    coordinate that is not finite are left out, tables with fewer than 2 rows too."""
+    from sounding_ros.report.records import STAGE_TRACK_PREFIX
+    named = [("ascent", "ascent", "ascent"),
+             ("sonde_track", "sonde", "sonde after separation"),
+             ("motor_track", "motor", "motor after separation")]
+    named += [(t, t[len(STAGE_TRACK_PREFIX):],
+               f"{t[len(STAGE_TRACK_PREFIX):]} after its jettison")
+              for t in record.tables if t.startswith(STAGE_TRACK_PREFIX)]
+    out = []
+    for table, name, label in named:
+        cols = record.table(table)
+        if not cols or not all(k in cols for k in ("time_s", "lon_deg", "lat_deg",
+                                                     "altitude_m")):
+            continue
+        arr = [np.asarray(cols[k], float) for k in ("time_s", "lon_deg", "lat_deg",
+                                                     "altitude_m")]
+        ok = np.all(np.isfinite(np.vstack(arr)), axis=0)
+        if int(ok.sum()) >= 2:
+            out.append(FlightTrack(name, label, *(a[ok] for a in arr)))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class LandingMap:
     """What the map exports draw: the landings of every body, the safety area and the
     run's facts. From a dispersion run (:meth:`of_result`) or from the graph's published
@@ -101,6 +154,16 @@ class LandingMap:
     cancelled: bool
     descent_model: str
     wind: str
+    #: the nominal mission's paths (``with_tracks``); none: a map of the landings only
+    tracks: tuple[FlightTrack, ...] = ()
+    #: the flight the tracks are of (e.g. "compensated: 85.000 deg elevation, ...")
+    tracks_of: str = ""
+
+    def with_tracks(self, record) -> LandingMap:
+        """This map with the paths of ``record`` (a mission's FlightRecord)."""
+        return replace(self, tracks=tracks_of_record(record), tracks_of=(
+            f"{record.flight}: elevation {record.elevation_deg:.3f} deg, azimuth "
+            f"{record.azimuth_deg:.3f} deg"))
 
     @classmethod
     def of_result(cls, res: DispersionResult) -> LandingMap:
@@ -259,6 +322,17 @@ def to_geojson(run) -> dict:
                                                    weight=2, fillOpacity=0.05,
                                                    dashArray={1.0: "", 2.0: "6 4",
                                                               3.0: "2 4"}.get(k, ""))}})
+    for tr in m.tracks:
+        feats.append({"type": "Feature",
+                      "geometry": {"type": "LineString", "coordinates": [
+                          [round(float(lo), 8), round(float(la), 8), round(float(h), 2)]
+                          for lo, la, h in zip(tr.lon_deg, tr.lat_deg, tr.altitude_m)]},
+                      "properties": {"kind": "track", "body": tr.name,
+                                     "flight": m.tracks_of,
+                                     "altitude": "metres above mean sea level",
+                                     "start_time_s": float(tr.time_s[0]),
+                                     "end_time_s": float(tr.time_s[-1]),
+                                     **_styled(tr.label, _track_css(tr, m), weight=2)}})
     ring = _safety_ring(m)
     if ring is not None:
         area = m.safety_area
@@ -351,6 +425,25 @@ def _polygon(folder, name: str, style: str, ring, data: dict) -> None:
     _sub(lr, "coordinates", _coords(ring))
 
 
+def _kml_id(name: str) -> str:
+    """A style id made of ``name`` (an XML ID: letters, digits, '_', '-', '.')."""
+    return "".join(c if c.isalnum() or c in "_-." else "_" for c in name)
+
+
+def _line(folder, name: str, style: str, track: FlightTrack, data: dict) -> None:
+    """A path in 3-D: altitudes absolute (above mean sea level), not clamped to the
+    ground, so Google Earth draws the flight where it flew."""
+    pm = _sub(folder, "Placemark")
+    _sub(pm, "name", name)
+    _sub(pm, "styleUrl", f"#{style}")
+    _data(pm, data)
+    ls = _sub(pm, "LineString")
+    _sub(ls, "altitudeMode", "absolute")
+    _sub(ls, "coordinates", " ".join(
+        f"{lo:.8f},{la:.8f},{h:.2f}"
+        for lo, la, h in zip(track.lon_deg, track.lat_deg, track.altitude_m)))
+
+
 def to_kml(run) -> ET.ElementTree:
     """A KML 2.2 document of a run (the same content as :func:`to_geojson`)."""
     m = _map(run)
@@ -372,6 +465,8 @@ def to_kml(run) -> ET.ElementTree:
             _style(doc, f"{body}_ellipse_{k:g}", line=_ELLIPSE_ALPHA[k] + c[2:],
                    poly="00000000")
     _style(doc, "safety_area", line="ff00ff00", poly="2000ff00")
+    for tr in m.tracks:
+        _style(doc, f"track_{_kml_id(tr.name)}", line=_track_kml(tr, m))
     for body in m.bodies:
         b = m.bodies[body]
         folder = _sub(doc, "Folder")
@@ -396,6 +491,13 @@ def to_kml(run) -> ET.ElementTree:
                      {"kind": "ellipse", "body": body, "sigma": k,
                       "probability": e["probability"], "semi_major_m": e["semi_major_m"],
                       "semi_minor_m": e["semi_minor_m"], "azimuth_deg": e["azimuth_deg"]})
+    if m.tracks:
+        f4 = _sub(doc, "Folder")
+        _sub(f4, "name", f"nominal flight ({m.tracks_of})")
+        for tr in m.tracks:
+            _line(f4, tr.label, f"track_{_kml_id(tr.name)}", tr,
+                  {"kind": "track", "body": tr.name, "flight": m.tracks_of,
+                   "start_time_s": float(tr.time_s[0]), "end_time_s": float(tr.time_s[-1])})
     ring = _safety_ring(m)
     if ring is not None:
         f3 = _sub(doc, "Folder")
