@@ -531,6 +531,15 @@ def test_cli(tmp_path, capsys):
     assert s["samples"] == 2 and s["seed"] == 3
     assert (tmp_path / "d.geojson").exists() and (tmp_path / "d.kml").exists()
     assert "dispersion: 2/2 samples" in capsys.readouterr().out
+    # the maps hold the nominal's paths, flown with the samples' options: the sonde's
+    # ends at the map's nominal sonde landing (the same flight)
+    feats = json.loads((tmp_path / "d.geojson").read_text())["features"]
+    line = next(f for f in feats if f["properties"]["kind"] == "track"
+                and f["properties"]["body"] == "sonde")
+    nominal = next(f for f in feats if f["properties"]["kind"] == "nominal"
+                   and f["properties"]["body"] == "sonde")
+    assert line["geometry"]["coordinates"][-1][:2] == pytest.approx(
+        nominal["geometry"]["coordinates"], abs=1e-7)
     bad = tmp_path / "bad.yaml"
     bad.write_text("motor: {thrust_scale: {sigma: x}}\n")
     assert dispersion_cmd.main(["--samples", "1", "--uncertainty", str(bad)]) == 2

@@ -137,6 +137,26 @@ def _setting(args, rocket, env) -> tuple[float, float]:
     return res.elevation_deg, res.azimuth_deg
 
 
+def _map_with_paths(res, rocket, env, elevation: float, azimuth: float, options):
+    """The maps' content: the samples' landings and the nominal mission's paths in 3-D,
+    flown again here with the samples' own options (with their per-step observables on,
+    which the integration does not use), so each path ends at the map's nominal
+    landing. A nominal that cannot be flown leaves the maps with the landings only."""
+    from sounding_ros.report.exports import LandingMap
+    from sounding_ros.report.records import record_of
+    from sounding_ros.sim.mission import simulate_mission
+    m = LandingMap.of_result(res)
+    opts = dataclasses.replace(options, flight=dataclasses.replace(options.flight,
+                                                                   observables=True))
+    try:
+        flown = simulate_mission(rocket, env, elevation_deg=elevation, azimuth_deg=azimuth,
+                                 options=opts)
+    except (ValueError, RuntimeError) as exc:
+        print(f"NOTE maps: no flight paths (the nominal mission failed: {exc})")
+        return m
+    return m.with_tracks(record_of(flown, env, "nominal"))
+
+
 def cmd_dispersion(args) -> int:
     """``sounding dispersion``: 0 on success, 1 when no sample succeeded, 130 when
     cancelled by Ctrl-C (the partial results are still written)."""
@@ -176,10 +196,13 @@ def cmd_dispersion(args) -> int:
     if args.json:
         write_text_atomic(args.json, json.dumps(s, indent=2) + "\n")
         print(f"summary written to {args.json}")
-    for path, writer in ((args.geojson, exports.write_geojson), (args.kml, exports.write_kml),
-                         (args.csv, exports.write_csv)):
+    landing_map = _map_with_paths(res, rocket, env, elevation, azimuth, options) \
+        if args.geojson or args.kml else None
+    for path, writer, what in ((args.geojson, exports.write_geojson, landing_map),
+                               (args.kml, exports.write_kml, landing_map),
+                               (args.csv, exports.write_csv, res)):
         if path:
-            writer(res, path)
+            writer(what, path)
             print(f"written {path}")
     if res.cancelled:
         return 130
