@@ -160,6 +160,14 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
         [disp.sonde.mean.longitude_deg, disp.sonde.mean.latitude_deg], abs=1e-9)
     assert all(f["properties"]["name"] and f["properties"]["style"]["color"]
                for f in fc["features"])
+    # and the compensated flight's paths, from the solution's record: the sonde's ends
+    # at the solution's sonde landing
+    lines = {f["properties"]["body"]: f for f in fc["features"]
+             if f["properties"]["kind"] == "track"}
+    assert set(lines) == {"ascent", "sonde", "motor"}
+    assert lines["sonde"]["geometry"]["coordinates"][-1][:2] == pytest.approx(
+        [sol.trajectory.sonde_landing.longitude_deg,
+         sol.trajectory.sonde_landing.latitude_deg], abs=1e-7)
     # once the recorder holds the results, stop it cleanly
     recorded(ros_graph, {"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1,
                          "/recovery/markers": 1, "/recovery/sonde/mean_fix": 1,

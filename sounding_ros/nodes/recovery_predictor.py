@@ -12,9 +12,10 @@ panels, RViz) it also publishes, latched, ``recovery/<body>/nominal_fix`` and
 ENU covariance) and ``recovery/markers`` (visualization_msgs/MarkerArray in the fixed
 frame ``launcher_enu``: trajectories, ellipses, samples, safety area, launcher; see
 ``sounding_ros.ros.geo``) and ``recovery/landing_geojson`` (foxglove_msgs/msg/GeoJSON,
-the type Foxglove's Map panel draws: samples, means, nominal landings, ellipses and the
-safety area, as the main job's ``landing.geojson``; only when foxglove_msgs is
-installed). Names are relative to the node's namespace. The action
+the type Foxglove's Map panel draws: samples, means, nominal landings, ellipses, the
+safety area and, when the solution carries its record, the compensated flight's paths,
+as the main job's ``landing.geojson``; only when foxglove_msgs is installed). Names are
+relative to the node's namespace. The action
 ``recovery/disperse`` does the same on request (a solution, samples, seed), with
 feedback of the samples done, the ETA and the running statistics (mean, covariance,
 ellipses, CEP of each body so far), and can be cancelled. Progress goes
@@ -46,10 +47,10 @@ from sounding_ros_interfaces.msg import (BodyDispersion, DispersionEllipse,
 from sounding_ros.planning.dispersion import UncertaintyModel, run_dispersion
 from sounding_ros.planning.dispersion.statistics import bodies_of
 from sounding_ros.planning.dispersion.runner import shutdown_pools, warm_pool
-from sounding_ros.report.exports import to_geojson
+from sounding_ros.report.exports import LandingMap, to_geojson
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
-from sounding_ros.ros.convert import site_to_msg, environment_from_msg
+from sounding_ros.ros.convert import environment_from_msg, record_from_msg, site_to_msg
 from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
@@ -169,6 +170,20 @@ class RecoveryPredictor(Node):
             self._job = job
         job.start()
 
+    def _landing_map(self, res, sol: LaunchSolution) -> LandingMap:
+        """The GeoJSON's content: the dispersion's landings, with the paths of the
+        solution's compensated flight when it carries that record (a damaged record is
+        said on ~/status and left out)."""
+        m = LandingMap.of_result(res)
+        rec = next((f for f in sol.flights if f.flight == "compensated"), None)
+        if rec is None or not rec.summary_json:
+            return m
+        try:
+            return m.with_tracks(record_from_msg(rec))
+        except ValueError as exc:
+            self.status.error("bad_solution", f"no flight paths on the map: {exc}")
+            return m
+
     def _run(self, sol: LaunchSolution, env, cancel: threading.Event, samples: int = 0,
              seed: int = 0, feedback=None) -> LandingDispersion | None:
         """Fly the samples, publish the dispersion (latched) and return it; None when
@@ -244,7 +259,8 @@ class RecoveryPredictor(Node):
             self._publish_geo(out.header.stamp, sol, env, s)
             if self.geojson_pub is not None:
                 try:
-                    text = json.dumps(to_geojson(res), allow_nan=False)
+                    text = json.dumps(to_geojson(self._landing_map(res, sol)),
+                                      allow_nan=False)
                 except (ValueError, TypeError) as exc:   # a value GeoJSON cannot hold
                     self.status.error("geojson_failed", f"no GeoJSON published: {exc}")
                 else:
