@@ -16,8 +16,9 @@ Content (GeoJSON features / KML placemarks, each with ``kind`` and ``body`` prop
 * ``track``: when the map is given the nominal mission's flight record
   (:meth:`LandingMap.with_tracks`), each body's path in 3-D as a line: the ascent, the
   sonde and the motor after separation, each jettisoned stage to the ground
-  (``[lon, lat, altitude]``; KML ``altitudeMode`` absolute: the tables' altitude above
-  mean sea level).
+  (``[lon, lat, altitude]``; KML ``altitudeMode`` absolute: the tables' altitude, above
+  mean sea level as the site's is; ``env.earth`` does not model the geoid, so the
+  paths share the site altitude's datum).
 
 The CSV has one row per sample: its index, status, failure kind and reason, every drawn
 input (the names of ``dispersion.PARAMETERS``), the wind perturbation's RMS per
