@@ -405,21 +405,22 @@ def _data(pm, values: dict) -> None:
         _sub(d, "value", "" if v is None else str(v))
 
 
-def _point(folder, name: str, style: str, lon: float, lat: float, data: dict) -> None:
+def _placemark(folder, name: str, style: str, data: dict) -> ET.Element:
+    """A named, styled placemark with its data; the caller adds its geometry."""
     pm = _sub(folder, "Placemark")
     _sub(pm, "name", name)
     _sub(pm, "styleUrl", f"#{style}")
     _data(pm, data)
-    pt = _sub(pm, "Point")
+    return pm
+
+
+def _point(folder, name: str, style: str, lon: float, lat: float, data: dict) -> None:
+    pt = _sub(_placemark(folder, name, style, data), "Point")
     _sub(pt, "coordinates", f"{lon:.9f},{lat:.9f},0")
 
 
 def _polygon(folder, name: str, style: str, ring, data: dict) -> None:
-    pm = _sub(folder, "Placemark")
-    _sub(pm, "name", name)
-    _sub(pm, "styleUrl", f"#{style}")
-    _data(pm, data)
-    poly = _sub(pm, "Polygon")
+    poly = _sub(_placemark(folder, name, style, data), "Polygon")
     _sub(poly, "tessellate", "1")
     ob = _sub(poly, "outerBoundaryIs")
     lr = _sub(ob, "LinearRing")
@@ -432,13 +433,9 @@ def _kml_id(name: str) -> str:
 
 
 def _line(folder, name: str, style: str, track: FlightTrack, data: dict) -> None:
-    """A path in 3-D: altitudes absolute (above mean sea level), not clamped to the
+    """A path in 3-D: altitudes absolute (the site altitude's datum), not clamped to the
     ground, so Google Earth draws the flight where it flew."""
-    pm = _sub(folder, "Placemark")
-    _sub(pm, "name", name)
-    _sub(pm, "styleUrl", f"#{style}")
-    _data(pm, data)
-    ls = _sub(pm, "LineString")
+    ls = _sub(_placemark(folder, name, style, data), "LineString")
     _sub(ls, "altitudeMode", "absolute")
     _sub(ls, "coordinates", " ".join(
         f"{lo:.8f},{la:.8f},{h:.2f}"
