@@ -407,3 +407,61 @@ def test_asymmetric_body_with_per_axis_damping_follows_eulers_equations(paper):
                     atol=1e-14, method="DOP853")
     np.testing.assert_allclose(ys[:, 10:13], ref.y.T, rtol=1e-7, atol=1e-10)
     assert abs(ys[-1, 10]) < 1.5 and abs(ys[-1, 12]) < 0.2      # it did damp
+
+
+def test_every_vehicle_flies_on_the_kernels_one_compiled_specialisation():
+    """numba compiles a kernel once per argument type, and an array's writability is
+    part of its type: a vehicle or an environment whose tables came out writable where
+    the paper rocket's are read-only compiled every kernel again (58 s for the first
+    alpha-table flight after set-up). In a fresh process, the shipped vehicles, an
+    alpha-table vehicle, both descent models, a stand-alone two-body descent, a
+    dispersion sample and a compensation leave every dispatcher with one signature (up
+    to the literal arguments a kernel passes its own helpers)."""
+    code = textwrap.dedent("""
+        import sys
+        import numpy as np
+        from numba.core.registry import CPUDispatcher
+        sys.path.insert(0, sys.argv[1])
+        from test_alpha_tables import as_alpha_tables
+        from sounding_ros.sim import two_body
+        from sounding_ros.sim.kernels import core
+        from sounding_ros.env.environment import Environment
+        from sounding_ros.env.site import LaunchSite
+        from sounding_ros.io.winds import load_wind
+        from sounding_ros.planning.compensation import CompensationSettings, LocalEvaluator
+        from sounding_ros.planning.dispersion import run_dispersion
+        from sounding_ros.sim.ascent import FlightOptions, simulate
+        from sounding_ros.sim.mission import MissionOptions, simulate_mission
+        from sounding_ros.vehicle.rocket import load_rocket
+        env = Environment(site=LaunchSite.default()).with_wind(load_wind("profile_b"))
+        paper = load_rocket("paper")
+        for model in ("point_mass", "two_body"):
+            simulate_mission(paper, env, options=MissionOptions(descent_model=model))
+        simulate_mission(paper, env.with_earth("flat"))
+        simulate(load_rocket("calisto"), env, options=FlightOptions(stop="impact"))
+        simulate_mission(load_rocket("nike_apache"), env, elevation_deg=80.0)
+        simulate(as_alpha_tables(paper), env, options=FlightOptions(stop="apogee"))
+        from test_two_body import SONDE
+        two_body.simulate_two_body(SONDE, position_enu_m=(0, 0, 1000.0),
+                                   velocity_enu_mps=(0, 0, -5.0), t_max_s=5.0, step_s=0.02)
+        run_dispersion(paper, env, samples=2, workers=1)
+        LocalEvaluator(paper, CompensationSettings()).at_target_q(85.0, 0.0, env)
+        from numba.core import types
+
+        def kind(sig):   # a literal argument's value is the compiler's, not the data's
+            return tuple(type(t).__name__ if isinstance(t, types.Literal) else str(t)
+                         for t in sig)
+        for mod in (core, two_body):
+            for name in dir(mod):
+                d = getattr(mod, name)
+                if isinstance(d, CPUDispatcher) and len({kind(s) for s in d.signatures}) > 1:
+                    print(f"{mod.__name__}.{name}: {len(d.signatures)} signatures:")
+                    for sig in d.signatures:
+                        print("   ", sig)
+        print("done")
+    """)
+    from pathlib import Path
+    r = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.strip() == "done", r.stdout[-4000:]

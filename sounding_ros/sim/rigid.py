@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sounding_ros.sim.kernels import core
+from sounding_ros.sim.kernels import core, read_only_table
 from sounding_ros.env.environment import EarthModel, Environment
 from sounding_ros.sim.events import Event, EventSpec, IntegrationStatus, integrate
 from sounding_ros.sim.frames import attitude_dcm, dcm_from_quaternions, quaternion_from_dcm
@@ -184,6 +184,16 @@ class _Context:
     # whether the tables are roll-invariant (roll_invariant()'s, found once; None: not
     # yet looked at)
     axisymmetric: bool | None = None
+
+    def __post_init__(self) -> None:
+        # one array type for every vehicle and environment (read_only_table says why);
+        # the parameter vector stays writable (a copy() sets its own)
+        self.par = np.ascontiguousarray(self.par, dtype=np.float64)
+        if not self.par.flags.writeable:
+            self.par = self.par.copy()
+        for name in ("site", "mach_tab", "aero_tab", "burn_t", "burn_tab", "atm",
+                     "wind_h", "wind_v"):
+            setattr(self, name, read_only_table(getattr(self, name)))
 
     def args(self) -> tuple:
         return (self.par, self.site, self.mach_tab, self.aero_tab, self.burn_t,

@@ -145,7 +145,7 @@ import numpy as np
 from numba import njit
 
 from sounding_ros.env.earth import site_frame
-from sounding_ros.sim.kernels import core
+from sounding_ros.sim.kernels import core, read_only_table
 from sounding_ros.sim.kernels.core import _dcm as _dcm_flat
 from sounding_ros.sim.kernels.core import (_gravity, _hermite, _position_frame, atmosphere,
                                            local_to_site, local_wind)
@@ -979,11 +979,11 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
         atm, atm_h0, atm_dh = standard_atmosphere_arrays()
     elif atm_h0 is None or atm_dh is None:
         raise ValueError("atm given without atm_h0 and atm_dh")
-    atm = np.ascontiguousarray(atm, dtype=float)
+    atm = read_only_table(atm)
     if wind_h is None:
         wind_h, wind_v = wind_arrays()
-    wind_h = np.ascontiguousarray(wind_h, dtype=float).reshape(-1)
-    wind_v = np.ascontiguousarray(wind_v, dtype=float).reshape(3, -1)
+    wind_h = read_only_table(np.reshape(wind_h, -1))
+    wind_v = read_only_table(np.reshape(wind_v, (3, -1)))
     if wind_v.shape[1] != wind_h.size:
         raise ValueError("wind_v must be (3, len(wind_h))")
     ground = site_altitude_m if ground_altitude_m is None else float(ground_altitude_m)
@@ -1014,7 +1014,7 @@ def simulate_two_body(params: TwoBodyParams, *, position_enu_m=(0.0, 0.0, 0.0),
         raise ValueError("earth_radius_m is the flat frame's curvature option; a mission's "
                          "Earth (earth_par) has its own")
     earth_par = np.ascontiguousarray(earth_par, dtype=float)
-    site = np.ascontiguousarray(site, dtype=float)
+    site = read_only_table(site)
     if earth_radius_m:
         # the ground falls away from the flat frame (by ~1.8 km over 150 km)
         par[P_CURV] = 1.0 / (2.0 * float(earth_radius_m))
