@@ -119,21 +119,19 @@ def tracks_of_record(record) -> tuple[FlightTrack, ...]:
     """The paths of a mission's record (``report.records.FlightRecord``): the ascent,
     the sonde and the motor after separation, each jettisoned stage; rows with a
     coordinate that is not finite are left out, tables with fewer than 2 rows too."""
-    from sounding_ros.report.records import STAGE_TRACK_PREFIX
+    from sounding_ros.report.records import stage_track_table
     named = [("ascent", "ascent", "ascent"),
              ("sonde_track", "sonde", "sonde after separation"),
              ("motor_track", "motor", "motor after separation")]
-    named += [(t, t[len(STAGE_TRACK_PREFIX):],
-               f"{t[len(STAGE_TRACK_PREFIX):]} after its jettison")
-              for t in record.tables if t.startswith(STAGE_TRACK_PREFIX)]
+    named += [(stage_track_table(st), st, f"{st} after its jettison")
+              for st in record.stages]
+    keys = ("time_s", "lon_deg", "lat_deg", "altitude_m")
     out = []
     for table, name, label in named:
         cols = record.table(table)
-        if not cols or not all(k in cols for k in ("time_s", "lon_deg", "lat_deg",
-                                                     "altitude_m")):
+        if not cols or not all(k in cols for k in keys):
             continue
-        arr = [np.asarray(cols[k], float) for k in ("time_s", "lon_deg", "lat_deg",
-                                                     "altitude_m")]
+        arr = [np.asarray(cols[k], float) for k in keys]
         ok = np.all(np.isfinite(np.vstack(arr)), axis=0)
         if int(ok.sum()) >= 2:
             out.append(FlightTrack(name, label, *(a[ok] for a in arr)))

@@ -45,7 +45,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from sounding_ros.report.records import STAGE_TRACK_PREFIX, stage_track_table
+from sounding_ros.report.records import stage_track_table
 
 __all__ = ["write_run", "write_run_records", "render_report", "add_report_parser",
            "cmd_report", "main_demo", "main", "ReportError", "RUN_FILES", "FIGURES"]
@@ -354,10 +354,7 @@ def _stage_track_files(rec) -> dict[str, str]:
     (stage_track_<stage>.csv, the name cut to letters, digits, '-', '_' and '.', and
     numbered when two stages' names cut to the same)."""
     out: dict[str, str] = {}
-    for tname in rec.tables:
-        if not tname.startswith(STAGE_TRACK_PREFIX):
-            continue
-        stage = tname[len(STAGE_TRACK_PREFIX):]
+    for stage in rec.stages:
         base = "stage_track_" + (re.sub(r"[^A-Za-z0-9_.-]+", "_", stage).strip("._")
                                  or "stage")
         name, i = f"{base}.csv", 2

@@ -63,6 +63,12 @@ class FlightRecord:
     def table(self, name: str) -> Mapping[str, np.ndarray] | None:
         return self.tables.get(name)
 
+    @property
+    def stages(self) -> tuple[str, ...]:
+        """The jettisoned stages whose falls the record holds (stage_track_table)."""
+        return tuple(t[len(STAGE_TRACK_PREFIX):] for t in self.tables
+                     if t.startswith(STAGE_TRACK_PREFIX))
+
 
 def track_columns(track, env) -> dict[str, np.ndarray]:
     """A body's track after separation with lat/lon, airspeed and dynamic pressure, in
