@@ -3,6 +3,8 @@ and come back."""
 
 from __future__ import annotations
 
+import os
+import signal
 import threading
 import time
 
@@ -188,10 +190,17 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     assert client.wait_for_server(timeout_sec=30)
     feedback = []
     goal = Compensate.Goal(target_altitude_m=66500.0)
-    handle = _wait_future(client.send_goal_async(
-        goal, feedback_callback=lambda fb: feedback.append(fb.feedback)), 30)
-    assert handle.accepted
-    res = _wait_future(handle.get_result_async(), 240)
+    # the recorder is frozen (SIGSTOP) for the whole goal, as a starved process on a busy
+    # host: it must still receive every feedback once it runs again (a keep-last-10
+    # feedback writer dropped the ones it had not acknowledged)
+    os.kill(rec.pid, signal.SIGSTOP)
+    try:
+        handle = _wait_future(client.send_goal_async(
+            goal, feedback_callback=lambda fb: feedback.append(fb.feedback)), 30)
+        assert handle.accepted
+        res = _wait_future(handle.get_result_async(), 240)
+    finally:
+        os.kill(rec.pid, signal.SIGCONT)
     assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.solution.message
     sol = res.result.solution
     assert sol.success and abs(sol.altitude_at_target_q_after_m - 66500.0) < 1.0
@@ -223,10 +232,17 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     assert "bad goal" in res.result.solution.message, res.result.solution.message
     client.destroy()
     ros_graph.expect_errors("wind_compensator", r"compensate goal ended")
-    # the recording holds the action's feedback and status topics, with their schemas
-    ros_graph.take(rec_status, timeout=30, where=lambda m: all(
-        t in m.message for t in ("/mission/compensate/_action/feedback (",
-                                 "/mission/compensate/_action/status (")))
+    # the recording holds the action's feedback and status topics, with their schemas;
+    # what the frozen recorder missed comes again by DDS's reliable protocol (at the
+    # writer's next heartbeat, seconds), so the test waits on the recorder's counts
+    import re
+
+    def recorded_feedback(m) -> int:
+        got = re.search(r"/mission/compensate/_action/feedback \((\d+)\)", m.message)
+        return int(got.group(1)) if got else 0
+    ros_graph.take(rec_status, timeout=30, where=lambda m: (
+        recorded_feedback(m) >= len(feedback)
+        and "/mission/compensate/_action/status (" in m.message))
     assert rec.stop() == 0
     from sounding_ros.io.recording import read_recording
     got = read_recording(next(bag.glob("*.mcap")))
@@ -235,7 +251,8 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     schema = got.schemas[fb.schema_id]
     assert schema.name == "sounding_ros_interfaces/action/Compensate_FeedbackMessage"
     assert b"residual_m" in bytes(schema.data) and b"goal_id" in bytes(schema.data)
-    assert sum(1 for m in got.messages if m.channel_id == fb.id) >= len(feedback)
+    recorded = [m for m in got.messages if m.channel_id == fb.id]
+    assert len(feedback) > 20 and len(recorded) >= len(feedback), (len(recorded), len(feedback))
 
 
 def test_the_disperse_action_reports_samples_and_eta_and_can_be_cancelled(ros_graph):

@@ -54,7 +54,7 @@ from sounding_ros.ros.convert import environment_from_msg, record_from_msg, site
 from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
-from sounding_ros.ros.qos import DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC
+from sounding_ros.ros.qos import DISPERSION_TOPIC, FEEDBACK, LATCHED, LAUNCH_SOLUTION_TOPIC
 from sounding_ros.ros.geo import dispersion_markers, landing_fix
 from sounding_ros.ros.status import PeerWatch, StatusReporter
 from sounding_ros.env.wind import WindError
@@ -148,7 +148,7 @@ class RecoveryPredictor(Node):
             execute_callback=self._goal_gate.run(self._execute),
             goal_callback=self._goal_gate.on_goal,
             cancel_callback=lambda goal: CancelResponse.ACCEPT,
-            callback_group=ReentrantCallbackGroup())
+            callback_group=ReentrantCallbackGroup(), feedback_pub_qos_profile=FEEDBACK)
 
     def _on_solution(self, sol: LaunchSolution) -> None:
         self.status.received("launch solution")

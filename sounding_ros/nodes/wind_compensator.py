@@ -49,6 +49,7 @@ from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters, watch_live
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.qos import (
+    FEEDBACK,
     LATCHED,
     LAUNCH_SOLUTION_TOPIC,
     SERVICE,
@@ -321,7 +322,8 @@ class WindCompensator(Node):
             self, Compensate, "mission/compensate",
             execute_callback=self._goal_gate.run(self._execute),
             goal_callback=self._goal_gate.on_goal,
-            cancel_callback=lambda goal: CancelResponse.ACCEPT, callback_group=group)
+            cancel_callback=lambda goal: CancelResponse.ACCEPT, callback_group=group,
+            feedback_pub_qos_profile=FEEDBACK)
         # the target, objective and nominal setting may change at run time: checked when
         # set (refused with the reason), then the last wind is solved again
         watch_live(self, PARAMS, self._on_new_settings, self._check_settings)

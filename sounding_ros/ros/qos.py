@@ -39,6 +39,18 @@ SERVICE_EVENTS = QoSProfile(depth=2000, history=HistoryPolicy.KEEP_LAST,
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+#: Action feedback (the compensate and disperse actions): reliable, volatile, as rcl_action's
+#: default, but with a deep history. A reliable keep-last-10 writer (the default) drops a
+#: sample that a reader has not acknowledged once ten newer ones are queued, so a
+#: recorder starved for a moment on a busy host loses feedback for good (one of 96 in a
+#: CI run). Measured here (Fast DDS): a burst of 3000 to a reader taking 5 ms a message
+#: lost 1222 at depth 10 and none at depth 1000; a recorder frozen for a whole
+#: compensation (test_graph_faults) gets its 96 feedbacks afterwards only at depth 1000.
+#: Depth does not enter QoS compatibility: every action client still matches.
+FEEDBACK = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
 #: Topic and service names are relative: resolved in the node's namespace, so that
 #: ``--ros-args -r __ns:=/pad_a`` moves a whole graph (a second pad in the same domain
 #: runs under /pad_b). ``~/status`` is private to each node; /diagnostics stays absolute.
