@@ -82,6 +82,24 @@ class RosGraphHarness:
                     raise RuntimeError(f"{proc.name} died (exit {proc.returncode}) while "
                                        f"waiting; its log ends:\n{proc.log()[-3000:]}")
 
+    def recorded(self, counts: dict[str, int], recorder: str = "mission_recorder",
+                 timeout: float = 30.0):
+        """Wait until the recorder's ~/status says it holds at least ``counts[topic]``
+        messages of each topic (it lists "topic (n)" for every topic it has recorded):
+        what a lagging recorder missed comes again by DDS's reliable protocol, at the
+        writer's next heartbeat, so a test stops it only once it has caught up."""
+        from sounding_ros.ros.qos import STATUS
+        from sounding_ros_interfaces.msg import Status
+        q = self.probe.subscribe(Status, f"/{recorder}/status", STATUS)
+
+        def holds(m) -> bool:
+            for topic, n in counts.items():
+                found = re.search(re.escape(topic) + r" \((\d+)\)", m.message)
+                if not found or int(found.group(1)) < n:
+                    return False
+            return True
+        return self.take(q, timeout=timeout, where=holds)
+
     def expect_errors(self, process: str, pattern: str) -> None:
         """Allow ERROR lines of ``process`` that match ``pattern`` (a regex)."""
         self._expected_errors.setdefault(process, []).append(re.compile(pattern))

@@ -44,23 +44,6 @@ def start_core(g, wind="profile_a", recorder=None, compensator=True, **wind_para
     return procs
 
 
-def recorded(g, counts: dict[str, int], timeout: float = 30.0):
-    """Wait until the recorder's ~/status says it holds at least ``counts[topic]``
-    messages of each topic (it lists "topic (n)" for every topic it has recorded)."""
-    import re
-    from sounding_ros.ros.qos import STATUS
-    Status = _types()[1]
-    q = g.probe.subscribe(Status, "/mission_recorder/status", STATUS)
-
-    def holds(m) -> bool:
-        for topic, n in counts.items():
-            found = re.search(re.escape(topic) + r" \((\d+)\)", m.message)
-            if not found or int(found.group(1)) < n:
-                return False
-        return True
-    return g.take(q, timeout=timeout, where=holds)
-
-
 def take_solution(g, timeout=180.0, where=None):
     from sounding_ros.ros.qos import LATCHED, LAUNCH_SOLUTION_TOPIC
     LaunchSolution = _types()[0]
@@ -169,9 +152,12 @@ def test_full_graph_solution_and_recording(ros_graph, tmp_path):
         [sol.trajectory.sonde_landing.longitude_deg,
          sol.trajectory.sonde_landing.latitude_deg], abs=1e-7)
     # once the recorder holds the results, stop it cleanly
-    recorded(ros_graph, {"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1,
+    ros_graph.recorded({"/mission/launch_solution": 1, "/recovery/landing_dispersion": 1,
                          "/recovery/markers": 1, "/recovery/sonde/mean_fix": 1,
-                         "/recovery/landing_geojson": 1})
+                         "/recovery/landing_geojson": 1,
+                         # each simulation's request and response (what a lagging
+                         # recorder lost comes again at the writer's next heartbeat)
+                         "/trajectory/simulate/_service_event": sol.simulations})
     rec = ros_graph.graph.processes[0]
     assert rec.stop() == 0
     assert (bag / "metadata.yaml").exists()
@@ -233,7 +219,7 @@ def test_replayed_wind_gives_the_same_solution(ros_graph, tmp_path):
     bag = tmp_path / "bag"
     start_core(ros_graph, wind="profile_c", recorder=bag)
     first = take_solution(ros_graph)
-    recorded(ros_graph, {"/wind/profile": 1, "/mission/launch_solution": 1})
+    ros_graph.recorded({"/wind/profile": 1, "/mission/launch_solution": 1})
     codes = ros_graph.graph.stop_all()
     assert all(c == 0 for c in codes.values()), codes
     # a fresh graph in the same harness: replay the recorded wind
@@ -283,7 +269,7 @@ def test_bad_input_is_reported_and_nothing_dies(ros_graph, tmp_path):
     cases = [("NaN", profile([(1000.0, 1.0), (5000.0, float("nan"))]), "layer 1"),
              ("unsorted", profile([(5000.0, 1.0), (1000.0, 2.0)]), "altitudes must"),
              ("empty", profile([]), "no layers")]
-    recorded(ros_graph, {WIND_TOPIC: 1})
+    ros_graph.recorded({WIND_TOPIC: 1})
     for k, (name, msg, text) in enumerate(cases):
         pub.publish(msg)
         # wait for this case's own report: the status topic also repeats the last one
@@ -292,7 +278,7 @@ def test_bad_input_is_reported_and_nothing_dies(ros_graph, tmp_path):
         assert text in bad.message, (name, bad.message)
         # and for the recorder to hold it before the next one replaces it (the wind
         # topic's writers keep only their last sample)
-        recorded(ros_graph, {WIND_TOPIC: 2 + k})
+        ros_graph.recorded({WIND_TOPIC: 2 + k})
     # an impossible simulation request: answered with the reason
     req = SimulateTrajectory.Request(elevation_deg=-5.0, azimuth_deg=0.0)
     resp = probe.call(SimulateTrajectory, SIMULATE_SERVICE, req)
@@ -424,7 +410,7 @@ def test_recorder_closes_cleanly_on_sigterm(ros_graph, tmp_path):
                           params={"output": str(bag)})
     ros_graph.start("wind_profile_publisher", name="wind_profile_publisher",
                     params={"wind": "profile_c"})
-    recorded(ros_graph, {"/wind/profile": 1})
+    ros_graph.recorded({"/wind/profile": 1})
     rec.signal(signal.SIGTERM)
     assert rec.popen.wait(20) == 0
     assert (bag / "metadata.yaml").exists()

@@ -171,9 +171,6 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     from sounding_ros_interfaces.action import Compensate
     from sounding_ros_interfaces.msg import LaunchSolution
     from sounding_ros.ros.qos import LATCHED
-    from sounding_ros_interfaces.msg import Status
-    from sounding_ros.ros.qos import STATUS
-    rec_status = ros_graph.probe.subscribe(Status, "/mission_recorder/status", STATUS)
     bag = tmp_path / "bag"
     rec = ros_graph.start("mission_recorder", name="mission_recorder",
                           params={"output": str(bag)})
@@ -232,17 +229,10 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     assert "bad goal" in res.result.solution.message, res.result.solution.message
     client.destroy()
     ros_graph.expect_errors("wind_compensator", r"compensate goal ended")
-    # the recording holds the action's feedback and status topics, with their schemas;
-    # what the frozen recorder missed comes again by DDS's reliable protocol (at the
-    # writer's next heartbeat, seconds), so the test waits on the recorder's counts
-    import re
-
-    def recorded_feedback(m) -> int:
-        got = re.search(r"/mission/compensate/_action/feedback \((\d+)\)", m.message)
-        return int(got.group(1)) if got else 0
-    ros_graph.take(rec_status, timeout=30, where=lambda m: (
-        recorded_feedback(m) >= len(feedback)
-        and "/mission/compensate/_action/status (" in m.message))
+    # the recording holds the action's feedback and status topics, with their schemas
+    # (the recorder, frozen through the first goal, catches up first)
+    ros_graph.recorded({"/mission/compensate/_action/feedback": len(feedback),
+                        "/mission/compensate/_action/status": 1})
     assert rec.stop() == 0
     from sounding_ros.io.recording import read_recording
     got = read_recording(next(bag.glob("*.mcap")))
