@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 import time
 from datetime import datetime, timezone
@@ -118,7 +119,7 @@ def run_mission(args) -> int:
 
     from sounding_ros.app.probe import GraphProbe
     from sounding_ros.ros.qos import (DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC,
-                                      STATUS)
+                                      SIMULATE_SERVICE, STATUS)
     from sounding_ros.env.site import LaunchSite
 
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
@@ -178,14 +179,18 @@ def run_mission(args) -> int:
         print()
         print(format_solution(sol, disp))
         print()
-        recorded = _recording_holds(probe, rec_status, graph,
-                                    (LAUNCH_SOLUTION_TOPIC, DISPERSION_TOPIC))
+        # the results, and the request and answer of every simulation the solution took
+        # (a recorder that lagged gets what it missed at the writers' next heartbeat)
+        wanted = {LAUNCH_SOLUTION_TOPIC: 1, DISPERSION_TOPIC: 1,
+                  f"{SIMULATE_SERVICE}/_service_event": int(sol.simulations)}
+        recorded, missing = _recording_holds(probe, rec_status, graph, wanted)
         code = rec.stop()
         if recorded is not None and recorded.state == "write_failed":
             _say(f"RECORDING INCOMPLETE: {recorded.message}")
         elif recorded is None:
-            _say("RECORDING INCOMPLETE: the recorder had not recorded the solution and the "
-                 "dispersion 10 s after they were published")
+            _say(f"RECORDING INCOMPLETE: {_RECORDING_WAIT_S:g} s after the results were "
+                 "published the recorder held " + "; ".join(
+                     f"{t}: {have} of at least {n}" for t, (have, n) in missing.items()))
         _say(f"recording closed ({'cleanly' if code == 0 else f'exit {code}'}): "
              f"{out / 'bag'}")
         rc = 0 if sol.success and recorded is not None and \
@@ -231,16 +236,37 @@ def run_mission(args) -> int:
 _WATCH_PERIOD_S = 0.5
 
 
-def _recording_holds(probe, q, graph: ProcessGraph, topics, timeout_s: float = 10.0):
-    """The recorder's status once it lists every topic of ``topics`` as recorded, or
-    once it reports a failed write; None if neither comes within ``timeout_s``."""
+#: how long the main job waits for the recorder to hold the results before it stops it
+_RECORDING_WAIT_S = 10.0
+
+
+def _recording_holds(probe, q, graph: ProcessGraph, counts: dict[str, int],
+                     timeout_s: float = _RECORDING_WAIT_S):
+    """``(status, {})``: the recorder's status once it lists at least ``counts[topic]``
+    messages of each topic (its "topic (n)" entries; a relative topic matches in any
+    namespace; one the recorder says it excludes by its parameter is not waited for), or
+    once it reports a failed write; ``(None, missing)`` if neither comes
+    within ``timeout_s``, ``missing`` naming each topic short of its count as
+    ``(held, wanted)`` in the last status seen."""
+    held = {t: 0 for t in counts}
+    wanted = dict(counts)
+
     def done(m) -> bool:
-        return m.state == "write_failed" or all(t in m.message for t in topics)
+        if m.state == "write_failed":
+            return True
+        _, _, excluded = m.message.partition("; excluded by parameter: ")
+        for t in list(wanted):
+            if any(x == t or x.endswith("/" + t) for x in excluded.split(", ")):
+                del wanted[t]     # the operator chose not to record it
+                continue
+            found = re.search(re.escape(t) + r" \((\d+)\)", m.message)
+            held[t] = int(found.group(1)) if found else 0
+        return all(held[t] >= n for t, n in wanted.items())
     try:
         return _take_watching(probe, q, timeout_s, graph, "the recording of the results",
-                              where=done)
+                              where=done), {}
     except TimeoutError:
-        return None
+        return None, {t: (held[t], n) for t, n in wanted.items() if held[t] < n}
 
 
 def _take_watching(probe, q, timeout_s: float, graph: ProcessGraph, what: str,

@@ -301,6 +301,8 @@ class MissionRecorder(Node):
         if skipped:
             text += "; NOT recorded: " + "; ".join(f"{t} ({ty}: {why})"
                                                    for t, ty, why in skipped)
+        if self._excluded:
+            text += "; excluded by parameter: " + ", ".join(sorted(self._excluded))
         self.status.requests_served = received
         self.status.set("recording", text, Status.WARN if skipped else Status.OK)
 
