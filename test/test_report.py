@@ -645,6 +645,14 @@ def test_a_damaged_record_is_refused_naming_its_table():
     with pytest.raises(ValueError, match=r"'uncompensated' is empty \(status 'failed: "
                        r"simulation failed: x'\)"):
         record_from_msg(m)
+    # a solution's record: absent (record_flights off) is None, an empty one is an error
+    from sounding_ros.ros.convert import solution_record
+    from sounding_ros_interfaces.msg import LaunchSolution
+    sol = LaunchSolution(flights=[m])
+    assert solution_record(sol) is None
+    m.flight = "compensated"
+    with pytest.raises(ValueError, match=r"'compensated' is empty"):
+        solution_record(sol)
 
 
 def test_a_table_is_thinned_to_its_row_limit_keeping_both_ends():

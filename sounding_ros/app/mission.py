@@ -309,21 +309,22 @@ def _write_maps(out: Path, sol, disp, params_file: Path) -> list[Path]:
     else the shipped model's)."""
     from sounding_ros.planning.dispersion import UncertaintyModel
     from sounding_ros.report.exports import LandingMap, write_geojson, write_kml
-    from sounding_ros.ros.convert import record_from_msg, site_from_msg
+    from sounding_ros.ros.convert import site_from_msg, solution_record
     model_file = _node_params(params_file, "recovery_predictor").get("uncertainty") or ""
     model = UncertaintyModel.from_yaml(model_file) if model_file else \
         UncertaintyModel.default()
     m = LandingMap.of_summaries(site_from_msg(disp.site), solution_dict(sol), _msg_dict(disp),
                                 model.safety_area)
-    comp = next((f for f in sol.flights if f.flight == "compensated"), None)
-    if comp is None:
-        _say("maps: NOTE no flight tracks (the launch solution carries no record of the "
-             "compensated flight)")
+    try:
+        comp = solution_record(sol)
+    except ValueError as exc:
+        _say(f"maps: NOTE no flight tracks: {exc}")
     else:
-        try:
-            m = m.with_tracks(record_from_msg(comp))
-        except ValueError as exc:
-            _say(f"maps: NOTE no flight tracks: {exc}")
+        if comp is None:
+            _say("maps: NOTE no flight tracks (the launch solution carries no record of "
+                 "the compensated flight)")
+        else:
+            m = m.with_tracks(comp)
     return [write_geojson(m, out / "landing.geojson"), write_kml(m, out / "landing.kml")]
 
 

@@ -50,7 +50,7 @@ from sounding_ros.planning.dispersion.runner import shutdown_pools, warm_pool
 from sounding_ros.report.exports import LandingMap, to_geojson
 from sounding_ros.sim.mission import simulate_mission
 from sounding_ros.vehicle.rocket import load_rocket
-from sounding_ros.ros.convert import environment_from_msg, record_from_msg, site_to_msg
+from sounding_ros.ros.convert import environment_from_msg, site_to_msg, solution_record
 from sounding_ros.ros.actions import OneGoalAtATime
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
@@ -172,17 +172,15 @@ class RecoveryPredictor(Node):
 
     def _landing_map(self, res, sol: LaunchSolution) -> LandingMap:
         """The GeoJSON's content: the dispersion's landings, with the paths of the
-        solution's compensated flight when it carries that record (a damaged record is
+        solution's compensated flight when it carries that record (an empty or damaged one is
         said on ~/status and left out)."""
         m = LandingMap.of_result(res)
-        rec = next((f for f in sol.flights if f.flight == "compensated"), None)
-        if rec is None or not rec.summary_json:
-            return m
         try:
-            return m.with_tracks(record_from_msg(rec))
+            rec = solution_record(sol)
         except ValueError as exc:
             self.status.error("bad_solution", f"no flight paths on the map: {exc}")
             return m
+        return m if rec is None else m.with_tracks(rec)
 
     def _run(self, sol: LaunchSolution, env, cancel: threading.Event, samples: int = 0,
              seed: int = 0, feedback=None) -> LandingDispersion | None:

@@ -242,6 +242,15 @@ def record_to_msg(rec, max_rows: int = 0):
     return m
 
 
+def solution_record(sol, flight: str = "compensated"):
+    """The record of ``flight`` that a LaunchSolution carries
+    (``LaunchSolution.flights``), as ``report.records.FlightRecord``; None when it
+    carries none of that name (the compensator's ``record_flights`` off). Raises
+    ValueError, as :func:`record_from_msg`, when that record is empty or damaged."""
+    m = next((f for f in sol.flights if f.flight == flight), None)
+    return None if m is None else record_from_msg(m)
+
+
 def record_from_msg(m, flight: str | None = None):
     """A FlightRecord message as ``report.records.FlightRecord`` (null numbers as NaN in
     the events). Raises ValueError naming the flight and the field that is damaged."""
