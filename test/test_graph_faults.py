@@ -186,18 +186,28 @@ def test_the_compensate_action_gives_feedback_a_result_and_can_be_cancelled(
     client = ActionClient(ros_graph.probe.node, Compensate, "/mission/compensate")
     assert client.wait_for_server(timeout_sec=30)
     feedback = []
+    first = threading.Event()
+
+    def on_feedback(fb) -> None:
+        feedback.append(fb.feedback)
+        first.set()
     goal = Compensate.Goal(target_altitude_m=66500.0)
-    # the recorder is frozen (SIGSTOP) for the whole goal, as a starved process on a busy
-    # host: it must still receive every feedback once it runs again (a keep-last-10
-    # feedback writer dropped the ones it had not acknowledged)
+    handle = _wait_future(client.send_goal_async(goal, feedback_callback=on_feedback), 30)
+    assert handle.accepted
+    # the recorder is frozen (SIGSTOP) for a second of the goal, as a process starved on
+    # a busy host, shorter than the 3 s discovery lease (config/dds) after which its
+    # peers would drop it; it must still get every feedback once it runs again
+    assert first.wait(60)
     os.kill(rec.pid, signal.SIGSTOP)
     try:
-        handle = _wait_future(client.send_goal_async(
-            goal, feedback_callback=lambda fb: feedback.append(fb.feedback)), 30)
-        assert handle.accepted
-        res = _wait_future(handle.get_result_async(), 240)
+        before = len(feedback)
+        time.sleep(1.0)
+        during = len(feedback) - before
     finally:
         os.kill(rec.pid, signal.SIGCONT)
+    # not vacuous: feedback was published while the recorder could not take it
+    assert during >= 3, f"only {during} feedbacks while the recorder was frozen"
+    res = _wait_future(handle.get_result_async(), 240)
     assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.solution.message
     sol = res.result.solution
     assert sol.success and abs(sol.altitude_at_target_q_after_m - 66500.0) < 1.0

@@ -41,12 +41,14 @@ SERVICE_EVENTS = QoSProfile(depth=2000, history=HistoryPolicy.KEEP_LAST,
 
 #: Action feedback (the compensate and disperse actions): reliable, volatile, as rcl_action's
 #: default, but with a deep history. A reliable keep-last-10 writer (the default) drops a
-#: sample that a reader has not acknowledged once ten newer ones are queued, so a
-#: recorder starved for a moment on a busy host loses feedback for good (one of 96 in a
-#: CI run). Measured here (Fast DDS): a burst of 3000 to a reader taking 5 ms a message
-#: lost 1222 at depth 10 and none at depth 1000; a recorder frozen for a whole
-#: compensation (test_graph_faults) gets its 96 feedbacks afterwards only at depth 1000.
+#: sample that a reader has not yet taken into its history once ten newer ones are
+#: queued, and a lagging reader (the recorder, writing large service events on a busy
+#: host) defers them: one of 96 compensation feedbacks was lost so in a CI run. Measured
+#: here by bench/feedback_depth.py (Fast DDS, 2 cores): a burst of 3000 2-kB messages to
+#: a keep-all reader taking 5 ms a message lost 402 at depth 10, none at depth 1000.
 #: Depth does not enter QoS compatibility: every action client still matches.
+#: (A reader frozen for longer than the 3 s discovery lease, config/dds, is dropped by
+#: its peers and, rematched, gets nothing of a volatile topic published meanwhile.)
 FEEDBACK = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
