@@ -110,6 +110,74 @@ def test_a_kill_9_recording_is_read_and_repaired_by_our_own_tools(ros_graph, tmp
         assert sum(1 for _ in reader.messages(connections=conns)) == on_disk
 
 
+def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
+        ros_graph, tmp_path):
+    """A recorder frozen (SIGSTOP, as a starved process; for less than the 3 s discovery
+    lease) through a burst from a keep-last-1 writer cannot be given what the writer no
+    longer holds. DDS tells it so (sample-lost status): every message of the burst is
+    either in the recording or counted lost -- the two add up to what was published --
+    and the count is on ~/status, in the file (an MCAP metadata record), in
+    metadata.yaml, in what our reader says of the file and in a repaired copy."""
+    import json
+    import os
+    import re
+    import signal
+    import yaml
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sounding_ros_interfaces.msg import Status
+    from sounding_ros.io.recording import LOST_STATUS, read_recording, repair_recording
+    from sounding_ros.ros.qos import STATUS
+    bag = tmp_path / "bag"
+    rec = ros_graph.start("mission_recorder", name="mission_recorder",
+                          params={"output": str(bag)})
+    pub = ros_graph.probe.publisher(Status, "/burst", QoSProfile(
+        depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE))
+    rec_status = ros_graph.probe.subscribe(Status, "/mission_recorder/status", STATUS)
+    # one message in, so the recorder has subscribed and matched before the burst
+    ros_graph.probe.wait_for_subscribers("/burst", timeout=30)
+    pub.publish(Status(node="burst", state="first"))
+    ros_graph.recorded({"/burst": 1})
+    n = 3000
+    os.kill(rec.pid, signal.SIGSTOP)
+    t0 = time.monotonic()
+    try:
+        for i in range(n):
+            pub.publish(Status(node="burst", state=f"n{i}", message="x" * 10_000))
+        time.sleep(0.3)
+    finally:
+        os.kill(rec.pid, signal.SIGCONT)
+    frozen_s = time.monotonic() - t0
+    assert frozen_s < 2.5, f"frozen {frozen_s:.1f} s: near the lease, the test says nothing"
+
+    def counts(m):
+        received, _, gaps = m.message.partition(LOST_STATUS)
+        got = re.search(r"/burst \((\d+)\)", received)
+        lost = re.search(r"/burst \((\d+)\)", gaps)
+        return (int(got.group(1)) if got else 0), (int(lost.group(1)) if lost else 0)
+    # every message of the burst is accounted for, recorded or lost
+    last = ros_graph.take(rec_status, timeout=60,
+                          where=lambda m: sum(counts(m)) >= n + 1)
+    held, lost = counts(last)
+    assert lost > 0 and held + lost == n + 1, (held, lost)
+    assert last.level == Status.WARN
+    assert rec.stop() == 0
+    assert "LOST before they were received: /burst (%d)" % lost in rec.log()
+    assert yaml.safe_load((bag / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"]["custom_data"] == {
+            "sounding_ros.messages_lost": json.dumps({"/burst": lost})}
+    got = read_recording(next(bag.glob("*.mcap")))
+    assert got.lost == {"/burst": lost}
+    assert any(f"{lost} messages were lost before it received them: /burst ({lost})" in x
+               for x in got.notes), got.notes
+    ch = next(c.id for c in got.channels.values() if c.topic == "/burst")
+    assert sum(1 for m in got.messages if m.channel_id == ch) == held
+    fixed = repair_recording(bag, tmp_path / "fixed")
+    assert read_recording(next((tmp_path / "fixed").glob("*.mcap"))).lost == {
+        "/burst": lost}
+    assert not any("lost" in x for x in fixed.notes), fixed.notes
+
+
 def _mount_small(tmp_path, size: str):
     import os
     if os.geteuid() != 0:

@@ -118,6 +118,7 @@ def run_mission(args) -> int:
     from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution, Status
 
     from sounding_ros.app.probe import GraphProbe
+    from sounding_ros.io.recording import LOST_STATUS
     from sounding_ros.ros.qos import (DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC,
                                       SIMULATE_SERVICE, STATUS)
     from sounding_ros.env.site import LaunchSite
@@ -185,6 +186,9 @@ def run_mission(args) -> int:
                   f"{SIMULATE_SERVICE}/_service_event": int(sol.simulations)}
         recorded, missing = _recording_holds(probe, rec_status, graph, wanted)
         code = rec.stop()
+        if recorded is not None and LOST_STATUS in recorded.message:
+            _say("RECORDING HAS GAPS: messages lost before the recorder received them: "
+                 + recorded.message.split(LOST_STATUS, 1)[1].split("; ")[0])
         if recorded is not None and recorded.state == "write_failed":
             _say(f"RECORDING INCOMPLETE: {recorded.message}")
         elif recorded is None:

@@ -16,6 +16,7 @@ are parsed and written by the ``mcap`` package.
 from __future__ import annotations
 
 import io
+import json
 import os
 import struct
 from dataclasses import dataclass, field
@@ -24,9 +25,14 @@ from typing import Iterator
 
 __all__ = ["RecordingError", "McapScan", "Recording", "RepairReport", "scan_mcap",
            "read_recording", "repair_recording", "recording_files", "rosbag2_metadata",
-           "write_metadata"]
+           "write_metadata", "lost_note", "LOST_METADATA", "LOST_STATUS"]
 
 MAGIC = b"\x89MCAP0\r\n"
+#: the MCAP metadata record in which mission_recorder lists, by topic, the messages DDS
+#: reported lost before they reached it (written at close, only when there were any)
+LOST_METADATA = "sounding_ros.messages_lost"
+#: how mission_recorder's ~/status introduces those counts ("topic (n), ...")
+LOST_STATUS = "; LOST before they were received (DDS says so): "
 _OP_FOOTER = 0x02
 _KNOWN_OPCODES = set(range(0x01, 0x11))
 
@@ -110,6 +116,7 @@ class Recording:
     channels: dict = field(default_factory=dict)     # id -> mcap.records.Channel
     messages: tuple[Message, ...] = ()
     notes: tuple[str, ...] = ()
+    lost: dict = field(default_factory=dict)          # topic -> messages DDS said lost
 
     @property
     def complete(self) -> bool:
@@ -128,12 +135,13 @@ def read_recording(path: str | Path) -> Recording:
     complete chunk; a chunk whose CRC does not match ends the reading there. Each thing
     dropped is one note naming the file and the bytes."""
     from mcap.exceptions import McapError
-    from mcap.records import Channel, Chunk, Schema
+    from mcap.records import Channel, Chunk, Metadata, Schema
     from mcap.records import Message as McapMessage
     from mcap.stream_reader import StreamReader, breakup_chunk
     scan = scan_mcap(path)
     path = scan.path
     notes: list[str] = []
+    lost: dict[str, int] = {}
     if not scan.closed:
         notes.append(f"{path}: unfinished recording: {scan.problem}; read up to byte "
                      f"{scan.complete_bytes} of {scan.size_bytes}"
@@ -176,8 +184,24 @@ def read_recording(path: str | Path) -> Recording:
             elif isinstance(r, McapMessage):
                 messages.append(Message(r.channel_id, r.log_time, r.publish_time,
                                         r.sequence, bytes(r.data)))
+            elif isinstance(r, Metadata) and r.name == LOST_METADATA:
+                for t, n in r.metadata.items():
+                    try:
+                        lost[t] = lost.get(t, 0) + int(n)
+                    except ValueError:
+                        notes.append(f"{path}: metadata {LOST_METADATA!r}: {t}: {n!r} is "
+                                     "not a count")
         offset = len(MAGIC) + stream.tell()
-    return Recording(path, scan, schemas, channels, tuple(messages), tuple(notes))
+    if lost:
+        notes.append(lost_note(path, lost))
+    return Recording(path, scan, schemas, channels, tuple(messages), tuple(notes), lost)
+
+
+def lost_note(path: Path, lost: dict[str, int]) -> str:
+    """What a recording's list of lost messages says, as one note."""
+    return (f"{path}: the recorder was told by DDS that {sum(lost.values())} messages "
+            "were lost before it received them: "
+            + ", ".join(f"{t} ({n})" for t, n in sorted(lost.items())))
 
 
 def recording_files(path: str | Path) -> list[Path]:
@@ -209,10 +233,12 @@ def recording_files(path: str | Path) -> list[Path]:
     return files
 
 
-def rosbag2_metadata(file_name: str, topics: list[dict], t0_ns: int, t1_ns: int) -> dict:
+def rosbag2_metadata(file_name: str, topics: list[dict], t0_ns: int, t1_ns: int,
+                     custom_data: dict[str, str] | None = None) -> dict:
     """rosbag2's ``metadata.yaml`` content (version 8, MCAP storage) for one file.
 
-    ``topics``: dicts with name, type, offered_qos_profiles and message_count."""
+    ``topics``: dicts with name, type, offered_qos_profiles and message_count;
+    ``custom_data``: rosbag2's free string map (the recorder's lost-message counts)."""
     entries = [{"topic_metadata": {
         "name": t["name"], "type": t["type"], "serialization_format": "cdr",
         "offered_qos_profiles": t.get("offered_qos_profiles", ""),
@@ -230,7 +256,7 @@ def rosbag2_metadata(file_name: str, topics: list[dict], t0_ns: int, t1_ns: int)
                    "starting_time": {"nanoseconds_since_epoch": int(t0_ns)},
                    "duration": {"nanoseconds": int(t1_ns - t0_ns)},
                    "message_count": total}],
-        "custom_data": {}, "ros_distro": "jazzy"}}
+        "custom_data": dict(custom_data or {}), "ros_distro": "jazzy"}}
 
 
 def write_metadata(bag_dir: Path, meta: dict) -> None:
@@ -304,10 +330,19 @@ def repair_recording(source: str | Path, output: str | Path) -> RepairReport:
                 t0 = m.log_time_ns if t0 is None else min(t0, m.log_time_ns)
                 t1 = m.log_time_ns if t1 is None else max(t1, m.log_time_ns)
                 n += 1
+        lost: dict[str, int] = {}
+        for part in parts:                 # the gaps the recorder knew of stay known
+            for t, k in part.lost.items():
+                lost[t] = lost.get(t, 0) + k
+        if lost:
+            w.add_metadata(LOST_METADATA, {t: str(k) for t, k in sorted(lost.items())})
         w.finish()
     t0 = t0 or 0
-    write_metadata(output, rosbag2_metadata(name, list(topics.values()), t0, t1 or t0))
-    notes = tuple(x for p in parts for x in p.notes)
+    write_metadata(output, rosbag2_metadata(
+        name, list(topics.values()), t0, t1 or t0,
+        {LOST_METADATA: json.dumps(lost)} if lost else None))
+    said = {lost_note(p.path, p.lost) for p in parts if p.lost}
+    notes = tuple(x for p in parts for x in p.notes if x not in said)
     return RepairReport(source, output, n, len(topics),
                         sum(p.scan.dropped_bytes for p in parts), notes)
 

@@ -35,12 +35,16 @@ import sys
 import time
 from pathlib import Path
 
+import json
+
 import yaml
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sounding_ros_interfaces.msg import Status
 
-from sounding_ros.io.recording import MAGIC, rosbag2_metadata, write_metadata
+from sounding_ros.io.recording import (LOST_METADATA, LOST_STATUS, MAGIC,
+                                       rosbag2_metadata, write_metadata)
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.schemas import SchemaError, message_class, ros2msg_schema
@@ -243,13 +247,19 @@ class MissionRecorder(Node):
         except OSError as exc:
             self._write_failed(exc)
             return
-        entry = {"id": cid, "type": type_name, "count": 0, "committed": 0, "qos": qos_text}
+        entry = {"id": cid, "type": type_name, "count": 0, "committed": 0, "qos": qos_text,
+                 "lost": 0}
         self._channels[topic] = entry
 
         def on_message(data: bytes, info: dict, entry=entry) -> None:
             self._write(entry, data, info)
+
+        def on_lost(info, topic=topic, entry=entry) -> None:
+            self._lost(topic, entry, info)
         self.create_subscription(msg_type, topic, on_message, _subscription_qos(infos),
-                                 raw=True)
+                                 raw=True,
+                                 event_callbacks=SubscriptionEventCallbacks(
+                                     message_lost=on_lost))
         self.get_logger().info(f"recording {topic} ({type_name})")
 
     def _write(self, entry: dict, data: bytes, info: dict | None = None) -> None:
@@ -282,6 +292,22 @@ class MissionRecorder(Node):
             self._dirty = False
             self._report_recording()
 
+    def _lost(self, topic: str, entry: dict, info) -> None:
+        """DDS says messages of ``topic`` were lost before they reached the recorder (a
+        reliable writer no longer held what the recorder had not yet taken, or a best-
+        effort sample dropped): counted, said on ~/status as WARN, in the log, and in
+        the recording's metadata, so that the gap is known, not silent."""
+        entry["lost"] = int(info.total_count)
+        self.get_logger().warning(
+            f"{int(info.total_count_change)} message(s) of {topic} lost before the "
+            f"recorder received them ({entry['lost']} on it so far): the recording has "
+            "a gap there")
+        self._report_recording()
+
+    def lost_messages(self) -> dict[str, int]:
+        """Messages DDS reported lost, by topic (only topics with losses)."""
+        return {t: e["lost"] for t, e in sorted(self._channels.items()) if e.get("lost")}
+
     def _report_recording(self) -> None:
         """~/status lists the topics that have messages in the file and how many, so that
         a monitor can wait until what it needs is recorded before it stops the
@@ -301,10 +327,13 @@ class MissionRecorder(Node):
         if skipped:
             text += "; NOT recorded: " + "; ".join(f"{t} ({ty}: {why})"
                                                    for t, ty, why in skipped)
+        lost = self.lost_messages()
+        if lost:
+            text += LOST_STATUS + ", ".join(f"{t} ({n})" for t, n in lost.items())
         if self._excluded:
             text += "; excluded by parameter: " + ", ".join(sorted(self._excluded))
         self.status.requests_served = received
-        self.status.set("recording", text, Status.WARN if skipped else Status.OK)
+        self.status.set("recording", text, Status.WARN if skipped or lost else Status.OK)
 
     def _write_failed(self, exc: OSError) -> None:
         """A write failed (a full disk, a lost device): stop recording, leave what is on
@@ -346,7 +375,11 @@ class MissionRecorder(Node):
             self._closed = True
             _say(f"{self.bag_dir}: the recording had stopped on a failed write")
             return
+        lost = self.lost_messages()
         try:
+            if lost:      # in the file itself too: the review sees the gaps
+                self.writer.add_metadata(LOST_METADATA,
+                                         {t: str(n) for t, n in lost.items()})
             self.writer.finish()
         except OSError as exc:
             self._write_failed(exc)
@@ -358,7 +391,9 @@ class MissionRecorder(Node):
         recorded = [e for e in self._channels.values() if e["id"] is not None]
         _say(f"closed {self.bag_dir}: {sum(e['count'] for e in recorded)} messages on "
              f"{len(recorded)} topics" + (f"; metadata.yaml not written ({err})"
-                                          if err else ""))
+                                          if err else "")
+             + ("; LOST before they were received: " + ", ".join(
+                 f"{t} ({n})" for t, n in lost.items()) if lost else ""))
 
     def _write_metadata(self) -> str:
         """rosbag2's metadata.yaml; "" or why it could not be written."""
@@ -368,7 +403,10 @@ class MissionRecorder(Node):
                    "message_count": e["count"]}
                   for topic, e in self._channels.items() if e["id"] is not None]
         try:
-            write_metadata(self.bag_dir, rosbag2_metadata(self.file_name, topics, t0, t1))
+            lost = self.lost_messages()
+            custom = {LOST_METADATA: json.dumps(lost)} if lost else {}
+            write_metadata(self.bag_dir, rosbag2_metadata(self.file_name, topics, t0, t1,
+                                                          custom))
         except OSError as exc:
             try:
                 (self.bag_dir / "metadata.yaml.tmp").unlink(missing_ok=True)
