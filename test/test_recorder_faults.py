@@ -172,6 +172,9 @@ def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
                for x in got.notes), got.notes
     ch = next(c.id for c in got.channels.values() if c.topic == "/burst")
     assert sum(1 for m in got.messages if m.channel_id == ch) == held
+    from rosbags.highlevel import AnyReader      # and rosbags still opens the bag
+    with AnyReader([bag]) as reader:
+        assert [c.msgcount for c in reader.connections if c.topic == "/burst"] == [held]
     fixed = repair_recording(bag, tmp_path / "fixed")
     assert read_recording(next((tmp_path / "fixed").glob("*.mcap"))).lost == {
         "/burst": lost}
