@@ -38,7 +38,7 @@ from pathlib import Path
 import json
 
 import yaml
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sounding_ros_interfaces.msg import Status
@@ -196,6 +196,7 @@ class MissionRecorder(Node):
         self._closed = False
         self._failed = False
         self._dirty = False
+        self._uncounted = False       # the RMW cannot report lost messages
         self.exit_code = 0           # run_node's exit status: 1 when the recording failed
         try:
             self.writer.start(profile="ros2", library="sounding_ros mission_recorder")
@@ -256,10 +257,16 @@ class MissionRecorder(Node):
 
         def on_lost(info, topic=topic, entry=entry) -> None:
             self._lost(topic, entry, info)
-        self.create_subscription(msg_type, topic, on_message, _subscription_qos(infos),
-                                 raw=True,
-                                 event_callbacks=SubscriptionEventCallbacks(
-                                     message_lost=on_lost))
+        qos = _subscription_qos(infos)
+        try:
+            self.create_subscription(msg_type, topic, on_message, qos, raw=True,
+                                     event_callbacks=SubscriptionEventCallbacks(
+                                         message_lost=on_lost))
+        except UnsupportedEventTypeError:
+            # an RMW that does not report lost messages: recorded all the same, and the
+            # status says that gaps could not be counted
+            self._uncounted = True
+            self.create_subscription(msg_type, topic, on_message, qos, raw=True)
         self.get_logger().info(f"recording {topic} ({type_name})")
 
     def _write(self, entry: dict, data: bytes, info: dict | None = None) -> None:
@@ -330,6 +337,9 @@ class MissionRecorder(Node):
         lost = self.lost_messages()
         if lost:
             text += LOST_STATUS + ", ".join(f"{t} ({n})" for t, n in lost.items())
+        if self._uncounted:
+            text += ("; messages lost before they were received cannot be counted: the "
+                     "RMW does not report them")
         if self._excluded:
             text += "; excluded by parameter: " + ", ".join(sorted(self._excluded))
         self.status.requests_served = received
