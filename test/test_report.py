@@ -732,3 +732,9 @@ def test_thinned_tables_are_said_in_the_report(run, tmp_path):
         f"ascent {back.thinned['ascent'][0]} of {n} rows" in note, note
     page = report.render_report(out).read_text()
     assert "thinned to the simulator" in page
+    assert "The recording says" not in page
+    # drawn from a recording that says it has gaps: the page says so too
+    note = "bag/bag_0.mcap: the recorder was told by DDS that 3 messages were lost"
+    out = run_from_messages(tmp_path / "gaps", sol, recording_notes=[note])
+    page = report.render_report(out).read_text()
+    assert f'id="recording-note-0">The recording says: {note}</p>' in page

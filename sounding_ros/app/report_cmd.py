@@ -45,7 +45,8 @@ def cmd_report(args) -> int:
                 print(f"sounding report: WARNING: {args.from_bag} holds no landing "
                       "dispersion: the report has none", file=sys.stderr)
             run_from_messages(args.run_dir, sol, disp, uncertainty=args.uncertainty,
-                              what=f"the launch solution recorded in {args.from_bag}")
+                              what=f"the launch solution recorded in {args.from_bag}",
+                              recording_notes=notes)
             for note in thinning_notes(args.run_dir):
                 print(f"sounding report: NOTE {note}", file=sys.stderr)
         path = render_report(args.run_dir, title=args.title)
@@ -105,12 +106,14 @@ def dispersion_for_report(disp, site, area) -> dict:
 
 
 def run_from_messages(run_dir: str | Path, sol, disp=None, *, uncertainty: str | None = None,
-                      what: str = "the graph's launch solution") -> Path:
+                      what: str = "the graph's launch solution",
+                      recording_notes: list[str] | tuple[str, ...] = ()) -> Path:
     """The run folder of a launch solution message (its ``flights`` records and
     ``weighting`` table) and a landing dispersion message (or None): nothing is flown.
     ``uncertainty``: the predictor's uncertainty model file (its safety area; None:
-    the shipped model). Raises ReportError when the solution carries no records or a
-    record is damaged, naming it."""
+    the shipped model). ``recording_notes``: what the recording it came from says of
+    itself (a cut file, messages lost), shown in the report. Raises ReportError when the
+    solution carries no records or a record is damaged, naming it."""
     from sounding_ros.planning.dispersion import UncertaintyModel
     from sounding_ros.report.html import write_run_records
     from sounding_ros.ros.convert import (environment_from_msg, record_from_msg,
@@ -145,6 +148,8 @@ def run_from_messages(run_dir: str | Path, sol, disp=None, *, uncertainty: str |
         k: {"rocket_id": r.rocket_id, "wind_id": r.wind_id, "status": r.status,
             "thinned": {t: list(v) for t, v in r.thinned.items()}}
         for k, r in records.items()}}
+    if recording_notes:
+        source["recording_notes"] = list(recording_notes)
     return write_run_records(
         run_dir, records=records, env=env, rocket_name=parts[0] or "rocket",
         rocket_source=rocket_id, target_q_pa=sol.target_dynamic_pressure_pa,

@@ -1399,9 +1399,11 @@ def _source_html(m: Mapping) -> str:
     recs = "; ".join(f"{_esc(k)}: simulator {_esc(v.get('rocket_id', 'n/a'))}, wind "
                      f"{_esc(v.get('wind_id', 'n/a'))}{thinned(v)}"
                      for k, v in (src.get("flights") or {}).items())
+    gaps = "".join(f'<p class="fail" id="recording-note-{i}">The recording says: '
+                   f"{_esc(n)}</p>" for i, n in enumerate(src.get("recording_notes") or ()))
     return (f'<p class="meta" id="source">Every figure and table is drawn from '
             f"{_esc(src.get('what', 'the graph'))}, as the trajectory simulator flew it "
-            f"(nothing was flown again for this report): {recs}.</p>")
+            f"(nothing was flown again for this report): {recs}.</p>" + gaps)
 
 
 def _html(run: _Run, drawn, figdir: Path, title: str | None) -> str:
