@@ -30,12 +30,11 @@ by ``kill -9``.
 from __future__ import annotations
 
 import errno
+import json
 import os
 import sys
 import time
 from pathlib import Path
-
-import json
 
 import yaml
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
@@ -308,7 +307,7 @@ class MissionRecorder(Node):
         self.get_logger().warning(
             f"{int(info.total_count_change)} message(s) of {topic} lost before the "
             f"recorder received them ({entry['lost']} on it so far): the recording has "
-            "a gap there")
+            "a gap there", throttle_duration_sec=1.0)   # the status keeps every count
         self._report_recording()
 
     def lost_messages(self) -> dict[str, int]:
