@@ -179,6 +179,7 @@ def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
     assert read_recording(next((tmp_path / "fixed").glob("*.mcap"))).lost == {
         "/burst": lost}
     assert not any("lost" in x for x in fixed.notes), fixed.notes
+    assert fixed.lost == {"/burst": lost} and f"/burst ({lost})" in fixed.describe()
 
 
 def _mount_small(tmp_path, size: str):

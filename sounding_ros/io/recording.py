@@ -275,11 +275,16 @@ class RepairReport:
     topics: int
     dropped_bytes: int
     notes: tuple[str, ...]
+    lost: dict = field(default_factory=dict)   # the recorder's lost counts, carried over
 
     def describe(self) -> str:
         lines = [f"repaired {self.source} -> {self.output}: {self.messages} messages on "
                  f"{self.topics} topics kept"]
         lines += [f"  dropped: {n}" for n in self.notes] or ["  nothing was dropped"]
+        if self.lost:
+            lines.append("  kept from the recording: its count of messages lost before "
+                         "the recorder received them: " + ", ".join(
+                             f"{t} ({n})" for t, n in sorted(self.lost.items())))
         return "\n".join(lines)
 
 
@@ -344,7 +349,7 @@ def repair_recording(source: str | Path, output: str | Path) -> RepairReport:
     said = {lost_note(p.path, p.lost) for p in parts if p.lost}
     notes = tuple(x for p in parts for x in p.notes if x not in said)
     return RepairReport(source, output, n, len(topics),
-                        sum(p.scan.dropped_bytes for p in parts), notes)
+                        sum(p.scan.dropped_bytes for p in parts), notes, lost)
 
 
 def iter_messages(recording: Recording) -> Iterator[tuple[str, str, Message]]:
