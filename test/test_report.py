@@ -589,6 +589,16 @@ def test_the_report_of_a_two_stage_vehicle_shows_every_body(tmp_path):
     assert set(back.tables) == set(rec.tables) and name in back.tables
     np.testing.assert_array_equal(back.tables[name]["altitude_m"],
                                   rec.tables[name]["altitude_m"])
+    # its map paths are named after the mission's bodies: the Apache comes down whole
+    # (no separation), so its fall is the "rocket", not a motor after a separation
+    from sounding_ros.report.exports import tracks_of_record
+    paths = {t.name: t for t in tracks_of_record(back)}
+    assert list(paths) == ["ascent", "rocket", "nike"]
+    assert "after separation" not in paths["rocket"].label
+    rocket_land = mission["landings"]["rocket"]
+    assert paths["rocket"].time_s[-1] == pytest.approx(rocket_land["time_s"], abs=1e-3)
+    assert paths["rocket"].lat_deg[-1] == pytest.approx(rocket_land["lat_deg"], abs=1e-7)
+    assert paths["rocket"].lon_deg[-1] == pytest.approx(rocket_land["lon_deg"], abs=1e-7)
 
 
 def test_the_records_as_messages_make_the_same_run_folder(run, tmp_path):

@@ -107,7 +107,7 @@ class BodyLandings:
 class FlightTrack:
     """One body's nominal path: WGS-84 longitude/latitude (deg), altitude above mean sea
     level (m) and time since ignition (s), from a flight record's table."""
-    name: str            # "ascent", "sonde", "motor" or a jettisoned stage's name
+    name: str            # "ascent", "sonde", "motor", "rocket" or a jettisoned stage's name
     label: str
     time_s: np.ndarray
     lon_deg: np.ndarray
@@ -117,12 +117,17 @@ class FlightTrack:
 
 def tracks_of_record(record) -> tuple[FlightTrack, ...]:
     """The paths of a mission's record (``report.records.FlightRecord``): the ascent,
-    the sonde and the motor after separation, each jettisoned stage; rows with a
+    the sonde and the motor after separation (or the rocket's descent, for a vehicle
+    that comes down whole), each jettisoned stage; rows with a
     coordinate that is not finite are left out, tables with fewer than 2 rows too."""
     from sounding_ros.report.records import stage_track_table
+    # a vehicle that comes down whole (no separation: under its devices, or ballistic)
+    # has its fall in the motor's table; it is the mission's body "rocket"
+    whole = bool((record.summary or {}).get("recovered_whole"))
     named = [("ascent", "ascent", "ascent"),
              ("sonde_track", "sonde", "sonde after separation"),
-             ("motor_track", "motor", "motor after separation")]
+             ("motor_track", "rocket", "rocket's descent (no separation)") if whole
+             else ("motor_track", "motor", "motor after separation")]
     named += [(stage_track_table(st), st, f"{st} after its jettison")
               for st in record.stages]
     keys = ("time_s", "lon_deg", "lat_deg", "altitude_m")
