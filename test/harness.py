@@ -88,16 +88,14 @@ class RosGraphHarness:
         messages of each topic (it lists "topic (n)" for every topic it has recorded):
         what a lagging recorder missed comes again by DDS's reliable protocol, at the
         writer's next heartbeat, so a test stops it only once it has caught up."""
+        from sounding_ros.io.recording import recorder_counts
         from sounding_ros.ros.qos import STATUS
         from sounding_ros_interfaces.msg import Status
         q = self.probe.subscribe(Status, f"/{recorder}/status", STATUS)
 
         def holds(m) -> bool:
-            for topic, n in counts.items():
-                found = re.search(re.escape(topic) + r" \((\d+)\)", m.message)
-                if not found or int(found.group(1)) < n:
-                    return False
-            return True
+            says = recorder_counts(m.message)
+            return all(says.received_of(topic) >= n for topic, n in counts.items())
         return self.take(q, timeout=timeout, where=holds)
 
     def expect_errors(self, process: str, pattern: str) -> None:

@@ -120,12 +120,11 @@ def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
     metadata.yaml, in what our reader says of the file and in a repaired copy."""
     import json
     import os
-    import re
     import signal
     import yaml
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sounding_ros_interfaces.msg import Status
-    from sounding_ros.io.recording import LOST_STATUS, read_recording, repair_recording
+    from sounding_ros.io.recording import read_recording, recorder_counts, repair_recording
     from sounding_ros.ros.qos import STATUS
     bag = tmp_path / "bag"
     rec = ros_graph.start("mission_recorder", name="mission_recorder",
@@ -151,10 +150,8 @@ def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
     assert frozen_s < 2.5, f"frozen {frozen_s:.1f} s: near the lease, the test says nothing"
 
     def counts(m):
-        received, _, gaps = m.message.partition(LOST_STATUS)
-        got = re.search(r"/burst \((\d+)\)", received)
-        lost = re.search(r"/burst \((\d+)\)", gaps)
-        return (int(got.group(1)) if got else 0), (int(lost.group(1)) if lost else 0)
+        says = recorder_counts(m.message)
+        return says.received.get("/burst", 0), says.lost.get("/burst", 0)
     # every message of the burst is accounted for, recorded or lost
     last = ros_graph.take(rec_status, timeout=60,
                           where=lambda m: sum(counts(m)) >= n + 1)

@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import sys
 import time
 from datetime import datetime, timezone
@@ -25,6 +24,7 @@ from pathlib import Path
 from sounding_ros.files import write_text_atomic
 from sounding_ros.app.processes import ProcessGraph, local_dds_env
 from sounding_ros.app.report_cmd import solution_dict
+from sounding_ros.io.recording import recorder_counts
 
 __all__ = ["run_mission", "format_solution"]
 
@@ -118,7 +118,6 @@ def run_mission(args) -> int:
     from sounding_ros_interfaces.msg import LandingDispersion, LaunchSolution, Status
 
     from sounding_ros.app.probe import GraphProbe
-    from sounding_ros.io.recording import LOST_STATUS
     from sounding_ros.ros.qos import (DISPERSION_TOPIC, LATCHED, LAUNCH_SOLUTION_TOPIC,
                                       SIMULATE_SERVICE, STATUS)
     from sounding_ros.env.site import LaunchSite
@@ -186,9 +185,10 @@ def run_mission(args) -> int:
                   f"{SIMULATE_SERVICE}/_service_event": int(sol.simulations)}
         recorded, missing = _recording_holds(probe, rec_status, graph, wanted)
         code = rec.stop()
-        if recorded is not None and LOST_STATUS in recorded.message:
+        lost = recorder_counts(recorded.message).lost if recorded is not None else {}
+        if lost:
             _say("RECORDING HAS GAPS: messages lost before the recorder received them: "
-                 + recorded.message.split(LOST_STATUS, 1)[1].split("; ")[0])
+                 + ", ".join(f"{t} ({n})" for t, n in lost.items()))
         if recorded is not None and recorded.state == "write_failed":
             _say(f"RECORDING INCOMPLETE: {recorded.message}")
         elif recorded is None:
@@ -258,13 +258,12 @@ def _recording_holds(probe, q, graph: ProcessGraph, counts: dict[str, int],
     def done(m) -> bool:
         if m.state == "write_failed":
             return True
-        _, _, excluded = m.message.partition("; excluded by parameter: ")
+        says = recorder_counts(m.message)
         for t in list(wanted):
-            if any(x == t or x.endswith("/" + t) for x in excluded.split(", ")):
+            if says.is_excluded(t):
                 del wanted[t]     # the operator chose not to record it
                 continue
-            found = re.search(re.escape(t) + r" \((\d+)\)", m.message)
-            held[t] = int(found.group(1)) if found else 0
+            held[t] = says.received_of(t)
         return all(held[t] >= n for t, n in wanted.items())
     try:
         return _take_watching(probe, q, timeout_s, graph, "the recording of the results",

@@ -18,6 +18,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,14 +26,56 @@ from typing import Iterator
 
 __all__ = ["RecordingError", "McapScan", "Recording", "RepairReport", "scan_mcap",
            "read_recording", "repair_recording", "recording_files", "rosbag2_metadata",
-           "write_metadata", "lost_note", "LOST_METADATA", "LOST_STATUS"]
+           "write_metadata", "lost_note", "LOST_METADATA", "LOST_STATUS", "RECEIVED_STATUS",
+           "EXCLUDED_STATUS", "RecorderCounts", "recorder_counts"]
 
 MAGIC = b"\x89MCAP0\r\n"
 #: the MCAP metadata record in which mission_recorder lists, by topic, the messages DDS
 #: reported lost before they reached it (written at close, only when there were any)
 LOST_METADATA = "sounding_ros.messages_lost"
-#: how mission_recorder's ~/status introduces those counts ("topic (n), ...")
+#: how mission_recorder's ~/status introduces its lists, each "topic (n), ..." or
+#: "topic, ...", each ended by "; " or the end (``recorder_counts`` reads them back)
+RECEIVED_STATUS = "received on: "
 LOST_STATUS = "; LOST before they were received (DDS says so): "
+EXCLUDED_STATUS = "; excluded by parameter: "
+
+
+@dataclass(frozen=True)
+class RecorderCounts:
+    """What a mission_recorder ~/status message says it holds, by topic."""
+    received: dict          # topic -> messages in the recording
+    lost: dict              # topic -> messages DDS reported lost before they arrived
+    excluded: frozenset     # topics its ``exclude`` parameter keeps out
+
+    @staticmethod
+    def _of(names, topic: str):
+        """The entry of ``topic``, absolute or relative (then in any namespace)."""
+        rel = "/" + topic.lstrip("/")
+        return next((k for k in names if k == topic or k.endswith(rel)), None)
+
+    def received_of(self, topic: str) -> int:
+        k = self._of(self.received, topic)
+        return 0 if k is None else self.received[k]
+
+    def is_excluded(self, topic: str) -> bool:
+        return self._of(self.excluded, topic) is not None
+
+
+def recorder_counts(status_message: str) -> RecorderCounts:
+    """The lists of a mission_recorder ~/status message (see ``RECEIVED_STATUS``)."""
+    def part(lead: str) -> list[str]:
+        _, found, rest = status_message.partition(lead)
+        return [x for x in rest.split("; ", 1)[0].split(", ") if x] if found else []
+
+    def counted(lead: str) -> dict[str, int]:
+        out = {}
+        for item in part(lead):
+            m = re.fullmatch(r"(\S+) \((\d+)\)", item)
+            if m:
+                out[m.group(1)] = int(m.group(2))
+        return out
+    return RecorderCounts(counted(RECEIVED_STATUS), counted(LOST_STATUS),
+                          frozenset(part(EXCLUDED_STATUS)))
 _OP_FOOTER = 0x02
 _KNOWN_OPCODES = set(range(0x01, 0x11))
 

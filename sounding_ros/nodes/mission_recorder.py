@@ -42,8 +42,9 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sounding_ros_interfaces.msg import Status
 
-from sounding_ros.io.recording import (LOST_METADATA, LOST_STATUS, MAGIC,
-                                       rosbag2_metadata, write_metadata)
+from sounding_ros.io.recording import (EXCLUDED_STATUS, LOST_METADATA, LOST_STATUS,
+                                       MAGIC, RECEIVED_STATUS, rosbag2_metadata,
+                                       write_metadata)
 from sounding_ros.ros.params import Param, declare_parameters
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.schemas import SchemaError, message_class, ros2msg_schema
@@ -329,7 +330,7 @@ class MissionRecorder(Node):
         # received: in the recorder (written at the latest when it closes); on disk: in
         # complete chunks (what a kill -9 would leave)
         text = (f"recording to {self.bag_dir}; {received} messages received, {on_disk} "
-                "on disk; received on: " + ", ".join(f"{t} ({n})" for t, n in have))
+                f"on disk; {RECEIVED_STATUS}" + ", ".join(f"{t} ({n})" for t, n in have))
         if skipped:
             text += "; NOT recorded: " + "; ".join(f"{t} ({ty}: {why})"
                                                    for t, ty, why in skipped)
@@ -340,7 +341,7 @@ class MissionRecorder(Node):
             text += ("; messages lost before they were received cannot be counted: the "
                      "RMW does not report them")
         if self._excluded:
-            text += "; excluded by parameter: " + ", ".join(sorted(self._excluded))
+            text += EXCLUDED_STATUS + ", ".join(sorted(self._excluded))
         self.status.requests_served = received
         self.status.set("recording", text, Status.WARN if skipped or lost else Status.OK)
 
