@@ -567,6 +567,10 @@ def test_the_main_job_writes_maps_of_the_graphs_results(tmp_path):
                          str(out / "bag")], capture_output=True, text=True, timeout=120)
     assert r2.returncode == 0, (r2.stdout + r2.stderr)[-3000:]
     again = json.loads((review / "mission.json").read_text())
+    # where the recorder lagged on a busy host, a latched status topic's intermediate
+    # value may be lost (its writers keep one): the review says so, and says nothing else
+    for note in again["extra"]["source"].pop("recording_notes", []):
+        assert "were lost before it received them" in note, note
     for d in (mission, again):
         d["run"].pop("created_utc")
         d["run"].pop("write_wall_time_s")
