@@ -15,7 +15,7 @@ from typing import Any
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -31,7 +31,10 @@ class GraphProbe:
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         # relative names resolve in ``namespace``, as the graph's nodes do
         self.node = Node(name, namespace=namespace or None, context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        # one thread: every callback here is a queue put or a future's done flag, and
+        # rclpy's MultiThreadedExecutor (4 threads, before 24 Dec) spun one core in its
+        # wait loop and took the lock-step tracker test from 16 s to over 8 min
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
