@@ -175,9 +175,8 @@ def _range_file(tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.slow
-# lock-step over about 2,400 measurements (each waits for the tracker's status): 112 s
-# alone on two cores, over 300 s (the suite's default timeout) beside another suite
-@pytest.mark.timeout(900)
+# lock-step over about 2,400 measurements (each waits for the tracker's status): 16 s
+# alone on two cores (24 Dec, with the probe on one executor thread)
 def test_the_tracker_follows_a_flight_and_names_every_fault(ros_graph, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import TwistWithCovarianceStamped
