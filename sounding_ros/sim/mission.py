@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import TypedDict, TypeVar
@@ -72,8 +72,10 @@ from sounding_ros.sim.ascent import (
     FlightContext,
     FlightOptions,
     FlightResult,
+    InitialState,
     dcm_from_quaternions,
     simulate,
+    simulate_from_state,
 )
 from sounding_ros.sim.events import Event
 from sounding_ros.sim.kernels import core
@@ -95,6 +97,7 @@ from sounding_ros.sim.phases import (
     TwoBodyRecord,
     fly_chain,
 )
+from sounding_ros.sim.rigid import flight_context
 from sounding_ros.sim.staging import STAGE_NOT_IGNITED, not_ignited
 from sounding_ros.vehicle.recovery_system import (
     DeviceRecovery,
@@ -106,7 +109,8 @@ from sounding_ros.vehicle.recovery_system import (
 from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["MissionOptions", "MissionResult", "MissionStatus", "FailureKind", "Failure",
-           "Landing", "SeparationRecord", "Track", "simulate_mission", "DESCENT_MODELS",
+           "Landing", "SeparationRecord", "Track", "simulate_mission",
+           "simulate_mission_from_state", "descend_under_canopy", "DESCENT_MODELS",
            "DescentMode", "FAILURE_MODES", "STAGE_FAILURE_MODES"]
 
 DESCENT_MODELS = ("point_mass", "two_body")
@@ -443,6 +447,100 @@ def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float =
     FlightError
         As :func:`~sounding_ros.sim.ascent.simulate`.
     """
+    def fly(vehicle: Rocket, opts: FlightOptions) -> FlightResult:
+        return simulate(vehicle, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
+                        options=opts)
+    return _mission(rocket, env, fly, options)
+
+
+def simulate_mission_from_state(rocket: Rocket, env: Environment, state: InitialState, *,
+                                options: MissionOptions | None = None) -> MissionResult:
+    """Fly the rest of the mission from a free-flight state: the planned sequence (the
+    motor burning on its own clock, the separation, each body to the ground) as
+    :func:`simulate_mission` flies it from the rail.
+
+    The flight tracker's landing forecast (issue 28): ``state.time_s`` is the time since
+    lift-off; a separation whose trigger the flight from the state never reaches (a
+    state already past apogee, for the apogee trigger) is flown as
+    ``separation_not_reached``, as from the rail.
+
+    Parameters
+    ----------
+    rocket : Rocket
+        The vehicle, whole (before any separation); it needs a recovery section, or
+        lower stages.
+    env : Environment
+        Site, Earth, atmosphere and wind.
+    state : InitialState
+        The free-flight state to start from (no rail).
+    options : MissionOptions, optional
+        As :func:`simulate_mission`.
+
+    Returns
+    -------
+    MissionResult
+        As :func:`simulate_mission`; its ascent starts at ``state.time_s``.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`simulate_mission`.
+    ValueError
+        As :func:`~sounding_ros.sim.ascent.simulate_from_state`.
+    """
+    def fly(vehicle: Rocket, opts: FlightOptions) -> FlightResult:
+        return simulate_from_state(vehicle, state, env, options=opts)
+    return _mission(rocket, env, fly, options)
+
+
+def descend_under_canopy(rocket: Rocket, env: Environment, state: BodyState, *,
+                         options: MissionOptions | None = None) -> Track:
+    """The sonde's descent under its open canopy from a state to the ground: the
+    quasi-steady point mass of the nominal chain's last phase (the wind plus the local
+    terminal rate, eqs 16-22's steady limit), for a tracked sonde whose canopy is open.
+
+    Parameters
+    ----------
+    rocket : Rocket
+        The vehicle whose recovery section (a sonde system) names the sonde and canopy.
+    env : Environment
+        Site, Earth, atmosphere and wind.
+    state : BodyState
+        The sonde's time since lift-off, ENU position and velocity, altitude.
+    options : MissionOptions, optional
+        Its ``descent_rtol`` and the flight's ground altitude.
+
+    Returns
+    -------
+    Track
+        The descent; ``landed`` says whether it reached the ground.
+
+    Raises
+    ------
+    ConfigError
+        The rocket has no sonde system.
+    """
+    options = options or MissionOptions()
+    rec = rocket.recovery
+    if not isinstance(rec, RecoverySystem):
+        raise ConfigError(f"rocket {rocket.name!r} has no sonde system: no canopy to "
+                          "descend under")
+    fo = options.flight
+    ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
+    kernel = flight_context(rocket, env)
+    track, _ = fly_chain([QuasiSteadyDescent(kernel, rec, ground, options.descent_rtol)],
+                         state, env)
+    return track
+
+
+#: how a mission's ascent is flown (the vehicle, after any forced failure mode, and the
+#: flight options): from the rail at a launcher setting, or from a state
+AscentFlier = Callable[[Rocket, FlightOptions], FlightResult]
+
+
+def _mission(rocket: Rocket, env: Environment, fly: AscentFlier,
+             options: MissionOptions | None) -> MissionResult:
+    """The mission of :func:`simulate_mission` with its ascent flown by ``fly``."""
     t_start = time.perf_counter()
     options = options or MissionOptions()
     if rocket.recovery is None and not rocket.staged:
@@ -459,25 +557,21 @@ def simulate_mission(rocket: Rocket, env: Environment, *, elevation_deg: float =
         if options.separation is not None:
             raise ValueError(f"rocket {rocket.name!r} has no recovery: no separation to "
                              "override")
-        result = _mission_ballistic(rocket, env, elevation_deg, azimuth_deg, options,
-                                    t_start)
+        result = _mission_ballistic(rocket, env, fly, options, t_start)
     elif isinstance(rec, DeviceRecovery):
         if options.separation is not None:
             raise ValueError(f"rocket {rocket.name!r} is recovered whole under its drag "
                              "devices: it has no separation to override")
-        result = _mission_whole(rocket, rec, env, elevation_deg, azimuth_deg, options,
-                                t_start)
+        result = _mission_whole(rocket, rec, env, fly, options, t_start)
     else:
-        result = _mission_sonde(rocket, rec, env, elevation_deg, azimuth_deg, options,
-                                t_start)
+        result = _mission_sonde(rocket, rec, env, fly, options, t_start)
     if not result.ascent.staging:
         return result
     return _with_spent_stages(result, env, options, t_start)
 
 
 def _mission_sonde(rocket: Rocket, rec: RecoverySystem, env: Environment,
-                   elevation_deg: float, azimuth_deg: float, options: MissionOptions,
-                   t_start: float) -> MissionResult:
+                   fly: AscentFlier, options: MissionOptions, t_start: float) -> MissionResult:
     """The paper's sonde system (``rec``, the rocket's recovery): separation, the
     sonde's chain (nominal or the failure mode the separation leaves it,
     :func:`_sonde_mode`), the spent motor's; without a separation, the stack's fall
@@ -486,10 +580,9 @@ def _mission_sonde(rocket: Rocket, rec: RecoverySystem, env: Environment,
     fo = options.flight
     forced = options.forced_mode
     joined = forced is DescentMode.SEPARATION_NOT_REACHED
-    ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
-                      options=replace(fo, separation_trigger=None if joined else plan.trigger,
-                                      separation_value=math.nan if joined else plan.value,
-                                      stop="impact"))
+    ascent = fly(rocket, replace(fo, separation_trigger=None if joined else plan.trigger,
+                                 separation_value=math.nan if joined else plan.value,
+                                 stop="impact"))
     ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
     ev = None if joined else ascent.event("separation") or (
         ascent.event("apogee") if plan.trigger == "apogee" else None)
@@ -664,14 +757,12 @@ def body_drag_area_m2(rocket: Rocket) -> float:
 
 
 def _mission_whole(rocket: Rocket, rec: DeviceRecovery, env: Environment,
-                   elevation_deg: float, azimuth_deg: float, options: MissionOptions,
-                   t_start: float) -> MissionResult:
+                   fly: AscentFlier, options: MissionOptions, t_start: float) -> MissionResult:
     """The vehicle recovered whole (``rec``, the rocket's recovery): the 6-DoF ascent to
     apogee, then one body under its drag devices to the ground."""
     fo = options.flight
-    ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
-                      options=replace(fo, separation_trigger="apogee",
-                                      separation_value=math.nan, stop="impact"))
+    ascent = fly(rocket, replace(fo, separation_trigger="apogee",
+                                 separation_value=math.nan, stop="impact"))
     ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
     no_sep = SeparationRecord("none", math.nan, math.nan)
     ev = ascent.event("apogee")
@@ -726,14 +817,12 @@ def _mission_whole(rocket: Rocket, rec: DeviceRecovery, env: Environment,
         devices={"rocket": tuple(records)}, warnings=warnings, **empty)
 
 
-def _mission_ballistic(rocket: Rocket, env: Environment, elevation_deg: float,
-                       azimuth_deg: float, options: MissionOptions,
-                       t_start: float) -> MissionResult:
+def _mission_ballistic(rocket: Rocket, env: Environment, fly: AscentFlier,
+                       options: MissionOptions, t_start: float) -> MissionResult:
     """A multi-stage vehicle without recovery: its upper stage flies the 6-DoF ascent to
     the ground (the "rocket"), and each jettisoned stage its own fall."""
     fo = options.flight
-    ascent = simulate(rocket, env, elevation_deg=elevation_deg, azimuth_deg=azimuth_deg,
-                      options=replace(fo, separation_trigger=None, stop="impact"))
+    ascent = fly(rocket, replace(fo, separation_trigger=None, stop="impact"))
     track, segs = _rigid_track(ascent)
     failure = None if track.landed else Failure(
         FailureKind.DESCENT_INCOMPLETE, f"the upper stage did not reach the ground "
@@ -917,7 +1006,6 @@ def _with_spent_stages(result: MissionResult, env: Environment, options: Mission
 def _spent_stage(jet, ascent: FlightResult, env: Environment, options: MissionOptions,
                  ground: float) -> tuple[Track, list[Segment]]:
     """One jettisoned stage to the ground."""
-    from sounding_ros.sim.ascent import InitialState, simulate_from_state
     from sounding_ros.vehicle.rocket import MassProperties, Rail
 
     st, fo = jet.stage, options.flight

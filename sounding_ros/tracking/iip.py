@@ -58,7 +58,7 @@ from sounding_ros.vehicle.rocket import MassProperties, Rocket
 
 __all__ = ["TrackState", "IipStatus", "ImpactPoint", "GroundEllipse", "vacuum_iip",
            "drag_iip", "drag_fall", "iip_jacobian", "iip_covariance", "ground_ellipse",
-           "J2_NODES", "MAX_FALL_S", "cut_motor", "impact_offset_en"]
+           "J2_NODES", "MAX_FALL_S", "cut_motor", "impact_offset_en", "zero_aoa_state"]
 
 #: Gauss-Legendre nodes of the J2 correction's quadrature along the conic. The integrand
 #: (the impact point's response to a velocity impulse, times the J2 acceleration) is
@@ -496,6 +496,43 @@ def cut_motor(rocket: Rocket, time_s: float) -> Rocket:
     return replace(rocket, motor=None, mass=mp)
 
 
+def zero_aoa_state(state: TrackState, env: Environment,
+                   altitude_m: float | None = None) -> InitialState:
+    """A tracked state as a 6-DoF free-flight state: the body's axis along the velocity
+    through the air (a tracker knows no attitude: zero angle of attack), not turning.
+
+    Parameters
+    ----------
+    state : TrackState
+        Position and Earth-relative velocity in the site's ENU frame.
+    env : Environment
+        Its wind gives the air's velocity.
+    altitude_m : float, optional
+        The state's altitude (m above MSL) when the caller has it.
+
+    Returns
+    -------
+    InitialState
+        For ``simulate_from_state`` and ``simulate_mission_from_state``; straight up
+        when the vehicle does not move through the air.
+    """
+    p = np.asarray(state.position_enu_m)
+    v = np.asarray(state.velocity_enu_mps)
+    alt = float(env.enu_to_latlon(p[0], p[1], p[2])[2]) if altitude_m is None \
+        else float(altitude_m)
+    air = v - env.wind_enu(alt).reshape(-1)[:3]
+    speed = float(np.linalg.norm(air))
+    if speed > 1e-9:
+        elev = math.degrees(math.asin(max(-1.0, min(1.0, air[2] / speed))))
+        azim = math.degrees(math.atan2(air[0], air[1]))
+    else:
+        elev, azim = 90.0, 0.0
+    q = quaternion_from_dcm(attitude_dcm(elev, azim))
+    return InitialState(state.time_s, state.position_enu_m, state.velocity_enu_mps,
+                        (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+                        (0.0, 0.0, 0.0))
+
+
 def drag_iip(rocket: Rocket, state: TrackState, env: Environment, *,
              options: FlightOptions | None = None,
              ground_altitude_m: float | None = None,
@@ -519,23 +556,12 @@ def drag_fall(rocket: Rocket, state: TrackState, env: Environment, *,
     ground = _ground(env, ground_altitude_m)
     cut = cut_motor(rocket, state.time_s)
     p = np.asarray(state.position_enu_m)
-    v = np.asarray(state.velocity_enu_mps)
     alt = float(env.enu_to_latlon(p[0], p[1], p[2])[2])
     if alt < ground - 1e-6:
         return ImpactPoint(IipStatus.BELOW_SURFACE, f"the state is {ground - alt:.3f} m "
                            f"under the impact surface ({ground:g} m)", "drag",
                            state.time_s), None
-    air = v - env.wind_enu(alt).reshape(-1)[:3]
-    speed = float(np.linalg.norm(air))
-    if speed > 1e-9:
-        elev = math.degrees(math.asin(max(-1.0, min(1.0, air[2] / speed))))
-        azim = math.degrees(math.atan2(air[0], air[1]))
-    else:
-        elev, azim = 90.0, 0.0
-    q = quaternion_from_dcm(attitude_dcm(elev, azim))
-    init = InitialState(state.time_s, state.position_enu_m, state.velocity_enu_mps,
-                        (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-                        (0.0, 0.0, 0.0))
+    init = zero_aoa_state(state, env, alt)
     opts = replace(options or FlightOptions(), stop="impact", separation_trigger=None,
                    t_max_s=state.time_s + max_fall_s, ground_altitude_m=ground,
                    q_crossings_pa=(), observables=False)

@@ -1,0 +1,138 @@
+"""The landing of each body forecast from a tracked state (tracking/landing.py, issue 28):
+the mission flown from a mid-flight state against the same mission flown from the rail,
+the forecast from a state without attitude, and what is held after the separation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import sounding_ros as sr
+from sounding_ros.sim.ascent import InitialState, dcm_from_quaternions
+from sounding_ros.sim.mission import simulate_mission, simulate_mission_from_state
+from sounding_ros.tracking.iip import TrackState
+from sounding_ros.tracking.landing import LandingStatus, PlannedSequence, forecast_landings
+from sounding_ros.vehicle.rocket import load_rocket
+
+ELEVATION_DEG, AZIMUTH_DEG = 84.0, 30.0
+#: the forecast's error budget (docs/tracking.md, section 10): 0.1 % of the landing's
+#: range, a tenth of EWR 127-1's 1 % for the IIP; of it the integration may take a
+#: hundredth, 1e-5 of the range (1.7 m of the paper sonde's 174 km). A restart is a
+#: second integration of the same flight: it must agree within the integration's share.
+FORECAST_BUDGET = 1e-3
+INTEGRATION_SHARE = 1e-5
+
+
+@pytest.fixture(scope="module")
+def planned():
+    rocket = load_rocket("paper")
+    env = sr.load_environment("profile_a", sr.LaunchSite.default())
+    mission = simulate_mission(rocket, env, elevation_deg=ELEVATION_DEG,
+                               azimuth_deg=AZIMUTH_DEG)
+    return rocket, env, mission
+
+
+def _ascent_state(mission, t_s):
+    """The ascent's own state at its first step at or after ``t_s``: position, velocity,
+    attitude and rates, exactly as the integrator had them."""
+    asc = mission.ascent
+    i = int(np.searchsorted(asc.time_s, t_s))
+    y = asc.state[i]
+    v = dcm_from_quaternions(y[None, 6:10])[0] @ y[3:6]
+    return float(asc.time_s[i]), y, v
+
+
+def _miss_m(a, b) -> float:
+    return math.hypot(a.east_m - b.east_m, a.north_m - b.north_m)
+
+
+@pytest.mark.parametrize("t_s", [3.0, 30.0, 60.0])
+def test_the_mission_flown_from_a_state_of_its_ascent_lands_where_the_mission_lands(
+        planned, t_s):
+    """Restarting the flight from one of its own states (attitude and rates included)
+    must land each body where the flight from the rail lands, within the integration's
+    share of the budget (measured here: 0.02-0.05 m at 3 s, under 1 mm after 30 s)."""
+    rocket, env, mission = planned
+    ts, y, v = _ascent_state(mission, t_s)
+    again = simulate_mission_from_state(rocket, env, InitialState(
+        ts, tuple(y[0:3]), tuple(v), tuple(y[6:10]), tuple(y[10:13])))
+    for body in ("sonde", "motor"):
+        ref, got = mission.landing(body), again.landing(body)
+        assert got is not None, (body, again.failure_reason)
+        bound = INTEGRATION_SHARE * math.hypot(ref.east_m, ref.north_m)
+        assert _miss_m(got, ref) <= bound, (body, ts, _miss_m(got, ref))
+        assert again.mode(body) is mission.mode(body)
+
+
+def test_the_forecast_from_a_state_without_attitude_converges_on_the_landing(planned):
+    """The tracker knows no attitude: the forecast flies the state with its axis along
+    the velocity through the air. Off the rail (0.7 s) that is kilometres wrong (the
+    body still weathercocks); once it flies straight it must meet the budget (measured:
+    0.6-2 m of 174 km after 10 s)."""
+    rocket, env, mission = planned
+    plan = PlannedSequence.of(mission)
+    misses = {}
+    for t_s in (0.6, 10.0, 30.0, 60.0):
+        ts, y, v = _ascent_state(mission, t_s)
+        f = forecast_landings(rocket, env, TrackState.from_vector(
+            ts, np.concatenate([y[0:3], v])), plan)
+        for b in f.bodies:
+            assert b.status is LandingStatus.OK, b
+            assert b.from_time_s == ts and b.mode == "nominal"
+            ref = mission.landing(b.body)
+            misses[(b.body, t_s)] = _miss_m(b, ref) / math.hypot(ref.east_m, ref.north_m)
+    for body in ("sonde", "motor"):
+        assert misses[(body, 0.6)] > 1e-3 * 5        # the weathercocking left out
+        for t_s in (10.0, 30.0, 60.0):
+            assert misses[(body, t_s)] <= FORECAST_BUDGET, (body, t_s, misses)
+
+
+def test_after_the_separation_the_untracked_bodies_are_held_and_said(planned):
+    """Between the planned separation and the canopy's opening nothing is flown (every
+    body held, from the last whole-vehicle state); under the open canopy the sonde is
+    flown from its own state (quasi-steady, as the mission's last phase: a restart, the
+    integration's share; measured 1.04 m, 0.013 m with a 100x tighter descent_rtol) and
+    the motor stays held, with the time it is from."""
+    rocket, env, mission = planned
+    plan = PlannedSequence.of(mission)
+    assert plan.bodies == ("sonde", "motor")
+    assert 0.0 < plan.separation_s < plan.canopy_open_s
+    ts, y, v = _ascent_state(mission, 60.0)
+    whole = forecast_landings(rocket, env, TrackState.from_vector(
+        ts, np.concatenate([y[0:3], v])), plan)
+    sonde = mission.sonde
+
+    def sonde_state(t_s):
+        j = int(np.searchsorted(sonde.time_s, t_s))
+        return TrackState.from_vector(float(sonde.time_s[j]), np.concatenate(
+            [sonde.position_enu_m[j], sonde.velocity_enu_mps[j]]))
+    between = forecast_landings(rocket, env, sonde_state(plan.separation_s + 5.0), plan,
+                                previous=whole)
+    for b in between.bodies:
+        assert b.status is LandingStatus.HELD and f"{ts:.2f} s" in b.reason, b
+        assert (b.east_m, b.north_m) == (whole.body(b.body).east_m,
+                                         whole.body(b.body).north_m)
+    under = forecast_landings(rocket, env, sonde_state(plan.canopy_open_s + 50.0), plan,
+                              previous=between)
+    s, m = under.body("sonde"), under.body("motor")
+    assert s is not None and m is not None
+    assert s.status is LandingStatus.OK and m.status is LandingStatus.HELD
+    ref = mission.landing("sonde")
+    assert _miss_m(s, ref) <= INTEGRATION_SHARE * math.hypot(ref.east_m, ref.north_m)
+    assert "not tracked since the separation" in m.reason
+
+
+def test_with_nothing_to_hold_and_a_failed_flight_every_body_is_said(planned):
+    rocket, env, mission = planned
+    plan = PlannedSequence.of(mission)
+    t = plan.separation_s + 1.0
+    f = forecast_landings(rocket, env, TrackState.from_vector(
+        t, np.array([0.0, 0.0, 80_000.0, 0.0, 0.0, -10.0])), plan)
+    assert [b.status for b in f.bodies] == [LandingStatus.FAILED] * 2
+    assert all("no earlier forecast to hold" in b.reason for b in f.bodies)
+    under = forecast_landings(rocket, env, TrackState.from_vector(
+        10.0, np.array([0.0, 0.0, -500.0, 0.0, 0.0, 10.0])), plan)     # underground
+    assert {b.status for b in under.bodies} == {LandingStatus.FAILED}, under
+    assert all("500.0 m under the ground" in b.reason for b in under.bodies)
