@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # CI on clean clones, again and again: each pass clones this repository's HEAD into an
-# empty temporary folder (nothing beside it, so no ../shared) and runs `CI=true bash
+# empty temporary folder (nothing beside it, as on a user's machine) and runs `CI=true bash
 # .ci/run` there: the README's set-up and test command from scratch, skips counted as
 # failures (issue 24). With HOG=1 both cores are kept busy by a CPU hog throughout.
 #
