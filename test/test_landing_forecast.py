@@ -136,3 +136,110 @@ def test_with_nothing_to_hold_and_a_failed_flight_every_body_is_said(planned):
         10.0, np.array([0.0, 0.0, -500.0, 0.0, 0.0, 10.0])), plan)     # underground
     assert {b.status for b in under.bodies} == {LandingStatus.FAILED}, under
     assert all("500.0 m under the ground" in b.reason for b in under.bodies)
+
+
+def test_a_tracked_motor_is_flown_on_from_its_state_after_the_separation(planned):
+    """The rehearsal's receiver rides the spent motor: after the separation its planned
+    fall is flown from its state (a restart: the integration's share), the sonde held."""
+    rocket, env, mission = planned
+    plan = PlannedSequence.of(mission)
+    ts, y, v = _ascent_state(mission, 60.0)
+    whole = forecast_landings(rocket, env, TrackState.from_vector(
+        ts, np.concatenate([y[0:3], v])), plan, tracked_body="motor")
+    motor = mission.motor
+    for dt in (2.0, 100.0):
+        j = int(np.searchsorted(motor.time_s, plan.separation_s + dt))
+        st = TrackState.from_vector(float(motor.time_s[j]), np.concatenate(
+            [motor.position_enu_m[j], motor.velocity_enu_mps[j]]))
+        f = forecast_landings(rocket, env, st, plan, previous=whole, tracked_body="motor")
+        m, s = f.body("motor"), f.body("sonde")
+        assert m is not None and s is not None
+        assert m.status is LandingStatus.OK and m.from_time_s == st.time_s, m
+        assert s.status is LandingStatus.HELD and s.from_time_s == ts, s
+        ref = mission.landing("motor")
+        assert _miss_m(m, ref) <= INTEGRATION_SHARE * math.hypot(ref.east_m, ref.north_m)
+
+
+SIGMA_P_M, SIGMA_V_MPS = 5.0, 0.2
+
+
+def _local_axes(lat_deg, lon_deg):
+    la, lo = math.radians(lat_deg), math.radians(lon_deg)
+    sl, cl, so, co = math.sin(la), math.cos(la), math.sin(lo), math.cos(lo)
+    return np.array([[-so, -sl * co, cl * co], [co, -sl * so, cl * so], [0.0, cl, sl]])
+
+
+def _motor_measurements(env, mission, rate_hz=2.0, seed=11):
+    """GNSS on the spent motor: the ascent's path to the separation, then the motor's own
+    fall (both the 6-DoF mission's, which the filter does not share), with seeded noise
+    of the stated sigmas, position and velocity in one measurement."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from sounding_ros.tracking.filter import Measurement
+    rng = np.random.default_rng(seed)
+    asc, motor = mission.ascent, mission.motor
+    t_sep = mission.separation.time_s
+    end = motor.time_s[-1] - 5.0
+    site = _local_axes(env.site.latitude_deg, env.site.longitude_deg)
+    out = []
+    # the steps' own positions and velocities, cubic Hermite between them (the fall's
+    # steps are seconds long: a linear interpolant would be metres off)
+    paths = []
+    for ts, ps, vs in ((asc.time_s, asc.state[:, 0:3], asc.velocity_enu_mps),
+                       (motor.time_s, motor.position_enu_m, motor.velocity_enu_mps)):
+        keep = np.concatenate([[True], np.diff(ts) > 0.0])
+        paths.append(CubicHermiteSpline(ts[keep], ps[keep], vs[keep]))
+    for t in np.arange(1.0, end, 1.0 / rate_hz):
+        path = paths[0] if t < t_sep else paths[1]
+        p, v = path(t), path(t, 1)
+        lat, lon, h = (float(x) for x in env.enu_to_latlon(p[0], p[1], p[2]))
+        local = _local_axes(lat, lon).T @ (site @ v) + rng.normal(0.0, SIGMA_V_MPS, 3)
+        d = rng.normal(0.0, SIGMA_P_M, 3)
+        out.append(Measurement(float(t), "gnss", (
+            lat + math.degrees(d[1] / 6.371e6),
+            lon + math.degrees(d[0] / (6.371e6 * math.cos(math.radians(lat)))), h + d[2]),
+            SIGMA_P_M ** 2 * np.eye(3), tuple(local), SIGMA_V_MPS ** 2 * np.eye(3)))
+    return out
+
+
+def test_the_tracked_motor_keeps_its_track_through_the_fall_with_its_own_model(planned):
+    """After the separation the tracked motor falls with its own mass and tumbling drag
+    area (PlannedSequence.separated_body); with the whole rocket's, the filter lost the
+    track in the fall and restarted again and again (66 times in a rehearsal). With the
+    motor's, a right filter gates a measurement once in 1000 (the gate): over the ~700
+    measurements of the fall, more than 5 outliers (P < 1e-4 for a right filter) or any
+    restart fails (measured: 0 and 0; the rocket's model 320 and 79)."""
+    from sounding_ros.tracking.filter import OnlineFilter, Outcome
+    rocket, env, mission = planned
+    plan = PlannedSequence.of(mission)
+    body = plan.separated_body(rocket, "motor")
+    assert body is not None and body.time_s == mission.separation.time_s
+    ms = _motor_measurements(env, mission)
+    counts = {}
+    for label, sep in (("motor", body), ("rocket", None)):
+        f = OnlineFilter(rocket, env, launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
+        f.set_separated(sep)
+        outs = [f.update(m) for m in ms]
+        after = [o for o in outs if o.time_s > body.time_s + 2.0]
+        counts[label] = (sum(o.outcome is Outcome.OUTLIER for o in after),
+                         sum(o.outcome is Outcome.REINITIALISED for o in after), len(after))
+    outliers, restarts, n = counts["motor"]
+    assert n > 600 and restarts == 0 and outliers <= 5, counts
+    assert counts["rocket"][1] > 0, counts        # the old model loses the track
+
+
+def test_a_prediction_that_diverges_restarts_the_filter_and_says_so(planned):
+    """A process model that cannot fly the state (here the sonde's open canopy put on
+    the falling motor: thousands of m/s^2 of drag, beyond the RK4 step's stability)
+    leaves the numbers; the filter must start again from the measurement and say why,
+    never carry NaN on (the rehearsal's tracker failed every update after it)."""
+    from sounding_ros.tracking.filter import OnlineFilter, Outcome, SeparatedBody
+    rocket, env, mission = planned
+    ms = _motor_measurements(env, mission)
+    f = OnlineFilter(rocket, env, launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
+    f.set_separated(SeparatedBody("sonde", mission.separation.time_s, 1.0, 60.0))
+    outs = [f.update(m) for m in ms]
+    diverged = [o for o in outs if "diverged" in o.reason]
+    assert diverged and all(o.outcome is Outcome.REINITIALISED for o in diverged)
+    for o in outs:
+        assert o.estimate is None or np.all(np.isfinite(o.estimate.state.vector))

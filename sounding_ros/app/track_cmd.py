@@ -1,5 +1,12 @@
-"""``sounding track``: filter a flight's GNSS fixes (``sounding_ros.tracking.filter``)
-and write the instantaneous impact point at every accepted fix (docs/tracking.md)."""
+"""``sounding track``: filter a flight's GNSS fixes and radar tracks
+(``sounding_ros.tracking.filter``) and write the instantaneous impact point at every
+used measurement (docs/tracking.md, section 7).
+
+Radar sources are given as pairs, ``--radar STATION.yaml --radar-track TRACK.csv``,
+repeated for each station: the n-th ``--radar-track`` is the n-th ``--radar``'s
+(argparse keeps each option's order, so the pairs stay together however they are
+interleaved; a different count of each is refused). A pair rather than one
+``STATION.yaml:TRACK.csv`` argument, so that a path may hold any character."""
 
 from __future__ import annotations
 
@@ -11,7 +18,8 @@ from sounding_ros.app.options import add_environment_options, environment, vehic
 from sounding_ros.files import atomic_output, write_text_atomic
 from sounding_ros.numbers import finite_or_none
 
-__all__ = ["add_track_parser", "cmd_track", "IIP_CSV", "TRACK_JSON", "track_summary"]
+__all__ = ["add_track_parser", "cmd_track", "IIP_CSV", "TRACK_JSON", "track_summary",
+           "read_radar_pairs"]
 
 IIP_CSV = "iip.csv"
 TRACK_JSON = "track.json"
@@ -20,20 +28,31 @@ TRACK_JSON = "track.json"
 def add_track_parser(subparsers):
     """Add ``track`` to the ``sounding`` sub-commands (``cli.build_parser``)."""
     t = subparsers.add_parser(
-        "track", help="filter GNSS fixes and write the instantaneous impact point",
+        "track", help="filter GNSS fixes and radar tracks and write the instantaneous "
+        "impact point",
         description="Read a CSV of GNSS fixes (time_s since lift-off, latitude_deg, "
         "longitude_deg, altitude_m above MSL; optionally east_mps, north_mps, up_mps, "
-        "sigma_position_m, sigma_velocity_mps), filter them (an extended Kalman filter: "
+        "sigma_position_m, sigma_velocity_mps) and/or radar tracks (--radar "
+        "STATION.yaml --radar-track TRACK.csv, per station), filter them together in "
+        "time order (an extended Kalman filter: "
         "a point mass with the rocket's drag and, while it burns, its a-priori thrust; "
         "outliers gated out by their Mahalanobis distance) and write DIR/iip.csv (at "
-        "each accepted fix: the impact point if the thrust stopped then, with drag in "
+        "each used measurement: the impact point if the thrust stopped then, with drag in "
         "the wind and in vacuum, and its 1-sigma ellipse) and DIR/track.json (the "
-        "summary, every rejected fix and why). Exit status: 0 done, 2 a bad option or "
-        "input file, 1 what the physics cannot do.")
+        "summary, each source's counts, every rejected measurement and why). Exit "
+        "status: 0 done, 2 a bad option or input file, 1 what the physics cannot do.")
     t.add_argument("--rocket", default="paper",
                    help="rocket YAML file or built-in name (default: paper)")
     add_environment_options(t)
-    t.add_argument("--fixes", required=True, metavar="FILE.csv", help="the GNSS fixes CSV")
+    t.add_argument("--fixes", metavar="FILE.csv",
+                   help="the GNSS fixes CSV (optional when a radar track is given)")
+    t.add_argument("--radar", action="append", default=[], metavar="STATION.yaml",
+                   help="a radar station file (config/radar/*.yaml); repeat with a "
+                   "--radar-track for each station")
+    t.add_argument("--radar-track", action="append", default=[], metavar="TRACK.csv",
+                   help="that station's radar CSV (time_s, azimuth_deg, elevation_deg, "
+                   "range_m; optionally range_rate_mps and sigmas): the n-th is the n-th "
+                   "--radar's")
     t.add_argument("--out", required=True, metavar="DIR",
                    help="output folder (made if missing)")
     t.set_defaults(func=cmd_track)
@@ -42,10 +61,18 @@ def add_track_parser(subparsers):
 
 
 def track_summary(result, rows, rocket_name: str, env) -> dict:
-    """The JSON of a track: what was read, accepted, rejected, and the last IIP."""
+    """The JSON of a track: what was read, accepted, rejected (per source too), and the
+    last IIP."""
     last = rows[-1] if rows else None
+    counts = result.counts()
     return {
-        "fixes_file": result.source,
+        "fixes_file": result.source or None,
+        "sources": [{"source": i.source, "file": i.file, "station": i.station or None,
+                     **counts.get(i.source, {}),
+                     "rejected_list": [r.summary() for r in result.rejected
+                                       if r.source == i.source]}
+                    for i in result.inputs],
+        "reinitialisations": list(result.reinitialisations),
         "rocket": rocket_name,
         "earth_model": env.earth.name,
         "site": {"latitude_deg": env.site.latitude_deg,
@@ -73,18 +100,56 @@ def track_summary(result, rows, rocket_name: str, env) -> dict:
     }
 
 
+def read_radar_pairs(stations: list[str], tracks: list[str]) -> list:
+    """The radar files of ``--radar``/``--radar-track`` pairs, each with its station.
+
+    Parameters
+    ----------
+    stations : list of str
+        The station YAML paths, in order.
+    tracks : list of str
+        The radar CSV paths, the n-th of the n-th station.
+
+    Returns
+    -------
+    list of RadarFile
+
+    Raises
+    ------
+    ConfigError
+        A different number of stations and tracks; a damaged station file.
+    InputDataError
+        A damaged radar CSV (its file, line and field named).
+    """
+    from sounding_ros.errors import ConfigError
+    from sounding_ros.tracking.radar import RadarStation
+    from sounding_ros.tracking.radar_fixes import read_radar
+    if len(stations) != len(tracks):
+        raise ConfigError(f"{len(stations)} --radar station file(s) and {len(tracks)} "
+                          "--radar-track file(s): give them in pairs, one track per "
+                          "station", source="sounding track", field="--radar-track",
+                          value=tracks)
+    return [read_radar(t, RadarStation.load(s)) for s, t in zip(stations, tracks)]
+
+
 def cmd_track(args) -> int:
     """``sounding track``: 0 when written."""
+    from sounding_ros.errors import ConfigError
     from sounding_ros.tracking.filter import IIP_COLUMNS, iip_series, track
     from sounding_ros.tracking.fixes import read_fixes
+    if args.fixes is None and not (args.radar or args.radar_track):
+        raise ConfigError("nothing to track: give --fixes FILE.csv and/or --radar "
+                          "STATION.yaml --radar-track TRACK.csv", source="sounding track",
+                          field="--fixes", value=None)
     rocket = vehicle(args.rocket)
     env = environment(args)
-    fixes = read_fixes(args.fixes)
-    result = track(rocket, env, fixes)
+    radar = read_radar_pairs(args.radar, args.radar_track)
+    fixes = read_fixes(args.fixes) if args.fixes is not None else None
+    result = track(rocket, env, fixes, radar=radar)
     for n in result.notes:
         print(f"NOTE {n}")
     for r in result.rejected:
-        print(f"REJECTED line {r.line} (t {r.time_s:.2f} s): {r.reason}")
+        print(f"REJECTED {r.source} line {r.line} (t {r.time_s:.2f} s): {r.reason}")
     rows = iip_series(rocket, env, result)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -95,6 +160,8 @@ def cmd_track(args) -> int:
             w.writerow(row.csv_row())
     write_text_atomic(out / TRACK_JSON, json.dumps(
         track_summary(result, rows, rocket.name, env), indent=2) + "\n")
-    print(f"{len(result.estimates)} fixes accepted, {len(result.rejected)} rejected; "
-          f"written {out / IIP_CSV} and {out / TRACK_JSON}")
+    per = "; ".join(f"{k}: {c['used']} used, {c['rejected']} rejected"
+                    for k, c in result.counts().items())
+    print(f"{len(result.estimates)} measurements used, {len(result.rejected)} rejected "
+          f"({per}); written {out / IIP_CSV} and {out / TRACK_JSON}")
     return 0

@@ -97,7 +97,6 @@ from sounding_ros.sim.phases import (
     TwoBodyRecord,
     fly_chain,
 )
-from sounding_ros.sim.rigid import flight_context
 from sounding_ros.sim.staging import STAGE_NOT_IGNITED, not_ignited
 from sounding_ros.vehicle.recovery_system import (
     DeviceRecovery,
@@ -110,7 +109,7 @@ from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["MissionOptions", "MissionResult", "MissionStatus", "FailureKind", "Failure",
            "Landing", "SeparationRecord", "Track", "simulate_mission",
-           "simulate_mission_from_state", "descend_under_canopy", "DESCENT_MODELS",
+           "simulate_mission_from_state", "simulate_body_from_state", "DESCENT_MODELS",
            "DescentMode", "FAILURE_MODES", "STAGE_FAILURE_MODES"]
 
 DESCENT_MODELS = ("point_mass", "two_body")
@@ -493,22 +492,28 @@ def simulate_mission_from_state(rocket: Rocket, env: Environment, state: Initial
     return _mission(rocket, env, fly, options)
 
 
-def descend_under_canopy(rocket: Rocket, env: Environment, state: BodyState, *,
-                         options: MissionOptions | None = None) -> Track:
-    """The sonde's descent under its open canopy from a state to the ground: the
-    quasi-steady point mass of the nominal chain's last phase (the wind plus the local
-    terminal rate, eqs 16-22's steady limit), for a tracked sonde whose canopy is open.
+def simulate_body_from_state(rocket: Rocket, plan: MissionResult, body: str,
+                             state: BodyState, *,
+                             options: MissionOptions | None = None) -> Track:
+    """One body of a flown (planned) mission to the ground from a state of its own after
+    the separation: the spent motor's phases as the plan flies them (its fall, or its
+    drag devices on the plan's clock), or the sonde under its open canopy (the
+    quasi-steady point mass of the nominal chain's last phase).
 
     Parameters
     ----------
     rocket : Rocket
-        The vehicle whose recovery section (a sonde system) names the sonde and canopy.
-    env : Environment
-        Site, Earth, atmosphere and wind.
+        The vehicle the plan flew.
+    plan : MissionResult
+        The planned mission of a sonde system, flown with a separation: its separation
+        record gives the motor's mass, its environment the air and wind.
+    body : str
+        ``"motor"`` or ``"sonde"``.
     state : BodyState
-        The sonde's time since lift-off, ENU position and velocity, altitude.
+        The body's time since lift-off (after the plan's separation), ENU position and
+        velocity, altitude.
     options : MissionOptions, optional
-        Its ``descent_rtol`` and the flight's ground altitude.
+        The tolerances (``descent_rtol``) and the flight's ground altitude.
 
     Returns
     -------
@@ -518,19 +523,35 @@ def descend_under_canopy(rocket: Rocket, env: Environment, state: BodyState, *,
     Raises
     ------
     ConfigError
-        The rocket has no sonde system.
+        The plan has no sonde system, or no separation.
+    ValueError
+        Another body, or a sonde state before the plan's canopy is open (a body in its
+        deployment and inflation has no state a point can fly from).
     """
     options = options or MissionOptions()
-    rec = rocket.recovery
-    if not isinstance(rec, RecoverySystem):
-        raise ConfigError(f"rocket {rocket.name!r} has no sonde system: no canopy to "
-                          "descend under")
+    rec = plan.recovery
+    if not isinstance(rec, RecoverySystem) or plan.separation.time_s is None:
+        raise ConfigError("the plan has no sonde system with a separation: no body of it "
+                          "to fly on from a state")
+    env = plan.environment
     fo = options.flight
     ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
-    kernel = flight_context(rocket, env)
-    track, _ = fly_chain([QuasiSteadyDescent(kernel, rec, ground, options.descent_rtol)],
-                         state, env)
-    return track
+    kernel = _kernel(plan.ascent)
+    if body == "motor":
+        phases = _motor_phases(rec, kernel, options, plan.separation, ground,
+                               _burnout_s(plan.ascent, rocket))
+    elif body == "sonde":
+        opened = next((float(sg.time_s[0]) for sg in plan.segments.get("sonde", ())
+                       if sg.phase in ("quasi_steady_descent", "two_body_descent")),
+                      math.inf)
+        if state.time_s < opened:
+            raise ValueError(f"the sonde at {state.time_s:.2f} s: its canopy opens at "
+                             f"{opened:.2f} s in the plan; before, it is in its "
+                             "deployment and inflation")
+        phases = [QuasiSteadyDescent(kernel, rec, ground, options.descent_rtol)]
+    else:
+        raise ValueError(f"body {body!r}: motor or sonde")
+    return fly_chain(phases, state, env)[0]
 
 
 #: how a mission's ascent is flown (the vehicle, after any forced failure mode, and the

@@ -23,15 +23,20 @@ mass and misalignment; the drag's 5 %; a floor for what the point mass leaves ou
 gated, the online filter starts again from them (``Outcome.REINITIALISED``).
 
 Measurement: each fix's position (and velocity, when it has one), its sigmas or the
-defaults. A fix whose innovation's squared Mahalanobis distance exceeds the chi-square
+defaults; or a radar station's azimuth, elevation, range (and range rate), through the
+station's nonlinear model (``tracking/radar_update.py``), from the stations the filter
+knows (an unknown one, or one whose position disagrees with its file, is refused). A
+measurement whose innovation's squared Mahalanobis distance exceeds the chi-square
 ``GATE_PROBABILITY`` quantile for its dimension is rejected, and the rejection recorded
-with its distance; the filter goes on from its prediction.
+with its distance; the filter goes on from its prediction. The batch :func:`track` runs
+the online filter over the fixes and radar files merged in time order: one EKF.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -48,7 +53,8 @@ from sounding_ros.env.earth import (
 )
 from sounding_ros.env.environment import EarthModel, Environment
 from sounding_ros.errors import FlightError, InputDataError
-from sounding_ros.tracking.fixes import FixFile, GnssFix
+from sounding_ros.numbers import finite_or_none
+from sounding_ros.tracking.fixes import FixFile
 from sounding_ros.tracking.iip import (
     ImpactPoint,
     TrackState,
@@ -56,6 +62,22 @@ from sounding_ros.tracking.iip import (
     ground_ellipse,
     iip_jacobian,
     vacuum_iip,
+)
+from sounding_ros.tracking.radar import (
+    MAX_RANGE_M,
+    MAX_RANGE_RATE_MPS,
+    RadarGeometry,
+    RadarMeasurement,
+    RadarStation,
+)
+from sounding_ros.tracking.radar_fixes import RadarFile
+from sounding_ros.tracking.radar_update import (
+    RADAR_SOURCE_PREFIX,
+    STATION_TOLERANCE_M,
+    radar_miss_text,
+    radar_relinearised,
+    radar_terms,
+    station_offset_m,
 )
 from sounding_ros.vehicle.rocket import Rocket
 
@@ -108,39 +130,75 @@ class FilterSettings:
 
 @dataclass(frozen=True)
 class TrackEstimate:
-    """The filter's state after an accepted fix."""
+    """The filter's state after a used measurement (``source``: the filter's name of
+    its source, ``gnss`` or ``radar/<station>``; "" when not said)."""
 
     state: TrackState
     covariance: np.ndarray          # 6x6, site-ENU position (m) and velocity (m/s)
-    line: int                       # the fix's line in its file
-    mahalanobis_d2: float           # the fix's squared distance (0: the first fix)
+    line: int                       # the measurement's line in its file (0: none)
+    mahalanobis_d2: float           # its squared distance (0: the first measurement)
+    source: str = ""
 
 
 @dataclass(frozen=True)
 class Rejection:
-    """A fix the gate refused."""
+    """A measurement the filter refused: gated (its distance and the gate), or refused
+    before the gate (late, duplicate, invalid, an unknown station...: both NaN)."""
 
     line: int
     time_s: float
     mahalanobis_d2: float
     threshold_d2: float
     reason: str
+    source: str = ""
+    outcome: str = "outlier"
 
     def summary(self) -> dict:
-        return {"line": self.line, "time_s": self.time_s,
-                "mahalanobis_d2": self.mahalanobis_d2, "threshold_d2": self.threshold_d2,
-                "reason": self.reason}
+        return {"line": self.line, "time_s": self.time_s, "source": self.source,
+                "outcome": self.outcome,
+                "mahalanobis_d2": finite_or_none(self.mahalanobis_d2),
+                "threshold_d2": finite_or_none(self.threshold_d2), "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class TrackInput:
+    """One input of the batch :func:`track`: the filter's source name, its file, the
+    station (radar; "" for GNSS), the measurements read and those before lift-off (not
+    filtered)."""
+
+    source: str
+    file: str
+    station: str
+    measurements: int
+    before_liftoff: int = 0
 
 
 @dataclass(frozen=True)
 class TrackResult:
-    """The estimates, one per accepted fix, the rejected fixes, the file's drops."""
+    """The estimates, one per used measurement, the rejected ones, the files' drops;
+    ``source`` the fixes file ("" without one), ``inputs`` every file fed,
+    ``reinitialisations`` the reasons of the filter's restarts."""
 
     source: str
     estimates: tuple[TrackEstimate, ...]
     rejected: tuple[Rejection, ...]
     notes: tuple[str, ...]
     settings: FilterSettings
+    inputs: tuple[TrackInput, ...] = ()
+    reinitialisations: tuple[str, ...] = ()
+
+    def counts(self) -> dict[str, dict[str, int]]:
+        """Per source: measurements read, before lift-off, used, rejected."""
+        out = {i.source: {"measurements": i.measurements,
+                          "before_liftoff": i.before_liftoff, "used": 0, "rejected": 0}
+               for i in self.inputs}
+        for e in self.estimates:
+            out.setdefault(e.source, {"measurements": 0, "before_liftoff": 0, "used": 0,
+                                      "rejected": 0})["used"] += 1
+        for r in self.rejected:
+            out.setdefault(r.source, {"measurements": 0, "before_liftoff": 0, "used": 0,
+                                      "rejected": 0})["rejected"] += 1
+        return out
 
 
 # -- the process model --------------------------------------------------------------------
@@ -153,6 +211,24 @@ _AIR_TABLE_M = (-2000.0, 150_000.0, 20.0)
 #: the mass through the burn on this many points (linear between them: the mass is
 #: smooth between the thrust curve's points, which the grid is given as well)
 _MASS_POINTS = 2001
+
+
+@dataclass(frozen=True)
+class SeparatedBody:
+    """The tracked body after the separation: from ``time_s`` (s since lift-off) the
+    process model flies it instead of the rocket, a point mass of ``mass_kg`` with the
+    drag area ``drag_area_m2`` (C_D S, m^2) and no thrust (``name``: motor, sonde)."""
+
+    name: str
+    time_s: float
+    mass_kg: float
+    drag_area_m2: float
+
+    def __post_init__(self) -> None:
+        for k in ("time_s", "mass_kg", "drag_area_m2"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and (v >= 0.0 if k == "time_s" else v > 0.0)):
+                raise ValueError(f"SeparatedBody.{k} = {v!r}: a positive number")
 
 
 @dataclass(frozen=True)
@@ -176,13 +252,16 @@ class PointMassModel:
     #: the a-priori thrust acceleration's 1-sigma against time (on ``mass_t``, m/s^2):
     #: the thrust level, the burn time and the lift-off mass of config/uncertainty.yaml
     thrust_sigma_mps2: np.ndarray | None = None
+    #: the body flown after the separation (None: the rocket throughout)
+    separated: SeparatedBody | None = None
 
     @classmethod
     def of(cls, rocket: Rocket, env: Environment,
            launcher_deg: tuple[float, float] | None = None,
-           thrust_fraction: float = 0.01) -> PointMassModel:
+           thrust_fraction: float = 0.01,
+           separated: SeparatedBody | None = None) -> PointMassModel:
         """``launcher_deg``: the launcher's (elevation, azimuth) (None: vertical, the
-        azimuth unknown)."""
+        azimuth unknown); ``separated``: the tracked body after the separation."""
         site = env.site_frame()
         lat = float(site[SITE_LAT_RAD])
         rotating = env.earth.rotating and env.earth.model is not EarthModel.FLAT
@@ -206,7 +285,7 @@ class PointMassModel:
                    air_h, np.vstack([tab.log_pressure, tab.log_density,
                                      tab.speed_of_sound_mps]),
                    np.asarray(wind_h, float), np.asarray(wind, float), grid, mass,
-                   axis, rail_s, sig)
+                   axis, rail_s, sig, separated)
 
     def on_rail(self, t: float) -> bool:
         return 0.0 <= t < self.rail_exit_s
@@ -244,6 +323,11 @@ class PointMassModel:
         wind = np.array([np.interp(h, self.wind_h, self.wind[k]) for k in range(3)])
         v_air = v - wind
         speed = float(np.linalg.norm(v_air))
+        sb = self.separated
+        if sb is not None and t >= sb.time_s:        # the tracked body, no thrust
+            drag = 0.5 * rho * speed * speed * sb.drag_area_m2 / sb.mass_kg
+            axis = v_air / speed if speed > 0.0 else np.zeros(3)
+            return -drag * axis, 0.0, drag
         mass = float(np.interp(t, self.mass_t, self.mass_kg))
         burning = rk.motor is not None and 0.0 <= t < rk.burn_time_s
         table = rk.aero.axial_power_on if burning else rk.aero.axial_power_off
@@ -424,76 +508,125 @@ def _process_noise(model: PointMassModel, settings: FilterSettings, t: float, x:
                          [dt ** 2 / 2.0 * i3, dt * i3]])
 
 
-def _measurement(env: Environment, fix: GnssFix,
-                 settings: FilterSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(z, H, R) of a fix in the site's ENU frame."""
-    vel = fix.velocity_enu_mps
-    st = TrackState.from_geodetic(env, fix.time_s, fix.latitude_deg, fix.longitude_deg,
-                                  fix.altitude_m, vel or (0.0, 0.0, 0.0))
-    sp = fix.sigma_position_m if math.isfinite(fix.sigma_position_m) \
-        else settings.sigma_position_m
-    sv = fix.sigma_velocity_mps if math.isfinite(fix.sigma_velocity_mps) \
-        else settings.sigma_velocity_mps
-    if vel is None:
-        return np.array(st.position_enu_m), np.hstack([np.eye(3), np.zeros((3, 3))]), \
-            sp * sp * np.eye(3)
-    return st.vector, np.eye(6), np.diag([sp * sp] * 3 + [sv * sv] * 3)
-
-
 def _gate(dim: int, probability: float) -> float:
     from scipy.stats import chi2  # the chi-square quantile
     return float(chi2.ppf(probability, dim))
 
 
-def track(rocket: Rocket, env: Environment, fixes: FixFile,
-          settings: FilterSettings | None = None) -> TrackResult:
-    """Filter the fixes of a file: one estimate per accepted fix, the rejections."""
+def _stations_of(radar: Sequence[RadarFile]) -> dict[str, RadarStation]:
+    """The stations of the radar files, by name; a file without its station, or two
+    files naming one station at two positions: InputDataError naming both."""
+    stations: dict[str, tuple[RadarStation, str]] = {}
+    for rf in radar:
+        st = rf.station
+        if st is None:
+            raise InputDataError(f"{rf.source}: a radar track without its station (give "
+                                 "the station file with it)")
+        seen = stations.get(st.name)
+        if seen is not None and station_offset_m(seen[0], st) > STATION_TOLERANCE_M:
+            raise InputDataError(
+                f"{rf.source}: station {st.name!r} ({st.source or 'no file'}) is "
+                f"{station_offset_m(seen[0], st):,.1f} m from the station of that name of "
+                f"{seen[1]} ({seen[0].source or 'no file'}; tolerance "
+                f"{STATION_TOLERANCE_M:g} m): one name, two stations")
+        stations.setdefault(st.name, (st, rf.source))
+    return {k: v[0] for k, v in stations.items()}
+
+
+def _batch_inputs(fixes: FixFile | None, radar: Sequence[RadarFile]
+                  ) -> tuple[list[tuple[float, int, int, Measurement]], list[TrackInput],
+                             list[str]]:
+    """Every measurement at or after lift-off as (time, input, line, Measurement), in
+    time order (ties: the fixes first, then the radar files in their order); the
+    inputs; the notes (the files' drops, what came before lift-off)."""
+    items: list[tuple[float, int, int, Measurement]] = []
+    inputs: list[TrackInput] = []
+    notes: list[str] = []
+    if fixes is not None:
+        notes += fixes.notes()
+        ms = [(f.line, Measurement(
+            f.time_s, "gnss", (f.latitude_deg, f.longitude_deg, f.altitude_m),
+            None if not math.isfinite(f.sigma_position_m)
+            else f.sigma_position_m ** 2 * np.eye(3), f.velocity_enu_mps,
+            None if f.velocity_enu_mps is None or not math.isfinite(f.sigma_velocity_mps)
+            else f.sigma_velocity_mps ** 2 * np.eye(3))) for f in fixes.fixes]
+        items += [(m.time_s, 0, line, m) for line, m in ms if m.time_s >= 0.0]
+        inputs.append(TrackInput("gnss", fixes.source, "", len(ms),
+                                 sum(m.time_s < 0.0 for _, m in ms)))
+    for k, rf in enumerate(radar, start=1):
+        notes += rf.notes()
+        assert rf.station is not None          # (_stations_of refused it)
+        ms = [(r.line, Measurement.of_radar(r, rf.station)) for r in rf.measurements]
+        items += [(m.time_s, k, line, m) for line, m in ms if m.time_s >= 0.0]
+        inputs.append(TrackInput(RADAR_SOURCE_PREFIX + rf.station.name, rf.source,
+                                 rf.station.name, len(ms),
+                                 sum(m.time_s < 0.0 for _, m in ms)))
+    for i in inputs:
+        if i.before_liftoff:
+            notes.append(f"{i.file}: {i.before_liftoff} measurement(s) before lift-off "
+                         "(time_s < 0) not filtered: the process model flies")
+    items.sort(key=lambda it: (it[0], it[1], it[2]))
+    return items, inputs, notes
+
+
+def track(rocket: Rocket, env: Environment, fixes: FixFile | None,
+          settings: FilterSettings | None = None, *,
+          radar: Sequence[RadarFile] = ()) -> TrackResult:
+    """Filter a flight's files: the GNSS fixes and each radar station's track, merged
+    in time order, through :class:`OnlineFilter` (one EKF for both: the batch is the
+    online filter fed from files, its re-initialisation included).
+
+    Parameters
+    ----------
+    rocket : Rocket
+        The tracked vehicle (a single stage): its a-priori thrust, mass and drag.
+    env : Environment
+        The process model's environment; the state is in its site's ENU frame.
+    fixes : FixFile or None
+        The GNSS fixes (None: radar only).
+    settings : FilterSettings, optional
+        The filter's assumed numbers (default: ``FilterSettings()``).
+    radar : sequence of RadarFile
+        The radar tracks, each with its station (the stations the filter knows).
+
+    Returns
+    -------
+    TrackResult
+        One estimate per used measurement, every refused one with its reason, the
+        notes, the inputs' counts, the re-initialisations.
+
+    Raises
+    ------
+    InputDataError
+        No measurement at or after lift-off; a radar file without its station; one
+        station name at two positions.
+    FlightError
+        A staged rocket (the process model flies one stage).
+    """
     settings = settings or FilterSettings()
-    if rocket.staged:
-        raise FlightError(f"rocket {rocket.name!r} has lower stages: the tracker's "
-                          "process model flies a single stage")
-    model = PointMassModel.of(rocket, env, thrust_fraction=settings.thrust_fraction)
-    usable = [f for f in fixes.fixes if f.time_s >= 0.0]
-    notes = list(fixes.notes())
-    if len(usable) < len(fixes.fixes):
-        notes.append(f"{fixes.source}: {len(fixes.fixes) - len(usable)} fix(es) before "
-                     "lift-off (time_s < 0) not filtered: the process model flies")
-    if not usable:
-        raise InputDataError(f"{fixes.source}: no fix at or after lift-off (time_s >= 0)")
-    first = usable[0]
-    z, h, r = _measurement(env, first, settings)
-    x = np.zeros(6)
-    p = np.diag([0.0] * 3 + [settings.initial_sigma_velocity_mps ** 2] * 3)
-    x[: z.size] = z
-    p[: z.size, : z.size] = r
-    t = first.time_s
-    estimates = [TrackEstimate(TrackState.from_vector(t, x), p.copy(), first.line, 0.0)]
+    stations = _stations_of(radar)
+    filt = OnlineFilter(rocket, env, settings, stations=stations.values())
+    items, inputs, notes = _batch_inputs(fixes, radar)
+    if not items:
+        names = ", ".join(i.file for i in inputs) or "no input"
+        raise InputDataError(f"{names}: no measurement at or after lift-off (time_s >= 0)")
+    estimates: list[TrackEstimate] = []
     rejected: list[Rejection] = []
-    for fix in usable[1:]:
-        x_pred, phi = _transition(model, t, x, fix.time_s)
-        p_pred = phi @ p @ phi.T + _process_noise(model, settings, t, x, fix.time_s - t)
-        t = fix.time_s
-        z, h, r = _measurement(env, fix, settings)
-        y = z - h @ x_pred
-        s = h @ p_pred @ h.T + r
-        d2 = float(y @ np.linalg.solve(s, y))
-        limit = _gate(z.size, settings.gate_probability)
-        if d2 > limit:
-            miss = float(np.linalg.norm(y[:3]))
-            rejected.append(Rejection(fix.line, fix.time_s, d2, limit, (
-                f"outlier: squared Mahalanobis distance {d2:.4g} beyond the gate "
-                f"{limit:.4g} (chi-square {settings.gate_probability:g}, {z.size} "
-                f"dof); position {miss:,.1f} m from the prediction")))
-            x, p = x_pred, p_pred
-            continue
-        k = np.linalg.solve(s, h @ p_pred).T         # P H^T S^-1 (S symmetric)
-        x = x_pred + k @ y
-        i_kh = np.eye(6) - k @ h
-        p = i_kh @ p_pred @ i_kh.T + k @ r @ k.T      # Joseph form: stays symmetric PSD
-        estimates.append(TrackEstimate(TrackState.from_vector(t, x), p.copy(), fix.line,
-                                       d2))
-    return TrackResult(fixes.source, tuple(estimates), tuple(rejected), tuple(notes),
-                       settings)
+    restarts: list[str] = []
+    for _, _, line, m in items:
+        r = filt.update(m)
+        if r.used and r.estimate is not None:
+            estimates.append(replace(r.estimate, line=line, source=m.source,
+                                     mahalanobis_d2=r.mahalanobis_d2))
+            if r.outcome is Outcome.REINITIALISED:
+                restarts.append(r.reason)
+        else:
+            rejected.append(Rejection(line, m.time_s, r.mahalanobis_d2, r.threshold_d2,
+                                      r.reason, m.source, r.outcome.value))
+    notes += [f"re-initialised: {why}" for why in restarts]
+    return TrackResult(fixes.source if fixes is not None else "", tuple(estimates),
+                       tuple(rejected), tuple(notes), settings, tuple(inputs),
+                       tuple(restarts))
 
 
 # -- the IIP series -----------------------------------------------------------------------
@@ -569,9 +702,13 @@ class Measurement:
     """One measurement of a source, at ``time_s`` since lift-off: a position (geodetic
     latitude, longitude, deg, and height, m, with its 3x3 covariance, m^2, in the local
     east/north/up axes at the receiver) and/or a velocity relative to the Earth (east,
-    north, up in those local axes, m/s, with its 3x3 covariance, m^2/s^2). A covariance
-    None takes the filter's default sigmas. ``source`` names it for duplicate checks
-    and reports (``gnss``, ``velocity``)."""
+    north, up in those local axes, m/s, with its 3x3 covariance, m^2/s^2); or a radar
+    measurement (``radar``: azimuth, elevation, range, range rate and their sigmas) with
+    the station that says it made it (``station``: its name and antenna position, which
+    must be those of a station the filter knows). A covariance None takes the filter's
+    default sigmas, a radar sigma NaN the known station's. ``time_s`` is the filter's
+    time of it (``radar.time_s`` is not read). ``source`` names it for duplicate checks
+    and reports (``gnss``, ``velocity``, ``radar/<station>``)."""
 
     time_s: float
     source: str
@@ -579,11 +716,37 @@ class Measurement:
     position_cov_m2: np.ndarray | None = None
     velocity_local_mps: tuple[float, float, float] | None = None
     velocity_cov_m2ps2: np.ndarray | None = None
+    radar: RadarMeasurement | None = None
+    station: RadarStation | None = None
+
+    @classmethod
+    def of_radar(cls, m: RadarMeasurement, station: RadarStation,
+                 source: str | None = None) -> Measurement:
+        """A radar measurement of ``station`` at its own time.
+
+        Parameters
+        ----------
+        m : RadarMeasurement
+            The measurement (its ``time_s``: s since lift-off).
+        station : RadarStation
+            The station that made it, as the measurement names it.
+        source : str, optional
+            The filter's source name (default ``radar/<station name>``).
+
+        Returns
+        -------
+        Measurement
+        """
+        return cls(float(m.time_s), source or RADAR_SOURCE_PREFIX + station.name,
+                   radar=m, station=station)
 
     def problem(self) -> str | None:
-        """Why it cannot be used (NaN, infinite, nothing measured), or None."""
+        """Why it cannot be used (NaN, infinite, out of range, nothing measured, a
+        radar measurement without its station), or None."""
         if not math.isfinite(self.time_s):
             return f"time {self.time_s!r} is not finite"
+        if self.radar is not None or self.station is not None:
+            return self._radar_problem()
         if self.position_lla is None and self.velocity_local_mps is None:
             return "neither a position nor a velocity"
         for name in ("position_lla", "velocity_local_mps", "position_cov_m2",
@@ -605,6 +768,36 @@ class Measurement:
                     return f"{name} = {c.tolist()!r}: not positive definite"
         return None
 
+    def _radar_problem(self) -> str | None:
+        r, st = self.radar, self.station
+        if r is None:
+            return "a radar station without a radar measurement"
+        if st is None:
+            return "a radar measurement without its station"
+        if self.position_lla is not None or self.velocity_local_mps is not None:
+            return "a radar measurement with a position or a velocity: one kind each"
+        checks = (("azimuth_deg", r.azimuth_deg, -360.0, 360.0, "deg"),
+                  ("elevation_deg", r.elevation_deg, -90.0, 90.0, "deg"),
+                  ("range_m", r.range_m, 0.0, MAX_RANGE_M, "m"))
+        for name, v, lo, hi, unit in checks:
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                return f"station {st.name!r}: {name} = {v!r}: not finite"
+            if not lo <= v <= hi:
+                return f"station {st.name!r}: {name} = {v!r}: outside [{lo:g}, {hi:g}] {unit}"
+        if not r.range_m > 0.0:
+            return f"station {st.name!r}: range_m = {r.range_m!r}: a range must be positive"
+        rate = r.range_rate_mps
+        if not (math.isnan(rate) or abs(rate) <= MAX_RANGE_RATE_MPS):
+            return (f"station {st.name!r}: range_rate_mps = {rate!r}: beyond "
+                    f"{MAX_RANGE_RATE_MPS:,.0f} m/s (or infinite)")
+        for name in ("sigma_azimuth_deg", "sigma_elevation_deg", "sigma_range_m",
+                     "sigma_range_rate_mps"):
+            v = getattr(r, name)
+            if not (math.isnan(v) or (math.isfinite(v) and v > 0.0)):
+                return (f"station {st.name!r}: {name} = {v!r}: a standard deviation must "
+                        "be positive (NaN: the station's)")
+        return None
+
 
 class Outcome(str, Enum):
     """What the filter did with a measurement."""
@@ -619,6 +812,8 @@ class Outcome(str, Enum):
     BEFORE_LIFTOFF = "before_liftoff"  # time < 0: not filtered (the point mass flies)
     NOT_STARTED = "not_started"        # a velocity before any position
     REINITIALISED = "reinitialised"    # a run of outliers: started again from it
+    UNKNOWN_STATION = "unknown_station"  # a radar station the filter does not know
+    STATION_MISMATCH = "station_mismatch"  # its position is not its station file's
 
     def __str__(self) -> str:
         return self.value
@@ -674,36 +869,54 @@ class OnlineFilter:
     * NaN or infinite values, a non-positive covariance: invalid, rejected;
     * a time beyond ``now_s`` (the caller's clock, s since lift-off) by more than
       ``future_tolerance_s``: from the future, rejected;
+    * a radar measurement of a station not among ``stations``: ``UNKNOWN_STATION``; of
+      one whose antenna the measurement places more than ``station_tolerance_m`` from
+      the known station's: ``STATION_MISMATCH`` (both rejected, the filter goes on);
     * a jump: the gate (squared Mahalanobis distance beyond the chi-square quantile)
       rejects it and the filter goes on from its prediction;
     * a gap: the prediction bridges it (the process noise grows the covariance as
       dt^3) and the update says how long it was (:attr:`UpdateResult.bridged_gap`).
+
+    The filter starts from the first position: a GNSS fix's, or a radar measurement's
+    (:meth:`~sounding_ros.tracking.radar.RadarGeometry.position_of`, its covariance
+    from the sigmas; the velocity then the wide prior). Each known station's geometry in
+    the environment is computed once, and again at :meth:`set_environment`.
     """
 
     def __init__(self, rocket: Rocket, env: Environment,
                  settings: FilterSettings | None = None, *,
                  future_tolerance_s: float = FUTURE_TOLERANCE_S,
-                 launcher_deg: tuple[float, float] | None = None) -> None:
+                 launcher_deg: tuple[float, float] | None = None,
+                 stations: Iterable[RadarStation] = (),
+                 station_tolerance_m: float = STATION_TOLERANCE_M) -> None:
         if rocket.staged:
             raise FlightError(f"rocket {rocket.name!r} has lower stages: the tracker's "
                               "process model flies a single stage")
         self.rocket = rocket
         self.settings = settings or FilterSettings()
         self.future_tolerance_s = float(future_tolerance_s)
+        self.station_tolerance_m = float(station_tolerance_m)
         self.env = env
         self.launcher_deg = None if launcher_deg is None else (float(launcher_deg[0]),
                                                                float(launcher_deg[1]))
+        #: the tracked body after the separation (None: the rocket throughout)
+        self.separated: SeparatedBody | None = None
         self.model = self._model(env)
         #: the gated measurements in a row (a used one ends the run) and the last
-        #: position and velocity among them, (time, z, R), to restart from
+        #: position and velocity among them, (time, z, R, what), to restart from
         self.consecutive_outliers = 0
-        self._run: dict[str, tuple[float, np.ndarray, np.ndarray]] = {}
+        self._run: dict[str, tuple[float, np.ndarray, np.ndarray, str]] = {}
         self.reinitialisations = 0
         self.x: np.ndarray | None = None
         self.p: np.ndarray | None = None
         self.time_s = math.nan
         self._last: dict[str, float] = {}           # source -> its last time used
-        self._gates = {d: _gate(d, self.settings.gate_probability) for d in (3, 6)}
+        #: the last update's linearisations (1: the EKF's step; more: iterated, radar)
+        self.linearisations = 0
+        self._gates = {d: _gate(d, self.settings.gate_probability) for d in range(1, 7)}
+        self.stations: dict[str, RadarStation] = {}
+        self._geometry: dict[str, RadarGeometry] = {}
+        self.set_stations(stations)
 
     @property
     def started(self) -> bool:
@@ -714,6 +927,29 @@ class OnlineFilter:
             return None
         return TrackEstimate(TrackState.from_vector(self.time_s, self.x), self.p.copy(), 0,
                              0.0)
+
+    def set_stations(self, stations: Iterable[RadarStation]) -> None:
+        """The radar stations the filter knows (replacing those it knew).
+
+        Parameters
+        ----------
+        stations : iterable of RadarStation
+            The stations (from their station files), their names unique.
+
+        Raises
+        ------
+        ValueError
+            Two stations of one name.
+        """
+        known: dict[str, RadarStation] = {}
+        for st in stations:
+            if st.name in known and known[st.name] != st:
+                raise ValueError(f"radar station {st.name!r} given twice ("
+                                 f"{known[st.name].source or 'no file'} and "
+                                 f"{st.source or 'no file'}): names must be unique")
+            known[st.name] = st
+        self.stations = known
+        self._geometry = {n: st.geometry(self.env) for n, st in known.items()}
 
     def set_environment(self, env: Environment) -> None:
         """Fly the process model in a new environment (a new wind profile) from now on.
@@ -727,10 +963,21 @@ class OnlineFilter:
                              " while tracking: the state is in the launcher's ENU frame")
         self.env = env
         self.model = self._model(env)
+        self._geometry = {n: st.geometry(env) for n, st in self.stations.items()}
+
+    def set_separated(self, body: SeparatedBody | None) -> None:
+        """Fly ``body`` after its separation time from now on (None: the rocket
+        throughout): the tracked body of the planned sequence (``tracking.landing``)."""
+        self.separated = body
+        self.model = self._model(self.env)
+
+    def geometry(self, station_name: str) -> RadarGeometry | None:
+        """A known station's geometry in the filter's environment (None: unknown)."""
+        return self._geometry.get(station_name)
 
     def _model(self, env: Environment) -> PointMassModel:
         return PointMassModel.of(self.rocket, env, self.launcher_deg,
-                                 self.settings.thrust_fraction)
+                                 self.settings.thrust_fraction, self.separated)
 
     def predict(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
         """(x, P) predicted to ``time_s`` (not kept)."""
@@ -744,7 +991,7 @@ class OnlineFilter:
         return x, phi @ self.p @ phi.T + q
 
     def _zhr(self, m: Measurement, x_ref: np.ndarray | None):
-        """(z, H, R) of a measurement in the site's ENU frame."""
+        """(z, H, R) of a GNSS measurement in the site's ENU frame."""
         s = self.settings
         zs, hs, rs = [], [], []
         env = self.env
@@ -777,103 +1024,201 @@ class OnlineFilter:
             k += 3
         return z, h_, r
 
-    def update(self, m: Measurement, now_s: float | None = None) -> UpdateResult:
-        """Take one measurement (``now_s``: the caller's clock, s since lift-off, for
-        the check against a measurement from the future; None: no check)."""
-        def out(outcome: Outcome, reason: str, **kw) -> UpdateResult:
-            return UpdateResult(outcome, reason, m.source, float(m.time_s), **kw)
+    def _innovation(self, m: Measurement, x_pred: np.ndarray, p_pred: np.ndarray
+                    ) -> _Innovation:
+        """The innovation, H and R of a measurement at the predicted state; what it
+        measured (for the outlier's reason and the restart)."""
+        if m.radar is not None and m.station is not None:
+            geo = self._geometry[m.station.name]
+            t = radar_terms(geo, m.radar, x_pred, p_pred)
+            pos, cov = geo.position_of(m.radar)
+            radar = m.radar
+            return _Innovation(t.y, t.h, t.r, t.note,
+                               f"station {m.station.name!r} missed by {radar_miss_text(t)}",
+                               {"position": (pos, cov, f"the radar position of station "
+                                                       f"{m.station.name!r}")},
+                               lambda x: radar_relinearised(geo, radar, t, x))
+        z, h, r = self._zhr(m, x_pred)
+        y = z - h @ x_pred
+        run: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}
+        k = 0
+        if m.position_lla is not None:
+            run["position"] = (z[:3], r[:3, :3], "the GNSS position")
+            k = 3
+        if m.velocity_local_mps is not None:
+            run["velocity"] = (z[k:k + 3], r[k:k + 3, k:k + 3], "the GNSS velocity")
+        what, unit = (("position", "m") if m.position_lla is not None
+                      else ("velocity", "m/s"))
+        return _Innovation(y, h, r, "", f"{what} {float(np.linalg.norm(y[:3])):,.1f} "
+                           f"{unit} from the prediction", run)
+
+    def _refusal(self, m: Measurement, now_s: float | None) -> UpdateResult | None:
+        """The refusals before the prediction (invalid, from the future, before
+        lift-off, an unknown or misplaced station, late, a duplicate), or None."""
+        def out(outcome: Outcome, reason: str) -> UpdateResult:
+            return UpdateResult(outcome, f"{m.source}: {reason}", m.source, float(m.time_s))
         problem = m.problem()
         if problem:
-            return out(Outcome.INVALID, f"{m.source}: {problem}")
+            return out(Outcome.INVALID, problem)
         if now_s is not None and m.time_s > now_s + self.future_tolerance_s:
-            return out(Outcome.FUTURE, f"{m.source}: its time {m.time_s:.3f} s is "
+            return out(Outcome.FUTURE, f"its time {m.time_s:.3f} s is "
                        f"{m.time_s - now_s:.3f} s after the clock's ({now_s:.3f} s; "
                        f"tolerance {self.future_tolerance_s:g} s)")
         if m.time_s < 0.0:
-            return out(Outcome.BEFORE_LIFTOFF, f"{m.source}: {m.time_s:.3f} s before "
-                       "lift-off: not filtered (the process model flies)")
+            return out(Outcome.BEFORE_LIFTOFF, f"{m.time_s:.3f} s before lift-off: not "
+                       "filtered (the process model flies)")
+        if m.station is not None:
+            st = m.station
+            known = self.stations.get(st.name)
+            if known is None:
+                names = ", ".join(f"{n!r} ({s.source or 'no file'})" for n, s in
+                                  sorted(self.stations.items())) or "none"
+                return out(Outcome.UNKNOWN_STATION, f"station {st.name!r} is not a known "
+                           f"station (known: {names}): rejected")
+            off = station_offset_m(st, known)
+            if off > self.station_tolerance_m:
+                return out(Outcome.STATION_MISMATCH, (
+                    f"station {st.name!r} at ({st.latitude_deg!r}, {st.longitude_deg!r}, "
+                    f"{st.altitude_m!r} m) is {off:,.2f} m from its station file's "
+                    f"({known.latitude_deg!r}, {known.longitude_deg!r}, "
+                    f"{known.altitude_m!r} m; {known.source or 'no file'}; tolerance "
+                    f"{self.station_tolerance_m:g} m): rejected"))
         if not self.started:
-            if m.position_lla is None:
-                return out(Outcome.NOT_STARTED, f"{m.source}: a velocity before any "
-                           "position: the filter starts from a position")
-            z, h, r = self._zhr(m, None)
-            st = self.settings
-            x = np.zeros(6)
-            p = np.diag([0.0] * 3 + [st.initial_sigma_velocity_mps ** 2] * 3)
-            x[:3] = z[:3]
-            p[:3, :3] = r[:3, :3]
-            if z.size == 6:
-                x[3:] = z[3:]
-                p[3:, 3:] = r[3:, 3:]
-            self.x, self.p, self.time_s = x, p, float(m.time_s)
-            self._last[m.source] = float(m.time_s)
-            return out(Outcome.INITIALISED, f"{m.source}: the filter starts at "
-                       f"{m.time_s:.3f} s", mahalanobis_d2=0.0, estimate=self.estimate())
+            return None
         if m.time_s < self.time_s:
-            return out(Outcome.LATE, f"{m.source}: its time {m.time_s:.3f} s is "
+            return out(Outcome.LATE, f"its time {m.time_s:.3f} s is "
                        f"{self.time_s - m.time_s:.3f} s before the filter's "
                        f"({self.time_s:.3f} s): late, out of order; rejected, not "
                        "re-processed")
         if self._last.get(m.source) == m.time_s:
-            return out(Outcome.DUPLICATE, f"{m.source}: a second measurement stamped "
+            return out(Outcome.DUPLICATE, f"a second measurement stamped "
                        f"{m.time_s:.3f} s: a duplicate, rejected")
+        return None
+
+    def _start(self, m: Measurement) -> UpdateResult:
+        """The first position: a fix's (and its velocity), or a radar measurement's."""
+        st = self.settings
+        x = np.zeros(6)
+        p = np.diag([0.0] * 3 + [st.initial_sigma_velocity_mps ** 2] * 3)
+        if m.radar is not None and m.station is not None:
+            pos, cov = self._geometry[m.station.name].position_of(m.radar)
+            x[:3], p[:3, :3] = pos, cov
+            what = (f"the radar position of station {m.station.name!r} (the velocity: "
+                    f"its {st.initial_sigma_velocity_mps:g} m/s prior)")
+        elif m.position_lla is None:
+            return UpdateResult(Outcome.NOT_STARTED, f"{m.source}: a velocity before any "
+                                "position: the filter starts from a position", m.source,
+                                float(m.time_s))
+        else:
+            z, _, r = self._zhr(m, None)
+            x[:3], p[:3, :3] = z[:3], r[:3, :3]
+            if z.size == 6:
+                x[3:], p[3:, 3:] = z[3:], r[3:, 3:]
+            what = "the GNSS " + ("position and velocity" if z.size == 6 else "position")
+        self.x, self.p, self.time_s = x, 0.5 * (p + p.T), float(m.time_s)
+        self._last[m.source] = float(m.time_s)
+        return UpdateResult(Outcome.INITIALISED, f"{m.source}: the filter starts at "
+                            f"{m.time_s:.3f} s from {what}", m.source, float(m.time_s),
+                            mahalanobis_d2=0.0, estimate=self.estimate())
+
+    def update(self, m: Measurement, now_s: float | None = None) -> UpdateResult:
+        """Take one measurement.
+
+        Parameters
+        ----------
+        m : Measurement
+            A GNSS position and/or velocity, or a radar measurement of a known station.
+        now_s : float, optional
+            The caller's clock, s since lift-off, for the check against a measurement
+            from the future (None: no check).
+
+        Returns
+        -------
+        UpdateResult
+            What became of it (``outcome``), with its reason and the estimate after it.
+        """
+        refused = self._refusal(m, now_s)
+        if refused is not None:
+            return refused
+        if not self.started:
+            return self._start(m)
         gap = float(m.time_s - self.time_s)
-        x_pred, p_pred = self.predict(float(m.time_s))
-        z, h, r = self._zhr(m, x_pred)
-        y = z - h @ x_pred
+        with np.errstate(over="ignore", invalid="ignore"):
+            x_pred, p_pred = self.predict(float(m.time_s))
+        if not (np.all(np.isfinite(x_pred)) and np.all(np.isfinite(p_pred))):
+            return self._diverged(m, gap)
+        inn = self._innovation(m, x_pred, p_pred)
+        y, h, r = inn.y, inn.h, inn.r
         s = h @ p_pred @ h.T + r
         d2 = float(y @ np.linalg.solve(s, y))
-        limit = self._gates.get(z.size) or _gate(z.size, self.settings.gate_probability)
+        limit = self._gates.get(y.size) or _gate(y.size, self.settings.gate_probability)
         self.x, self.p, self.time_s = x_pred, p_pred, float(m.time_s)
+        note = f"; {inn.note}" if inn.note else ""
         if d2 > limit:
-            miss = float(np.linalg.norm(y[:3]))
-            what = "position" if m.position_lla is not None else "velocity"
-            unit = "m" if m.position_lla is not None else "m/s"
             self.consecutive_outliers += 1
-            k = 0
-            if m.position_lla is not None:
-                self._run["position"] = (float(m.time_s), z[:3], r[:3, :3])
-                k = 3
-            if m.velocity_local_mps is not None:
-                self._run["velocity"] = (float(m.time_s), z[k:k + 3], r[k:k + 3, k:k + 3])
+            for kind, (z_k, r_k, what) in inn.run.items():
+                self._run[kind] = (float(m.time_s), z_k, r_k, what)
             if self.consecutive_outliers >= REINIT_OUTLIERS and "position" in self._run:
                 return self._reinitialise(m, d2, limit, gap)
-            return out(Outcome.OUTLIER, (
+            return UpdateResult(Outcome.OUTLIER, (
                 f"{m.source}: outlier: squared Mahalanobis distance {d2:.4g} beyond the "
                 f"gate {limit:.4g} (chi-square {self.settings.gate_probability:g}, "
-                f"{z.size} dof); {what} {miss:,.1f} {unit} from the prediction; the "
-                "filter goes on from its prediction"), mahalanobis_d2=d2,
+                f"{y.size} dof); {inn.miss}; the filter goes on from its prediction"
+                f"{note}"), m.source, float(m.time_s), mahalanobis_d2=d2,
                 threshold_d2=limit, gap_s=gap, estimate=self.estimate())
-        gain = np.linalg.solve(s, h @ p_pred).T
+        if inn.relinearise is None:
+            gain = np.linalg.solve(s, h @ p_pred).T
+            self.x, self.linearisations = x_pred + gain @ y, 1
+        else:
+            self.x, gain, h, self.linearisations = _iterated_gain(inn, x_pred, p_pred)
         i_kh = np.eye(6) - gain @ h
-        self.x = x_pred + gain @ y
         self.p = i_kh @ p_pred @ i_kh.T + gain @ r @ gain.T
         self._last[m.source] = float(m.time_s)
         self.consecutive_outliers = 0
         self._run.clear()
-        reason = (f"{m.source}: a gap of {gap:.2f} s bridged by the prediction"
-                  if gap > GAP_S else "")
-        return out(Outcome.ACCEPTED, reason, mahalanobis_d2=d2, threshold_d2=limit,
-                   gap_s=gap, estimate=self.estimate())
+        reason = "; ".join(w for w in (
+            f"{m.source}: a gap of {gap:.2f} s bridged by the prediction"
+            if gap > GAP_S else "", f"{m.source}: {inn.note}" if inn.note else "") if w)
+        return UpdateResult(Outcome.ACCEPTED, reason, m.source, float(m.time_s),
+                            mahalanobis_d2=d2, threshold_d2=limit, gap_s=gap,
+                            estimate=self.estimate())
 
+    def _diverged(self, m: Measurement, gap: float) -> UpdateResult:
+        """The prediction left the numbers (a state the process model cannot fly: a
+        body it does not describe, far off its path): started again from this
+        measurement, as at the first, and said."""
+        t0 = self.time_s
+        self.x = self.p = None
+        self.time_s = math.nan
+        self.consecutive_outliers = 0
+        self._run.clear()
+        res = self._start(m)
+        why = (f"{m.source}: the prediction from {t0:.3f} s to {m.time_s:.3f} s diverged "
+               "(not finite: the process model cannot fly the state)")
+        if res.outcome is not Outcome.INITIALISED:
+            return replace(res, reason=f"{why}; {res.reason}")
+        self.reinitialisations += 1
+        return replace(res, outcome=Outcome.REINITIALISED, gap_s=gap, reason=(
+            f"{why}; {res.reason.split(': ', 1)[-1]} (re-initialisation "
+            f"{self.reinitialisations})"))
 
     def _reinitialise(self, m: Measurement, d2: float, limit: float,
                       gap: float) -> UpdateResult:
         """Start again from the measurements of the run of outliers: the last position
-        (carried to now by the last velocity, when there is one), the last velocity
-        (else none: the wide prior of the first start), each covariance
-        ``REINIT_INFLATION`` times the measurement's, so that the measurements after it,
-        not the restart, make the estimate."""
+        (a GNSS fix's, or a radar measurement's; carried to now by the last velocity,
+        when there is one), the last velocity (else none: the wide prior of the first
+        start), each covariance ``REINIT_INFLATION`` times the measurement's, so that
+        the measurements after it, not the restart, make the estimate."""
         n = self.consecutive_outliers
         t = float(m.time_s)
-        tp, zp, rp = self._run["position"]
+        tp, zp, rp, from_what = self._run["position"]
         x = np.zeros(6)
         p = np.zeros((6, 6))
         vel = self._run.get("velocity")
         x[:3] = zp
         p[:3, :3] = rp
         if vel is not None:
-            tv, zv, rv = vel
+            tv, zv, rv, _ = vel
             x[:3] = zp + zv * (t - tp)
             p[:3, :3] = rp + rv * (t - tp) ** 2
             x[3:] = zv
@@ -891,11 +1236,56 @@ class OnlineFilter:
         self.reinitialisations += 1
         reason = (f"{m.source}: {n} measurements in a row gated as outliers (this one "
                   f"d^2 {d2:.4g} against {limit:.4g}): the track is lost; the filter "
-                  f"starts again at {t:.3f} s from the position of {tp:.3f} s and {what},"
+                  f"starts again at {t:.3f} s from {from_what} of {tp:.3f} s and {what},"
                   f" sigmas {math.sqrt(REINIT_INFLATION):g} times the measurements' "
                   f"(re-initialisation {self.reinitialisations})")
         return UpdateResult(Outcome.REINITIALISED, reason, m.source, t, mahalanobis_d2=d2,
                             threshold_d2=limit, gap_s=gap, estimate=self.estimate())
+
+
+@dataclass(frozen=True)
+class _Innovation:
+    """A measurement's innovation ``y``, Jacobian ``h`` and covariance ``r`` at the
+    predicted state; ``note`` what was left out of it; ``miss`` the innovation in words;
+    ``run`` what to restart from should it be gated ({"position"/"velocity": (z, R,
+    what)}, site ENU)."""
+
+    y: np.ndarray
+    h: np.ndarray
+    r: np.ndarray
+    note: str
+    miss: str
+    run: dict[str, tuple[np.ndarray, np.ndarray, str]]
+    #: a nonlinear model's (residual z - h(x), H(x)) at another state: the update is
+    #: then iterated (None: a linear model, one step)
+    relinearise: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+
+
+#: an iterated update stops when a relinearisation moves the state by less than this
+#: (m, m/s; assumed: 1e-3 of the smallest sigma the filter reaches, ~1 m and 0.1 m/s) ...
+ITERATION_TOL = np.array([1e-3] * 3 + [1e-4] * 3)
+#: ... or after this many linearisations (a Gauss-Newton step on a model this smooth
+#: converges in 2-4 from the wide prior of a start; measured in test_tracking_radar)
+MAX_ITERATIONS = 10
+
+
+def _iterated_gain(inn: _Innovation, x_pred: np.ndarray, p_pred: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The iterated EKF's update (Bell & Cathey 1993: Gauss-Newton on the MAP cost):
+    ``x_(i+1) = x_pred + K_i (z - h(x_i) - H_i (x_pred - x_i))``, ``K_i`` with ``H_i =
+    H(x_i)``; the first step is the EKF's. (state, gain, H, linearisations)."""
+    x_i, h_i, y_i = x_pred, inn.h, inn.y
+    n = 1
+    while True:
+        s_i = h_i @ p_pred @ h_i.T + inn.r
+        gain = np.linalg.solve(s_i, h_i @ p_pred).T
+        x_next = x_pred + gain @ (y_i - h_i @ (x_pred - x_i))
+        done = bool(np.all(np.abs(x_next - x_i) <= ITERATION_TOL))
+        x_i = x_next
+        if done or inn.relinearise is None or n >= MAX_ITERATIONS:
+            return x_i, gain, h_i, n
+        y_i, h_i = inn.relinearise(x_i)
+        n += 1
 
 
 #: after this many measurements in a row gated as outliers the track is taken as lost
@@ -907,7 +1297,7 @@ class OnlineFilter:
 REINIT_OUTLIERS = 5
 #: the restart's covariance: this times the measurements' (10 times their sigmas)
 REINIT_INFLATION = 100.0
-__all__ += ["REINIT_OUTLIERS", "LOW_SPEED_MPS"]
+__all__ += ["REINIT_OUTLIERS", "LOW_SPEED_MPS", "SeparatedBody"]
 
 
 # -- lift-off from the first fixes -----------------------------------------------------------

@@ -11,13 +11,14 @@ the rest of the planned mission:
   the separation (eqs 23-25), the sonde's deployment, inflation and descent (eqs 9-22),
   the spent motor's fall, each jettisoned stage. A separation the flight from the state
   no longer reaches is flown as such and its descent mode says so;
-* **once the tracked body's canopy is open** (after the planned end of the opening, and
-  the tracked body the sonde): the sonde's descent under the canopy from its state
-  (``sim.mission.descend_under_canopy``); the bodies no longer tracked keep the forecast
-  of the last state before the separation, marked ``held`` with the time it is from;
-* **between the planned separation and the canopy's opening** the tracked state is of a
-  body in its deployment and inflation, which a point without attitude cannot fly: every
-  body keeps its last forecast, ``held``, and says so.
+* **after the separation**, the tracked body flown on from its state
+  (``sim.mission.simulate_body_from_state``): the spent motor its planned fall (or drag
+  devices), the sonde once its canopy is open (after the plan's opening) its descent
+  under the canopy; the bodies no longer tracked keep the forecast of the last state
+  before the separation, marked ``held`` with the time it is from;
+* **a sonde between the planned separation and the canopy's opening** is in its
+  deployment and inflation, which a point without attitude cannot fly: every body keeps
+  its last forecast, ``held``, and says so.
 
 No forecast is dropped: a flight that fails gives ``failed`` with its reason for every
 body.
@@ -37,10 +38,11 @@ from sounding_ros.errors import ConfigError, FlightError
 from sounding_ros.sim.mission import (
     MissionOptions,
     MissionResult,
-    descend_under_canopy,
+    simulate_body_from_state,
     simulate_mission_from_state,
 )
 from sounding_ros.sim.phases import BodyState
+from sounding_ros.tracking.filter import SeparatedBody
 from sounding_ros.tracking.iip import TrackState, zero_aoa_state
 from sounding_ros.vehicle.recovery_system import RecoverySystem
 from sounding_ros.vehicle.rocket import Rocket
@@ -104,11 +106,46 @@ class LandingForecast:
 class PlannedSequence:
     """The planned mission's timeline the forecast switches on (s since lift-off; NaN:
     the mission has none): the separation (or the handover to the drag devices of a
-    vehicle recovered whole) and the start of the tracked sonde's steady descent."""
+    vehicle recovered whole) and the start of the tracked sonde's steady descent; and
+    the planned mission itself (its separation record flies a body on from a state)."""
 
     separation_s: float
     canopy_open_s: float
     bodies: tuple[str, ...]
+    mission: MissionResult | None = None
+
+    def separated_body(self, rocket: Rocket, body: str) -> SeparatedBody | None:
+        """The tracked body after the separation as the filter's process model flies
+        it: the spent motor from the planned separation (its mass from the plan's
+        separation record, its tumbling drag area), the sonde from its canopy's opening
+        (sonde and pack; the canopy's drag area and the sonde's, as the quasi-steady
+        descent flies them).
+
+        Parameters
+        ----------
+        rocket : Rocket
+            The vehicle the plan flew.
+        body : str
+            ``"motor"`` or ``"sonde"``.
+
+        Returns
+        -------
+        SeparatedBody or None
+            None where the plan has no such body to fly: a vehicle recovered whole, no
+            separation, a motor under drag devices (their drag changes as they open).
+        """
+        rec = rocket.recovery
+        m = self.mission
+        if not isinstance(rec, RecoverySystem) or m is None or \
+                m.separation.time_s is None or m.separation.motor_mass_kg is None:
+            return None
+        if body == "motor" and not rec.motor_devices:
+            return SeparatedBody("motor", m.separation.time_s, m.separation.motor_mass_kg,
+                                 rec.motor_tumbling_drag_area_m2)
+        if body == "sonde" and math.isfinite(self.canopy_open_s):
+            return SeparatedBody("sonde", self.canopy_open_s, rec.system_mass_kg,
+                                 rec.parachute.drag_area_m2 + rec.sonde_drag_area_m2)
+        return None
 
     @classmethod
     def of(cls, mission: MissionResult) -> PlannedSequence:
@@ -130,7 +167,7 @@ class PlannedSequence:
         steady = next((float(sg.time_s[0]) for sg in mission.segments.get("sonde", ())
                        if sg.phase in STEADY_PHASES and len(sg.time_s)), math.nan)
         return cls(math.nan if sep is None else float(sep), steady,
-                   tuple(mission.bodies))
+                   tuple(mission.bodies), mission)
 
 
 def _landed(name: str, mission: MissionResult, from_s: float) -> BodyLanding:
@@ -205,15 +242,17 @@ def forecast_landings(rocket: Rocket, env: Environment, state: TrackState,
                                                   options=options)
             bodies = [_landed(n, mission, t) for n in names]
             reason = "the planned mission flown from the tracked state"
-        elif t >= opened and tracked_body == "sonde" and \
-                isinstance(rocket.recovery, RecoverySystem):
-            track = descend_under_canopy(rocket, env, BodyState(
+        elif plan.mission is not None and tracked_body in names and isinstance(
+                rocket.recovery, RecoverySystem) and (tracked_body == "motor" or t >= opened):
+            track = simulate_body_from_state(rocket, plan.mission, tracked_body, BodyState(
                 t, p, np.asarray(state.velocity_enu_mps, float), alt), options=options)
-            bodies = _held(previous, tuple(n for n in names if n != "sonde"),
+            bodies = _held(previous, tuple(n for n in names if n != tracked_body),
                            f"not tracked since the separation (planned {sep:.1f} s)")
-            bodies.insert(0, _canopy_landing(env, track, t))
-            reason = (f"the sonde under its canopy from the tracked state (open since the "
-                      f"planned {opened:.1f} s); the other bodies held")
+            bodies.insert(names.index(tracked_body),
+                          _body_landing(env, tracked_body, track, t))
+            reason = (f"the {tracked_body} flown on from the tracked state"
+                      + (f" (its canopy open since the planned {opened:.1f} s)"
+                         if tracked_body == "sonde" else "") + "; the other bodies held")
         else:
             why = (f"at {t:.2f} s, between the planned separation ({sep:.1f} s) and the "
                    f"canopy's opening ({opened:.1f} s), the tracked state is of a body in "
@@ -229,12 +268,12 @@ def forecast_landings(rocket: Rocket, env: Environment, state: TrackState,
     return LandingForecast(t, tuple(bodies), reason, time.perf_counter() - t0)
 
 
-def _canopy_landing(env: Environment, track, from_s: float) -> BodyLanding:
+def _body_landing(env: Environment, body: str, track, from_s: float) -> BodyLanding:
     if not track.landed:
-        return BodyLanding("sonde", LandingStatus.NO_LANDING, "the descent under the "
-                           "canopy does not reach the ground", "nominal", from_s)
+        return BodyLanding(body, LandingStatus.NO_LANDING, f"the {body}'s descent from "
+                           "the state does not reach the ground", "nominal", from_s)
     p = track.position_enu_m[-1]
     lat, lon, _ = env.enu_to_latlon(p[0], p[1], p[2])
-    return BodyLanding("sonde", LandingStatus.OK, "", "nominal", from_s,
+    return BodyLanding(body, LandingStatus.OK, "", "nominal", from_s,
                        float(track.time_s[-1]), float(p[0]), float(p[1]), float(lat),
                        float(lon))
