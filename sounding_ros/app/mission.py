@@ -498,6 +498,49 @@ REHEARSAL_COLUMNS = ("time_since_liftoff_s", "iip_latitude_deg", "iip_longitude_
 _REHEARSAL_GNSS_HZ = 2.0
 
 
+#: landing_forecast.csv's columns, one row per body of each LandingForecast of the tracker
+LANDING_FORECAST_COLUMNS = ("time_since_liftoff_s", "body", "status", "from_time_s",
+                            "latitude_deg", "longitude_deg", "landing_time_s", "miss_m",
+                            "reason")
+
+
+def _rehearsal_landings(forecasts, truth_of: dict, out: Path) -> None:
+    """The tracker's landing forecasts against the true landings (landing_forecast.csv;
+    the first and the last forecast of each body said)."""
+    import csv
+
+    from sounding_ros.env.site import geodesic_distance_m
+    got = []
+    while not forecasts.empty():
+        got.append(forecasts.get_nowait())
+    rows = []
+    for f in got:
+        for b in f.bodies:
+            tr, ld = truth_of.get(b.body), b.landing
+            miss = geodesic_distance_m(ld.latitude_deg, ld.longitude_deg, tr.latitude,
+                                       tr.longitude) if tr is not None and math.isfinite(
+                ld.latitude_deg) else math.nan
+            rows.append((f.time_since_liftoff_s, b.body, b.status,
+                         b.from_time_since_liftoff_s, ld.latitude_deg, ld.longitude_deg,
+                         ld.time_s, miss, b.reason))
+    with open(out / "landing_forecast.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(LANDING_FORECAST_COLUMNS)
+        for r in rows:
+            w.writerow([f"{r[0]:.3f}", r[1], r[2], f"{r[3]:.3f}", f"{r[4]:.7f}",
+                        f"{r[5]:.7f}", f"{r[6]:.1f}", f"{r[7]:.1f}", r[8]])
+    _say(f"rehearsal: {len(got)} landing forecasts; {out / 'landing_forecast.csv'}")
+    for body in sorted({r[1] for r in rows}):
+        mine = [r for r in rows if r[1] == body and math.isfinite(r[7])]
+        if not mine:
+            _say(f"rehearsal: no forecast of the {body}'s landing against a true one")
+            continue
+        first, last = mine[0], mine[-1]
+        _say(f"rehearsal: the {body}'s forecast landing misses the true one by "
+             f"{first[7]:,.0f} m at {first[0]:.1f} s, {last[7]:,.0f} m at {last[0]:.1f} s "
+             f"({last[2]}, from the state of {last[3]:.1f} s)")
+
+
 def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: list,
               earth_radius_m: float) -> bool:
     """The rehearsal (docs/rehearsal.md): flight_tracker, then tracking_simulator (its
@@ -508,7 +551,12 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
     import csv
 
     from sensor_msgs.msg import NavSatFix
-    from sounding_ros_interfaces.msg import ImpactPrediction, RangeSafetyStatus, Status
+    from sounding_ros_interfaces.msg import (
+        ImpactPrediction,
+        LandingForecast,
+        RangeSafetyStatus,
+        Status,
+    )
     from std_msgs.msg import Header
 
     from sounding_ros.env.site import geodesic_distance_m
@@ -516,6 +564,8 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
     from sounding_ros.ros.convert import stamp_ns
     from sounding_ros.ros.qos import LATCHED, STATUS
     from sounding_ros.ros.tracker_publish import TOPICS
+    from sounding_ros.ros.tracker_worker import LANDING_TOPIC
+    from sounding_ros.vehicle.recovery_system import RecoverySystem
     from sounding_ros.vehicle.rocket import load_rocket
 
     rate = float(args.rehearse_rate)
@@ -523,6 +573,12 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
     safety = probe.subscribe(RangeSafetyStatus, TOPICS["safety"], tm.MEASUREMENTS)
     truths = {b: probe.subscribe(NavSatFix, tm.TRUTH_TOPIC_PREFIX + b, LATCHED)
               for b in ("motor", "rocket")}
+    sonde_truth = probe.subscribe(NavSatFix, tm.TRUTH_TOPIC_PREFIX + "sonde", LATCHED)
+    forecasts = probe.subscribe(LandingForecast, LANDING_TOPIC, tm.MEASUREMENTS)
+    # the receiver rides the ballistic body (the simulator's default): the tracker is
+    # told, so that its process model and forecast fly that body after the separation
+    rec = load_rocket(args.rocket).recovery
+    tracked = "motor" if isinstance(rec, RecoverySystem) else "rocket"
     liftoff = probe.subscribe(Header, tm.LIFTOFF_TOPIC, LATCHED)
     sim_status = probe.subscribe(Status, "tracking_simulator/status", STATUS)
     # the tracker's clock is the wall clock, the stamps run `rate` times faster: a
@@ -535,13 +591,16 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
                         # longer, so 0.5 s of flight (the node's default) is 0.5/rate
                         # (the worker then runs back to back, 60-100 ms a fall)
                         "drag_iip_period_s": 0.5 / rate,
-                        "nominal_elevation_deg": float(sol.elevation_deg)})
+                        "nominal_elevation_deg": float(sol.elevation_deg),
+                        "nominal_azimuth_deg": float(sol.azimuth_deg),
+                        "tracked_body": tracked})
     fix_topic = (f"/{ns}/" if ns else "/") + tm.GNSS_FIX_TOPIC
     probe.wait_for_subscribers(fix_topic, timeout=args.timeout_s)
     graph.start("tracking_simulator", name="tracking_simulator", params_files=pf,
                 namespace=ns, params={"rocket": args.rocket, "earth": args.earth,
                                       "earth_radius_m": earth_radius_m, "seed": args.seed,
-                                      "rate": rate, "gnss_rate_hz": _REHEARSAL_GNSS_HZ})
+                                      "rate": rate, "gnss_rate_hz": _REHEARSAL_GNSS_HZ,
+                                      "tracked_body": tracked})
     _say(f"rehearsal: tracking_simulator (seed {args.seed}, {rate:g}x, GNSS at "
          f"{_REHEARSAL_GNSS_HZ:g} Hz) and flight_tracker "
          "started; waiting for the true flight's last measurement")
@@ -605,6 +664,12 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
          f"the last IIP at {last_t:.1f} s), {sum(r[7] == 1 for r in rows)} alarms, "
          f"{sum(r[6] == '' for r in rows)} without a range-safety status; "
          f"{out / 'rehearsal.csv'}")
+    truth_of = {body: truth}
+    try:
+        truth_of["sonde"] = probe.take(sonde_truth, timeout=2.0)
+    except TimeoutError:
+        pass
+    _rehearsal_landings(forecasts, truth_of, out)
     if not rows or last_t < t_impact - 30.0:
         _say(f"REHEARSAL INCOMPLETE: the tracker's predictions end at {last_t:.1f} s, "
              f"the true impact is at {t_impact:.1f} s")

@@ -154,8 +154,17 @@ def _endpoints() -> dict[str, tuple[Endpoint, ...]]:
             Endpoint("subscribes", "tracking/gnss_velocity",
                      "geometry_msgs/msg/TwistWithCovarianceStamped", None,
                      "GNSS velocities, east/north/up at the receiver; sensor-data QoS"),
+            Endpoint("subscribes", "tracking/radar/<station>", msg + "RadarTrack", None,
+                     "each station of radar_stations (RadarTrack, its own topic); the "
+                     "sensor-data QoS, reliable keep-all with reliable_inputs"),
             Endpoint("subscribes", q.WIND_TOPIC, msg + "WindProfile", "WIND",
                      "the process model's environment: each new profile from then on"),
+            Endpoint("subscribes", q.LAUNCH_SOLUTION_TOPIC, msg + "LaunchSolution",
+                     "LATCHED", "the launcher setting (rail axis, plan), taken before "
+                     "lift-off only"),
+            Endpoint("publishes", "tracking/landing_forecast", msg + "LandingForecast",
+                     "LATCHED", "at most every landing_period_s: each body's landing "
+                     "under the planned sequence from the tracked state (ok/held/failed)"),
             Endpoint("publishes", "tracking/impact_prediction", msg + "ImpactPrediction",
                      "LATCHED", "at every used measurement: the IIP with drag, its "
                      "ellipse, time to impact, ground velocity, the vacuum IIP, the state"),

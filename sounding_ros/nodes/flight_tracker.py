@@ -20,6 +20,11 @@ outside or will cross a limit within the range file's ``alarm_lead_time_s`` (an 
 a person, not an action). The IIP with drag (the 6-DoF fall, 12-100 ms) is computed on
 a worker thread at most every ``drag_iip_period_s`` and carried to each update through
 the state's change since (``ros/tracker_core.py``), so an update costs milliseconds.
+On the same worker, at most every ``landing_period_s``, each body's landing under the
+planned sequence is forecast from the state (``tracking/landing.py``) and published
+latched on ``tracking/landing_forecast`` (LandingForecast); the plan is the nominal
+mission at the launcher setting of the latest ``mission/launch_solution`` taken before
+lift-off, else of ``nominal_elevation_deg``/``nominal_azimuth_deg`` (said on ~/status).
 Every fault is reported on ``~/status`` and counted on /diagnostics, and the node goes
 on: a NaN fix, one from the future, a jump (gated), a late or duplicate stamp, a gap
 (bridged), a source silent for ``silence_timeout_s``, a bad wind profile.
@@ -29,15 +34,15 @@ from __future__ import annotations
 
 import math
 import sys
-import threading
 import time
 from dataclasses import replace
 
 from geometry_msgs.msg import TwistWithCovarianceStamped
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import NavSatFix
-from sounding_ros_interfaces.msg import Status
+from sounding_ros_interfaces.msg import LaunchSolution, RadarTrack, Status
 from sounding_ros_interfaces.msg import WindProfile as WindProfileMsg
 
 from sounding_ros.env.environment import Environment, earth_from_parameters
@@ -46,18 +51,28 @@ from sounding_ros.env.wind import WindError
 from sounding_ros.paths import config_dir
 from sounding_ros.ros.convert import environment_from_msg
 from sounding_ros.ros.impact_msgs import measurement_from_fix, measurement_from_twist, stamp_s
-from sounding_ros.ros.params import Param, declare_parameters
-from sounding_ros.ros.qos import WIND, WIND_TOPIC
+from sounding_ros.ros.params import declare_parameters
+from sounding_ros.ros.qos import LATCHED, LAUNCH_SOLUTION_TOPIC, WIND, WIND_TOPIC
+from sounding_ros.ros.radar_input import (
+    load_stations,
+    measurement_from_radar_track,
+    radar_source,
+    radar_topics,
+    station_paths,
+    stations_text,
+)
 from sounding_ros.ros.run import run_node
 from sounding_ros.ros.status import StatusReporter
-from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate, compute_fall
+from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate
+from sounding_ros.ros.tracker_params import PARAMS
 from sounding_ros.ros.tracker_publish import SourceWatch, TrackerPublishers
-from sounding_ros.tracking.filter import (
-    FUTURE_TOLERANCE_S,
-    LiftoffDetector,
-    Measurement,
-    Outcome,
+from sounding_ros.ros.tracker_worker import (
+    LandingForecaster,
+    LauncherSetting,
+    TrackerWorker,
+    take_launch_solution,
 )
+from sounding_ros.tracking.filter import LiftoffDetector, Measurement, Outcome
 from sounding_ros.tracking.range_safety import load_range
 from sounding_ros.vehicle.rocket import load_rocket
 
@@ -66,36 +81,6 @@ FIX_TOPIC = "tracking/gnss_fix"
 #: fixes of the second before the one that finds it, at 10 Hz from two sources)
 _WAITING = 20
 VELOCITY_TOPIC = "tracking/gnss_velocity"
-
-PARAMS = [
-    Param("rocket", "paper", "Rocket YAML or built-in name (its a-priori thrust, mass and "
-          "drag are the process model's).", read_only=True),
-    Param("earth", "wgs84", "Earth model: wgs84, flat, sphere or sphere_inertial.",
-          read_only=True),
-    Param("earth_radius_m", 0.0, "The round Earth's radius, m (0: the model's own).",
-          read_only=True),
-    Param("range", "", "Range file of the limit lines (empty: config/range.yaml).",
-          read_only=True),
-    Param("liftoff_time_s", 0.0, "Lift-off epoch, POSIX s (0: found from the first fixes "
-          "off the launcher).", (0.0, 1.0e10), read_only=True),
-    Param("nominal_elevation_deg", 80.0, "Launcher elevation of the nominal flight the "
-          "lift-off is found on, deg.", (1.0, 90.0), read_only=True),
-    Param("site_latitude_deg", 40.0, "Launcher latitude until a wind profile gives the "
-          "site, deg.", (-90.0, 90.0), read_only=True),
-    Param("site_longitude_deg", 100.0, "Launcher longitude until a wind profile, deg.",
-          (-180.0, 180.0), read_only=True),
-    Param("site_altitude_m", 1000.0, "Launcher altitude above MSL until a wind profile, m.",
-          (-500.0, 9000.0), read_only=True),
-    Param("drag_iip_period_s", 0.5, "The IIP with drag is computed at most this often, s "
-          "(on a worker thread; carried to every update).", (0.0, 60.0), read_only=True),
-    Param("silence_timeout_s", 2.0, "A source heard from and then silent this long is "
-          "reported, s.", (0.1, 3600.0), read_only=True),
-    Param("reliable_inputs", False, "Subscribe to the fixes and velocities reliably (false: "
-          "rclpy's sensor-data QoS, best effort, which takes best-effort and reliable "
-          "publishers alike, and may drop a sample under load).", read_only=True),
-    Param("future_tolerance_s", FUTURE_TOLERANCE_S, "A measurement stamped later than the "
-          "node's clock by more than this is refused, s.", (0.0, 3600.0), read_only=True),
-]
 
 
 class FlightTracker(Node):
@@ -110,40 +95,55 @@ class FlightTracker(Node):
         site = LaunchSite(p["site_latitude_deg"], p["site_longitude_deg"],
                           p["site_altitude_m"], "tracker site")
         env = Environment.standard(site, earth=self.earth)
+        setting = LauncherSetting(p["nominal_elevation_deg"], p["nominal_azimuth_deg"],
+                                  "the node's parameters: assumed, no launch solution yet")
         self.core = TrackerCore(self.rocket, env, self.range,
                                 future_tolerance_s=p["future_tolerance_s"],
-                                # the rail's axis in the process model: the
-                                # azimuth is no parameter, north assumed (at 84 deg
-                                # a 30 deg azimuth error tilts it by 3 deg, which the
-                                # fixes correct: test_tracking_filter)
-                                launcher_deg=(p["nominal_elevation_deg"], 0.0))
+                                launcher_deg=(setting.elevation_deg, setting.azimuth_deg))
+        self.radar_stations = load_stations(station_paths(p["radar_stations"]))
+        self.core.filter.set_stations(self.radar_stations.values())
         self.epoch = p["liftoff_time_s"] or math.nan
         self.detector = None if math.isfinite(self.epoch) else LiftoffDetector(
             self.rocket, env, p["nominal_elevation_deg"])
         self.status = StatusReporter(self)
         self.status.values["range file"] = self.range.source
         self.status.values["environment"] = "US 1976, calm (no wind profile yet)"
+        self.status.values["radar stations"] = stations_text(self.radar_stations)
         self.pubs = TrackerPublishers(self, self.status, self.range)
         self.watch = SourceWatch(self.status, self.get_logger(), p["silence_timeout_s"])
-        sensor = (QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        # reliable: keep all (a keep-last history overwrote unread samples when an
+        # update outlasted the arrival interval: 79-203 of ~1,760 measurements untaken
+        # in accelerated rehearsals, unsaid); best effort: a lost sample is counted
+        sensor = (QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
+                             reliability=ReliabilityPolicy.RELIABLE)
                   if p["reliable_inputs"] else qos_profile_sensor_data)
-        self.create_subscription(NavSatFix, FIX_TOPIC, self._on_fix, sensor)
+        def lost(source: str) -> SubscriptionEventCallbacks:
+            return SubscriptionEventCallbacks(message_lost=lambda ev: self._fault(
+                "lost", f"{source}: {ev.total_count_change} sample(s) lost in transport "
+                f"({ev.total_count} in all)"))
+        self.create_subscription(NavSatFix, FIX_TOPIC, self._on_fix, sensor,
+                                 event_callbacks=lost("gnss"))
         self.create_subscription(TwistWithCovarianceStamped, VELOCITY_TOPIC, self._on_twist,
-                                 sensor)
+                                 sensor, event_callbacks=lost("velocity"))
+        for topic, name in radar_topics(self.radar_stations).items():
+            self.create_subscription(RadarTrack, topic,
+                                     lambda msg, n=name: self._on_radar(msg, n), sensor,
+                                     event_callbacks=lost(radar_source(name)))
         self.create_subscription(WindProfileMsg, WIND_TOPIC, self._on_wind, WIND)
+        self.create_subscription(LaunchSolution, LAUNCH_SOLUTION_TOPIC, self._on_solution,
+                                 LATCHED)
         self.create_timer(0.5, self._tick)
         self._waiting: list[tuple[Measurement, object, float]] = []
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._worker = threading.Thread(target=self._work, name="drag_iip", daemon=True)
-        self._worker.start()
+        self.forecaster = LandingForecaster(self, self.status, self.rocket, setting,
+                                            p["tracked_body"], self._on_plan)
+        self.worker = TrackerWorker(self.core, self.status, self.forecaster,
+                                    lambda: self.epoch, p["drag_iip_period_s"],
+                                    p["landing_period_s"])
         self.status.set("waiting", "waiting for lift-off" if self.detector else
                         f"waiting for fixes (lift-off at {self.epoch:.3f} s POSIX)")
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        self._wake.set()
-        self._worker.join(timeout=5.0)
+        self.worker.stop()
         super().destroy_node()
 
     # -- inputs ---------------------------------------------------------------------
@@ -157,6 +157,34 @@ class FlightTracker(Node):
             return
         self.status.values["environment"] = f"wind profile {msg.provenance}"
         self.get_logger().info(f"process model in the wind profile {msg.provenance}")
+
+    def _on_solution(self, msg: LaunchSolution) -> None:
+        """The launcher setting of a launch solution (before lift-off only)."""
+        flying = math.isfinite(self.epoch) and time.time() >= self.epoch
+        take_launch_solution(msg, self.core, self.forecaster, self.status,
+                             self.get_logger(), flying)
+
+    def _on_plan(self, plan) -> None:
+        """A plan flown (on the worker): the tracked body after its separation for the
+        process model, said (none: the rocket's model throughout, said too)."""
+        body = plan.separated_body(self.rocket, self.p["tracked_body"])
+        self.core.set_separated(body)
+        # exact (repr), for the replay of a recording (app/track_replay.py)
+        self.get_logger().info(f"process model after the separation: {body!r}")
+        self.status.values["after the separation"] = (
+            f"the {body.name} from {body.time_s:.1f} s ({body.mass_kg:.3g} kg, C_D S "
+            f"{body.drag_area_m2:.3g} m^2)" if body is not None else
+            f"the rocket's model ({self.p['tracked_body']}: no body of the plan to fly)")
+
+    def _on_radar(self, msg: RadarTrack, station: str) -> None:
+        t0 = time.perf_counter()
+        self.status.received("radar track")
+        self.watch.heard_from(radar_source(station))     # the topic's station
+        m, why = measurement_from_radar_track(msg, 0.0)
+        if m is None:
+            self._fault("bad_radar", why)
+            return
+        self._take(m, msg.header.stamp, t0)
 
     def _on_fix(self, msg: NavSatFix) -> None:
         t0 = time.perf_counter()
@@ -237,7 +265,7 @@ class FlightTracker(Node):
                 + f"; IIP ({out.iip.method}) {s.status.value}, {s.distance_m:,.0f} m from "
                 f"{near}; {self.watch.tally()}")
         self.status.set("tracking", text, Status.WARN if self.watch.silent else Status.OK)
-        self._wake.set()
+        self.worker.wake()
 
     def _fault(self, kind: str, reason: str, level: int = Status.WARN) -> None:
         self.watch.fault(kind, reason)
@@ -253,26 +281,6 @@ class FlightTracker(Node):
                             f"{self.watch.timeout_s:g} s; {self.watch.tally()}",
                             Status.WARN)
         self.pubs.republish()
-
-    # -- the IIP with drag, off the update path ---------------------------------------
-    def _work(self) -> None:
-        done = -math.inf
-        while not self._stop.is_set():
-            self._wake.wait(timeout=1.0)
-            self._wake.clear()
-            if self._stop.is_set():
-                return
-            st = self.core.latest_state()
-            if st is None or st.time_s <= done:
-                continue
-            try:
-                fall = compute_fall(self.rocket, self.core.env, st)
-                self.core.set_fall(fall)
-            except Exception as exc:  # noqa: BLE001 - the worker reports and goes on
-                self.status.error("drag_iip_failed", f"the IIP with drag at "
-                                  f"{st.time_s:.2f} s: {exc!r}")
-            done = st.time_s
-            self._stop.wait(self.p["drag_iip_period_s"])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -38,6 +38,7 @@ from sounding_ros.tracking.filter import (
     OnlineFilter,
     Outcome,
     PointMassModel,
+    SeparatedBody,
     UpdateResult,
     local_to_site_axes,
 )
@@ -172,12 +173,34 @@ class TrackerCore:
     def env(self) -> Environment:
         return self.filter.env
 
+    def set_separated(self, body: SeparatedBody | None) -> None:
+        """The tracked body after the separation, for the process model (and the
+        coast of the fall's carry)."""
+        with self._lock:
+            self.filter.set_separated(body)
+
+    def set_launcher(self, launcher_deg: tuple[float, float]) -> bool:
+        """The launcher's (elevation, azimuth) for the process model's rail axis, taken
+        only before the filter has started (False: it has, the setting is kept)."""
+        with self._lock:
+            f = self.filter
+            if f.started:
+                return False
+            self.filter = OnlineFilter(self.rocket, f.env, f.settings,
+                                       future_tolerance_s=f.future_tolerance_s,
+                                       launcher_deg=launcher_deg,
+                                       stations=f.stations.values(),
+                                       station_tolerance_m=f.station_tolerance_m)
+            self.filter.set_separated(f.separated)
+            return True
+
     def set_environment(self, env: Environment) -> None:
         with self._lock:
             self.filter.set_environment(env)
             self.geometry = RangeGeometry(self.range, env)
             self._coast = None if self.fall is None else PointMassModel.of(
-                cut_motor(self.rocket, self.fall.time_s), env)
+                cut_motor(self.rocket, self.fall.time_s), env,
+                separated=self.filter.separated)
 
     def latest_state(self) -> TrackState | None:
         with self._lock:            # not half-way through an update
@@ -187,7 +210,8 @@ class TrackerCore:
     def set_fall(self, fall: DragFall) -> None:
         """A new fall from the worker; the coast from its state is flown to the
         filter's present time here (on the worker's thread, off the update path)."""
-        coast = PointMassModel.of(cut_motor(self.rocket, fall.time_s), self.env)
+        coast = PointMassModel.of(cut_motor(self.rocket, fall.time_s), self.env,
+                                  separated=self.filter.separated)
         t_now = self.filter.time_s
         x = fall.state.vector
         if math.isfinite(t_now) and t_now > fall.time_s:
