@@ -6,7 +6,9 @@ Subcommands:
 * ``sounding compensate`` — the launcher setting that compensates a wind profile;
 * ``sounding dispersion`` — Monte Carlo landing dispersion (local cores or Dask);
 * ``sounding window``     — the launch window: the verdict of each profile of a folder or bag;
-* ``sounding track``      — filter GNSS fixes, write the instantaneous impact point;
+* ``sounding track``      — filter GNSS fixes and radar tracks, write the IIP at each;
+* ``sounding track-replay`` — the tracker's recorded measurements again, its IIP trace
+  compared with the recorded one;
 * ``sounding report``     — figures and the HTML report of a run folder;
 * ``sounding mission``    — the main job: start the node graph, run the mission, record it;
 * ``sounding echo``       — print a topic's messages as JSON lines;
@@ -391,11 +393,13 @@ def build_parser() -> argparse.ArgumentParser:
     from sounding_ros.app.dispersion_cmd import add_dispersion_parser
     from sounding_ros.app.report_cmd import add_report_parser
     from sounding_ros.app.track_cmd import add_track_parser
+    from sounding_ros.app.track_replay import add_track_replay_parser
     from sounding_ros.app.window_cmd import add_window_parser
     add_dispersion_parser(sub)
     add_report_parser(sub)
     add_window_parser(sub)
     add_track_parser(sub)
+    add_track_replay_parser(sub)
 
     r = sub.add_parser("bag-repair", help="write a closed copy of a recording cut by "
                        "kill -9 or a full disk (all but its incomplete last chunk)")
