@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sounding_ros.app.argtypes import ELEVATION_DEG
 from sounding_ros.io.tracking_bag import RecordedMessage, TrackingRecording
 
 if TYPE_CHECKING:
@@ -974,7 +975,7 @@ def add_from_bag_options(p, *, positional: bool = False) -> None:
             ("rocket", str, "rocket YAML or built-in name"),
             ("earth", str, "Earth model"),
             ("range", str, "range file of the limit lines"),
-            ("nominal-elevation-deg", float, "the launcher elevation of the rail's axis, "
+            ("nominal-elevation-deg", ELEVATION_DEG, "the launcher elevation of the rail's axis, "
              "deg")):
         p.add_argument(f"--tracker-{name}", type=kind, default=None,
                        help=f"the tracker's {what} (default: the params file's, else the "

@@ -23,12 +23,19 @@ What a damaged row does (each named by file, line and field):
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from sounding_ros.errors import InputDataError
+from sounding_ros.tracking.csv_cells import (
+    FixDrop,
+    cell_error,
+    checked_header,
+    csv_rows,
+    number,
+    sigmas,
+)
 
 __all__ = ["GnssFix", "FixDrop", "FixFile", "read_fixes", "REQUIRED", "OPTIONAL"]
 
@@ -60,19 +67,6 @@ class GnssFix:
 
 
 @dataclass(frozen=True)
-class FixDrop:
-    """A row, or a value of a row, dropped: where and why."""
-
-    line: int
-    field: str
-    what: str            # "row" or "value"
-    reason: str
-
-    def __str__(self) -> str:
-        return f"line {self.line}: {self.field}: {self.what} dropped ({self.reason})"
-
-
-@dataclass(frozen=True)
 class FixFile:
     """The fixes of one file, in time order, and what was dropped reading it."""
 
@@ -84,59 +78,27 @@ class FixFile:
         return tuple(f"{self.source}: {d}" for d in self.dropped)
 
 
-def _error(path: Path, line: int, field: str, value: str, reason: str) -> InputDataError:
-    return InputDataError(f"{path}: line {line}: {field} = {value!r}: {reason}")
-
-
-def _number(path: Path, line: int, field: str, text: str) -> float:
-    """The cell as a float: NaN for 'nan' or empty; an error for anything else."""
-    t = text.strip()
-    if t == "" or t.lower() == "nan":
-        return math.nan
-    try:
-        v = float(t)
-    except ValueError:
-        raise _error(path, line, field, text, "not a number") from None
-    if math.isinf(v):
-        raise _error(path, line, field, text, "not a finite number")
-    return v
-
-
 def _check_range(path: Path, line: int, field: str, v: float, lo: float, hi: float,
                  why: str) -> None:
     if not lo <= v <= hi:
-        raise _error(path, line, field, repr(v), f"must be within [{lo:g}, {hi:g}] {why}")
+        raise cell_error(path, line, field, repr(v), f"must be within [{lo:g}, {hi:g}] {why}")
 
 
 def _header(path: Path, rows: list[tuple[int, list[str]]]) -> list[str]:
-    if not rows:
-        raise InputDataError(f"{path}: no header row: the file is empty (columns "
-                             f"{', '.join(REQUIRED)} are needed)")
-    line, names = rows[0]
-    names = [n.strip() for n in names]
-    unknown = [n for n in names if n not in REQUIRED + OPTIONAL]
-    if unknown:
-        raise InputDataError(f"{path}: line {line}: unknown column(s) {unknown}: the "
-                             f"columns are {list(REQUIRED)} and optionally {list(OPTIONAL)}")
-    missing = [n for n in REQUIRED if n not in names]
-    if missing:
-        raise InputDataError(f"{path}: line {line}: the required column(s) {missing} are "
-                             f"missing (header {names})")
-    if len(set(names)) != len(names):
-        raise InputDataError(f"{path}: line {line}: a column named twice in {names}")
+    names = checked_header(path, rows, REQUIRED, OPTIONAL)
     vel = [n for n in VELOCITY if n in names]
     if vel and len(vel) != 3:
-        raise InputDataError(f"{path}: line {line}: velocity columns {vel}: all three of "
-                             f"{list(VELOCITY)} or none")
+        raise InputDataError(f"{path}: line {rows[0][0]}: velocity columns {vel}: all "
+                             f"three of {list(VELOCITY)} or none")
     return names
 
 
 def _row(path: Path, line: int, names: list[str], cells: list[str],
          drops: list[FixDrop]) -> GnssFix | None:
     if len(cells) != len(names):
-        raise _error(path, line, "row", ",".join(cells),
+        raise cell_error(path, line, "row", ",".join(cells),
                      f"{len(cells)} fields for the header's {len(names)}")
-    v = {n: _number(path, line, n, c) for n, c in zip(names, cells)}
+    v = {n: number(path, line, n, c) for n, c in zip(names, cells)}
     gaps = [n for n in REQUIRED if math.isnan(v[n])]
     if gaps:
         drops.append(FixDrop(line, ", ".join(gaps), "row", "no value (NaN or empty): a "
@@ -156,36 +118,20 @@ def _row(path: Path, line: int, names: list[str], cells: list[str],
         else:
             speed = math.sqrt(sum(c * c for c in comps))
             if speed > MAX_SPEED_MPS:
-                raise _error(path, line, "east_mps, north_mps, up_mps", repr(comps),
+                raise cell_error(path, line, "east_mps, north_mps, up_mps", repr(comps),
                              f"a speed of {speed:,.0f} m/s is beyond the escape speed "
                              f"({MAX_SPEED_MPS:,.0f} m/s): km/h or a garbled row?")
             velocity = (comps[0], comps[1], comps[2])
-    sigmas = {}
-    for n in SIGMAS:
-        s = v.get(n, math.nan)
-        if n in v and math.isnan(s):
-            drops.append(FixDrop(line, n, "value", "NaN or empty: the default "
-                                 "uncertainty is used"))
-        elif not math.isnan(s) and not s > 0.0:
-            raise _error(path, line, n, repr(s), "a standard deviation must be positive")
-        sigmas[n] = s
+    sig = sigmas(path, line, v, SIGMAS, drops, "the default uncertainty")
     lon = v["longitude_deg"]
     return GnssFix(v["time_s"], v["latitude_deg"], lon - 360.0 if lon > 180.0 else lon,
-                   v["altitude_m"], velocity, sigmas["sigma_position_m"],
-                   sigmas["sigma_velocity_mps"], line)
+                   v["altitude_m"], velocity, sig["sigma_position_m"],
+                   sig["sigma_velocity_mps"], line)
 
 
 def read_fixes(path: str | Path) -> FixFile:
     """The fixes of a CSV file (the columns and the rules: this module's notes)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputDataError(f"{p}: no such fixes file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputDataError(f"{p}: cannot be read as a text CSV ({exc})") from None
-    rows = [(i, cells) for i, cells in enumerate(csv.reader(text.splitlines()), start=1)
-            if cells and any(c.strip() for c in cells) and not cells[0].lstrip().startswith("#")]
+    p, rows = csv_rows(path, "fixes file")
     names = _header(p, rows)
     drops: list[FixDrop] = []
     fixes: list[GnssFix] = []
@@ -194,7 +140,7 @@ def read_fixes(path: str | Path) -> FixFile:
         if fix is None:
             continue
         if fixes and not fix.time_s > fixes[-1].time_s:
-            raise _error(p, line, "time_s", repr(fix.time_s),
+            raise cell_error(p, line, "time_s", repr(fix.time_s),
                          f"not after the fix before (line {fixes[-1].line}: "
                          f"{fixes[-1].time_s!r} s): the fixes must be in time order")
         fixes.append(fix)

@@ -25,13 +25,19 @@ file, line and field):
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from sounding_ros.errors import InputDataError
-from sounding_ros.tracking.fixes import FixDrop
+from sounding_ros.tracking.csv_cells import (
+    FixDrop,
+    cell_error,
+    checked_header,
+    csv_rows,
+    number,
+    sigmas,
+)
 from sounding_ros.tracking.radar import (
     MAX_RANGE_M,
     MAX_RANGE_RATE_MPS,
@@ -61,43 +67,6 @@ class RadarFile:
         return tuple(f"{self.source}: {d}" for d in self.dropped)
 
 
-def _error(path: Path, line: int, field: str, value: str, reason: str) -> InputDataError:
-    return InputDataError(f"{path}: line {line}: {field} = {value!r}: {reason}")
-
-
-def _number(path: Path, line: int, field: str, text: str) -> float:
-    """The cell as a float: NaN for 'nan' or empty; an error for anything else."""
-    t = text.strip()
-    if t == "" or t.lower() == "nan":
-        return math.nan
-    try:
-        v = float(t)
-    except ValueError:
-        raise _error(path, line, field, text, "not a number") from None
-    if math.isinf(v):
-        raise _error(path, line, field, text, "not a finite number")
-    return v
-
-
-def _header(path: Path, rows: list[tuple[int, list[str]]]) -> list[str]:
-    if not rows:
-        raise InputDataError(f"{path}: no header row: the file is empty (columns "
-                             f"{', '.join(REQUIRED)} are needed)")
-    line, names = rows[0]
-    names = [n.strip() for n in names]
-    unknown = [n for n in names if n not in REQUIRED + OPTIONAL]
-    if unknown:
-        raise InputDataError(f"{path}: line {line}: unknown column(s) {unknown}: the "
-                             f"columns are {list(REQUIRED)} and optionally {list(OPTIONAL)}")
-    missing = [n for n in REQUIRED if n not in names]
-    if missing:
-        raise InputDataError(f"{path}: line {line}: the required column(s) {missing} are "
-                             f"missing (header {names})")
-    if len(set(names)) != len(names):
-        raise InputDataError(f"{path}: line {line}: a column named twice in {names}")
-    return names
-
-
 #: each required field's range and what a value beyond it suggests
 _RANGES = {"azimuth_deg": (-360.0, 360.0, "deg (radians or mils?)"),
            "elevation_deg": (-90.0, 90.0, "deg"),
@@ -107,9 +76,9 @@ _RANGES = {"azimuth_deg": (-360.0, 360.0, "deg (radians or mils?)"),
 def _row(path: Path, line: int, names: list[str], cells: list[str],
          drops: list[FixDrop]) -> RadarMeasurement | None:
     if len(cells) != len(names):
-        raise _error(path, line, "row", ",".join(cells),
+        raise cell_error(path, line, "row", ",".join(cells),
                      f"{len(cells)} fields for the header's {len(names)}")
-    v = {n: _number(path, line, n, c) for n, c in zip(names, cells)}
+    v = {n: number(path, line, n, c) for n, c in zip(names, cells)}
     gaps = [n for n in REQUIRED if math.isnan(v[n])]
     if gaps:
         drops.append(FixDrop(line, ", ".join(gaps), "row", "no value (NaN or empty): the "
@@ -117,27 +86,19 @@ def _row(path: Path, line: int, names: list[str], cells: list[str],
         return None
     for name, (lo, hi, why) in _RANGES.items():
         if not lo <= v[name] <= hi:
-            raise _error(path, line, name, repr(v[name]),
+            raise cell_error(path, line, name, repr(v[name]),
                          f"must be within [{lo:g}, {hi:g}] {why}")
     if not v["range_m"] > 0.0:
-        raise _error(path, line, "range_m", repr(v["range_m"]), "a range must be positive")
+        raise cell_error(path, line, "range_m", repr(v["range_m"]), "a range must be positive")
     rate = v.get("range_rate_mps", math.nan)
     if "range_rate_mps" in v and math.isnan(rate):
         drops.append(FixDrop(line, "range_rate_mps", "value", "NaN or empty: no range "
                              "rate for this measurement"))
     elif abs(rate) > MAX_RANGE_RATE_MPS:
-        raise _error(path, line, "range_rate_mps", repr(rate),
+        raise cell_error(path, line, "range_rate_mps", repr(rate),
                      f"beyond the escape speed ({MAX_RANGE_RATE_MPS:,.0f} m/s): km/h or "
                      "a garbled row?")
-    sig = {}
-    for n in SIGMAS:
-        s = v.get(n, math.nan)
-        if n in v and math.isnan(s):
-            drops.append(FixDrop(line, n, "value", "NaN or empty: the station's "
-                                 "uncertainty is used"))
-        elif not math.isnan(s) and not s > 0.0:
-            raise _error(path, line, n, repr(s), "a standard deviation must be positive")
-        sig[n] = s
+    sig = sigmas(path, line, v, SIGMAS, drops, "the station's uncertainty")
     return RadarMeasurement(v["time_s"], v["azimuth_deg"] % 360.0, v["elevation_deg"],
                             v["range_m"], rate, sig["sigma_azimuth_deg"],
                             sig["sigma_elevation_deg"], sig["sigma_range_m"],
@@ -148,17 +109,8 @@ def read_radar(path: str | Path, station: RadarStation | None = None) -> RadarFi
     """The measurements of a radar CSV file (the columns and the rules: this module's
     notes); ``station``: the station that made them (its sigmas stand in for missing
     ones)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputDataError(f"{p}: no such radar file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputDataError(f"{p}: cannot be read as a text CSV ({exc})") from None
-    rows = [(i, cells) for i, cells in enumerate(csv.reader(text.splitlines()), start=1)
-            if cells and any(c.strip() for c in cells)
-            and not cells[0].lstrip().startswith("#")]
-    names = _header(p, rows)
+    p, rows = csv_rows(path, "radar file")
+    names = checked_header(p, rows, REQUIRED, OPTIONAL)
     drops: list[FixDrop] = []
     out: list[RadarMeasurement] = []
     for line, cells in rows[1:]:
@@ -166,7 +118,7 @@ def read_radar(path: str | Path, station: RadarStation | None = None) -> RadarFi
         if m is None:
             continue
         if out and not m.time_s > out[-1].time_s:
-            raise _error(p, line, "time_s", repr(m.time_s),
+            raise cell_error(p, line, "time_s", repr(m.time_s),
                          f"not after the measurement before (line {out[-1].line}: "
                          f"{out[-1].time_s!r} s): the rows must be in time order")
         out.append(m)
