@@ -27,11 +27,14 @@ float64 range_m                  # from the launcher along the ground
 float64 impact_time_since_liftoff_s
 float64 time_to_impact_s
 float64 drag_fall_age_s          # this update's time minus the time of the fall's state
-# its 1-sigma ellipse, from the state covariance through the vacuum IIP's Jacobian (an
-# approximation for the IIP with drag, docs/tracking.md section 5)
+# its 1-sigma ellipse: the state covariance through the vacuum IIP's Jacobian (an
+# approximation for the IIP with drag, docs/tracking.md section 5) plus the fall model's
+# spread (16 falls of the uncertainty model's draws: tracking/fall_spread.py)
 float64 sigma_major_m
 float64 sigma_minor_m
 float64 major_azimuth_deg        # of the major axis, clockwise from north, [0, 180)
+float64 fall_spread_age_s        # this update's time minus the spread's state's (NaN: no
+                                 # spread yet: the ellipse is the state's alone)
 float64[4] covariance_en_m2      # east/north at the IIP, row-major
 # how fast it moves over the ground (east/north at the IIP): the Jacobian times the
 # acceleration the IIP does not fall with (the thrust for the IIP with drag)

@@ -22,7 +22,9 @@ def test_the_main_job_rehearses_the_flight_and_writes_rehearsal_csv(tmp_path):
     from sounding_ros.app.processes import local_dds_env
     from sounding_ros.env.site import LaunchSite
     from sounding_ros.io.winds import load_environment
+    from sounding_ros.sim.mission import simulate_mission
     from sounding_ros.tracking.iip import TrackState, drag_iip
+    from sounding_ros.tracking.landing import PlannedSequence, separated_iip
     from sounding_ros.tracking.truth import true_flight
     from sounding_ros.vehicle.rocket import load_rocket
     out = tmp_path / "run"
@@ -57,13 +59,25 @@ def test_the_main_job_rehearses_the_flight_and_writes_rehearsal_csv(tmp_path):
     # (a 2-D Gaussian lies beyond with probability under exp(-8)); the tracker's clock
     # counts from the lift-off it found, a few hundredths of a second off the true one,
     # which moves the IIP with drag by nothing in the coast (it is the coast's invariant)
+    # (after the planned separation the perfect tracker's IIP is the tracked motor's
+    # planned fall from the true state: what the tracker's worker flies then)
+    plan = PlannedSequence.of(simulate_mission(
+        rocket, env, elevation_deg=sol["elevation_deg"], azimuth_deg=sol["azimuth_deg"]))
     carried = [x for x in late if x["method"] == "drag_carried"
                and float(x["time_since_liftoff_s"]) <= 120.0]
     assert len(carried) >= 20
     for x in carried[::20]:
         t = float(x["time_since_liftoff_s"])
         pos, vel = truth.history.state_at([t])
-        own = drag_iip(rocket, TrackState(t, tuple(pos[0]), tuple(vel[0])), env)
+        st = TrackState(t, tuple(pos[0]), tuple(vel[0]))
+        # a fall of the state the IIP carries (its age: the worker's last) decides
+        # which fall it is: the separation between them makes the other one
+        age = float(x["drag_fall_age_s"])
+        t_w = t - (age if age == age else 0.0)
+        own = (separated_iip(rocket, plan, "motor", st, env) if t_w >= plan.separation_s
+               else drag_iip(rocket, st, env))
+        if (t_w >= plan.separation_s) != (t >= plan.separation_s):
+            continue             # the carried fall is of the other side of the separation
         _, _, off = geod.inv(float(x["iip_longitude_deg"]), float(x["iip_latitude_deg"]),
                              own.longitude_deg, own.latitude_deg)
         assert off <= 4.0 * float(x["sigma_major_m"]), (t, off, x["sigma_major_m"])

@@ -449,12 +449,31 @@ def _separation_switches(rec: TrackingRecording) -> list:
     return out
 
 
+_SPREAD_LINE = re.compile(r"^fall spread of ([^ ]+) s: \[([^\]]+)\]$")
+
+
+def _spread_switches(rec: TrackingRecording) -> list:
+    """[(tracker clock ns, FallSpread)]: each spread of the fall's model the tracker's
+    worker set (its /rosout line: the state's time and the covariance, exact)."""
+    from sounding_ros.tracking.fall_spread import FallSpread
+    out = []
+    for line in rec.tracker_log:
+        m = _SPREAD_LINE.match(str(line.msg.msg))
+        if m is None:
+            continue
+        t_ns = int(line.msg.stamp.sec) * 1_000_000_000 + int(line.msg.stamp.nanosec)
+        cov = np.array([float(x) for x in m.group(2).split(",")]).reshape(2, 2)
+        out.append((t_ns, FallSpread(float(m.group(1)), cov, 0, 0, "recorded", 0.0)))
+    return out
+
+
 def _step_clock_ns(t: Taken, rec_status: dict) -> int | None:
-    """The tracker's clock when it filed ``t`` (its status's or its prediction's stamp)."""
-    s = rec_status.get((t.source, f"{t.time_s:.3f}"))
-    if s is not None:
-        return s
-    return None if t.prediction is None else t.prediction.publish_time_ns
+    """The tracker's clock when it filed ``t``: its prediction's publish time (right
+    after the update: what the worker had set by then is what the update used), else
+    its status's stamp (the status comes after the prediction)."""
+    if t.prediction is not None:
+        return t.prediction.publish_time_ns
+    return rec_status.get((t.source, f"{t.time_s:.3f}"))
 
 
 def _status_clocks(rec: TrackingRecording) -> dict:
@@ -470,11 +489,32 @@ class _Falls:
     """The falls the recorded predictions carried, found among the replay's estimates
     and recomputed (cached by state time and candidate)."""
 
-    def __init__(self, rocket) -> None:
+    def __init__(self, rocket, launcher_deg: tuple[float, float] = (90.0, 0.0)) -> None:
         self.rocket = rocket
+        self.launcher_deg = launcher_deg
         self.history: list = []          # TrackState after each update, in order
         self.cache: dict = {}
         self.how: dict = {}              # fall time -> how its state was found
+        self.separated = None            # the tracker's body after the separation
+        self._plans: dict = {}           # id(env) -> (env, the plan flown in it)
+
+    def _fly(self, env, st):
+        """The fall the tracker's worker flew for ``st``: after the separation the
+        tracked body's planned descent (the plan flown as the worker flies it, in the
+        same environment), else None (the rocket's 6-DoF fall)."""
+        body = self.separated
+        if body is None or st.time_s < body.time_s:
+            return None
+        from sounding_ros.sim.mission import simulate_mission
+        from sounding_ros.tracking.landing import PlannedSequence, separated_iip
+        got = self._plans.get(id(env))
+        if got is None or got[0] is not env:
+            el, az = self.launcher_deg
+            got = (env, PlannedSequence.of(simulate_mission(
+                self.rocket, env, elevation_deg=el, azimuth_deg=az)))
+            self._plans[id(env)] = got
+        plan = got[1]
+        return lambda s: separated_iip(self.rocket, plan, body.name, s, env)
 
     def candidates(self, t_w: float) -> list:
         tol = 1e-9 * max(1.0, abs(t_w))
@@ -485,7 +525,7 @@ class _Falls:
                 out.append(st)
         return out
 
-    def find(self, pred, t_w: float, env) -> tuple[DragFall | None, str]:
+    def find(self, pred, t_w: float, env, spread=None) -> tuple[DragFall | None, str]:
         """The fall of the state the prediction names, and how it was found."""
         from sounding_ros.ros.tracker_core import compute_fall
         cands = self.candidates(t_w)
@@ -494,11 +534,11 @@ class _Falls:
         def fall_of(st):
             key = (st.time_s, tuple(st.vector))
             if key not in self.cache:
-                self.cache[key] = compute_fall(self.rocket, env, st)
+                self.cache[key] = compute_fall(self.rocket, env, st, self._fly(env, st))
             return self.cache[key]
         if len(cands) == 1:
             return fall_of(cands[0]), "exact"
-        i, how = self._pick(pred, cands, env)
+        i, how = self._pick(pred, cands, env, spread)
         if i is None:
             i, how = self._pick_by_fall(pred, [fall_of(c) for c in cands])
         return fall_of(cands[i]), how
@@ -520,9 +560,10 @@ class _Falls:
                    "recorded to tell them apart): the last of them")
 
     @staticmethod
-    def _pick(pred, cands: list, env) -> tuple[int | None, str]:
-        """The candidate whose vacuum Jacobian gives the recorded ellipse (J P J^T, P
-        the recorded covariance) bit for bit; else the closest; None: no ellipse."""
+    def _pick(pred, cands: list, env, spread=None) -> tuple[int | None, str]:
+        """The candidate whose vacuum Jacobian gives the recorded ellipse (J P J^T plus
+        the fall model's spread in force, P the recorded covariance) bit for bit; else
+        the closest; None: no ellipse."""
         from sounding_ros.errors import FlightError
         from sounding_ros.tracking.iip import ground_ellipse, iip_jacobian
         p = np.asarray(pred.msg.state_covariance, float).reshape(6, 6)
@@ -536,7 +577,8 @@ class _Falls:
             except FlightError:
                 diffs.append(math.inf)
                 continue
-            got = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T).covariance_m2
+            model = np.zeros((2, 2)) if spread is None else spread.covariance_en_m2
+            got = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T + model).covariance_m2
             diffs.append(float(np.max(np.abs(np.asarray(got) - want))))
         i = int(np.argmin(diffs))
         exact = sum(d == 0.0 for d in diffs)
@@ -623,13 +665,16 @@ def replay_tracking(rec: TrackingRecording, params: TrackerParams) -> Replay:
     rocket, earth, core = _core(params, launcher_deg)
     switches, env_notes = _wind_switches(rec, earth)
     separations = _separation_switches(rec)
+    spreads = _spread_switches(rec)
+    env_notes.append(f"{len(spreads)} spreads of the fall's model, as the tracker's "
+                     "/rosout gives them (not recomputed)")
     for t_ns, body in separations:
         env_notes.append(f"the process model after the separation: {body!r}, taken by "
                          f"the tracker at {t_ns} ns (its /rosout)")
     env_notes.append(f"the rail's axis at {launcher_deg[0]!r} deg elevation, "
                      f"{launcher_deg[1]!r} deg azimuth: {how}")
     clocks = _status_clocks(rec)
-    falls = _Falls(rocket)
+    falls = _Falls(rocket, launcher_deg)
     steps = []
     for t in order.taken:
         clock = _step_clock_ns(t, clocks)
@@ -637,6 +682,8 @@ def replay_tracking(rec: TrackingRecording, params: TrackerParams) -> Replay:
             core.set_environment(switches.pop(0)[1])
         while separations and (clock is None or separations[0][0] <= clock):
             core.set_separated(separations.pop(0)[1])
+            falls.separated = core.filter.separated
+        _set_recorded_spread(core, spreads, t)
         conv = measurement_from_fix if t.source == "gnss" else measurement_from_twist
         m, why = conv(t.message.msg, t.time_s)
         if m is None:
@@ -660,6 +707,25 @@ def replay_tracking(rec: TrackingRecording, params: TrackerParams) -> Replay:
                   rocket.name, core.env)
 
 
+def _set_recorded_spread(core, spreads: list, t: Taken) -> None:
+    """Before the update of ``t``: the fall model's spread its recorded prediction's
+    ellipse holds (``fall_spread_age_s``: the spread's state time), from the tracker's
+    logged spreads; none when it names none."""
+    p = t.prediction
+    if p is None:
+        return
+    age = float(p.msg.fall_spread_age_s)
+    if not math.isfinite(age):
+        core.set_spread(None)
+        return
+    t_s = float(p.msg.time_since_liftoff_s) - age
+    tol = 1e-9 * max(1.0, abs(t_s))
+    for _, sp in spreads:
+        if abs(sp.time_s - t_s) <= tol:
+            core.set_spread(sp)
+            return
+
+
 def _set_recorded_fall(core, falls: _Falls, t: Taken) -> str:
     """Before the update of ``t``: the fall its recorded prediction carried, when the
     core does not hold it yet ("" when it names none)."""
@@ -670,7 +736,7 @@ def _set_recorded_fall(core, falls: _Falls, t: Taken) -> str:
     cur = core.fall
     if cur is not None and abs(cur.time_s - t_w) <= 1e-9 * max(1.0, abs(t_w)):
         return falls.how.get(cur.time_s, "exact")
-    fall, how = falls.find(p, t_w, core.env)
+    fall, how = falls.find(p, t_w, core.env, core.spread)
     if fall is None:
         return how
     falls.how[fall.time_s] = how

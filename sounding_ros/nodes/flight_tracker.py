@@ -138,7 +138,8 @@ class FlightTracker(Node):
                                             p["tracked_body"], self._on_plan)
         self.worker = TrackerWorker(self.core, self.status, self.forecaster,
                                     lambda: self.epoch, p["drag_iip_period_s"],
-                                    p["landing_period_s"])
+                                    p["landing_period_s"], p["fall_spread_period_s"],
+                                    self.get_logger())
         self.status.set("waiting", "waiting for lift-off" if self.detector else
                         f"waiting for fixes (lift-off at {self.epoch:.3f} s POSIX)")
 

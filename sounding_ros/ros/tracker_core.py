@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,6 +33,7 @@ import numpy as np
 from sounding_ros.env.earth import WGS84_A_M, WGS84_E2
 from sounding_ros.env.environment import EarthModel, Environment
 from sounding_ros.errors import FlightError
+from sounding_ros.tracking.fall_spread import FallSpread
 from sounding_ros.tracking.filter import (
     FilterSettings,
     Measurement,
@@ -78,13 +80,15 @@ class DragFall:
         return self.state.time_s
 
 
-def compute_fall(rocket: Rocket, env: Environment, state: TrackState) -> DragFall:
+def compute_fall(rocket: Rocket, env: Environment, state: TrackState,
+                 fall_of: Callable[[TrackState], ImpactPoint] | None = None) -> DragFall:
     """The heavy part (12-100 ms): the IIP with drag, the vacuum IIP with J2, the
-    Jacobian."""
+    Jacobian. ``fall_of``: the IIP with drag of a state (default: the rocket's 6-DoF
+    fall with its motor cut; after the separation, the tracked body's descent)."""
     import time
     t0 = time.perf_counter()
     try:
-        drag = drag_iip(rocket, state, env)
+        drag = drag_iip(rocket, state, env) if fall_of is None else fall_of(state)
     except (FlightError, ValueError, RuntimeError) as exc:
         drag = ImpactPoint(IipStatus.FAILED, f"the fall with drag failed: {exc}", "drag",
                            state.time_s)
@@ -115,6 +119,9 @@ class TrackerUpdate:
     vacuum_ground_velocity_en_mps: tuple[float, float]
     safety: RangeSafety
     fall_age_s: float
+    #: how old the fall model's spread in the ellipse is (s; NaN: none yet, the ellipse
+    #: is the state's alone)
+    spread_age_s: float = math.nan
 
 
 def _offset_latlon(lat_deg: float, lon_deg: float, de: float, dn: float,
@@ -168,6 +175,8 @@ class TrackerCore:
         #: the filter's last re-initialisation (s since lift-off): a fall of a state
         #: before it is of the lost track, and is not taken
         self._restart_s = -math.inf
+        #: the fall model's spread (tracking/fall_spread.py), added to the ellipse
+        self.spread: FallSpread | None = None
 
     @property
     def env(self) -> Environment:
@@ -225,16 +234,23 @@ class TrackerCore:
                 return
             self.fall, self._coast, self._carry = fall, coast, (t_now, x)
 
+    def set_spread(self, spread: FallSpread | None) -> None:
+        """A new spread of the fall's model from the worker (one of a state before the
+        last re-initialisation is of the lost track, and is not taken)."""
+        with self._lock:
+            if spread is None or spread.time_s >= self._restart_s:
+                self.spread = spread
+
     def update(self, m: Measurement, now_s: float | None = None) -> UpdateResult | TrackerUpdate:
         """One measurement: the filter's result alone when it was not used, else the
         whole update."""
         with self._lock:
             res = self.filter.update(m, now_s)
             if res.outcome is Outcome.REINITIALISED:
-                # the fall and its carry are of the lost track: dropped
-                self.fall = self._coast = self._carry = None
+                # the fall, its carry and its spread are of the lost track: dropped
+                self.fall = self._coast = self._carry = self.spread = None
                 self._restart_s = res.time_s
-            fall, coast, carry = self.fall, self._coast, self._carry
+            fall, coast, carry, spread = self.fall, self._coast, self._carry, self.spread
         if not res.used or res.estimate is None:
             return res
         st, p = res.estimate.state, res.estimate.covariance
@@ -248,7 +264,9 @@ class TrackerCore:
         ellipse = None
         gv = vgv = (math.nan, math.nan)
         if jac is not None:
-            ellipse = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T)
+            # the state's uncertainty through the Jacobian, and the fall model's own
+            model = spread.covariance_en_m2 if spread is not None else np.zeros((2, 2))
+            ellipse = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T + model)
             g = jac[:, 3:] @ (thrust * axis)
             vg = jac[:, 3:] @ f_vec
             gv, vgv = (float(g[0]), float(g[1])), (float(vg[0]), float(vg[1]))
@@ -284,4 +302,5 @@ class TrackerCore:
         safety = self.geometry.status(judged.latitude_deg, judged.longitude_deg,
                                       judged.east_m, judged.north_m,
                                       gv if iip.ok else vgv)
-        return TrackerUpdate(res, st, p, iip, ellipse, gv, vacuum, vgv, safety, age)
+        return TrackerUpdate(res, st, p, iip, ellipse, gv, vacuum, vgv, safety, age,
+                             math.nan if spread is None else t - spread.time_s)

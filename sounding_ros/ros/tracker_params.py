@@ -26,6 +26,9 @@ PARAMS = [
           (1.0, 90.0), read_only=True),
     Param("nominal_azimuth_deg", 0.0, "Launcher azimuth until a launch solution comes, deg "
           "clockwise from north.", (-360.0, 360.0), read_only=True),
+    Param("fall_spread_period_s", 5.0, "The fall model's spread (16 falls of the "
+          "uncertainty model's draws, about 1 s) is added to the IIP ellipse at most "
+          "this often (wall time), s.", (0.1, 3600.0), read_only=True),
     Param("landing_period_s", 1.0, "Each body's landing is forecast at most this often "
           "(wall time), s.", (0.05, 3600.0), read_only=True),
     Param("tracked_body", "sonde", "The body carrying the tracked receiver after the "

@@ -30,8 +30,14 @@ from sounding_ros.ros.qos import LATCHED
 from sounding_ros.ros.status import StatusReporter
 from sounding_ros.ros.tracker_core import TrackerCore, compute_fall
 from sounding_ros.sim.mission import simulate_mission
+from sounding_ros.tracking.fall_spread import fall_spread
 from sounding_ros.tracking.iip import TrackState
-from sounding_ros.tracking.landing import LandingForecast, PlannedSequence, forecast_landings
+from sounding_ros.tracking.landing import (
+    LandingForecast,
+    PlannedSequence,
+    forecast_landings,
+    separated_iip,
+)
 from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["LANDING_TOPIC", "LauncherSetting", "LandingForecaster", "TrackerWorker",
@@ -150,14 +156,50 @@ class TrackerWorker:
 
     def __init__(self, core: TrackerCore, status: StatusReporter,
                  forecaster: LandingForecaster, liftoff_s: Callable[[], float],
-                 drag_period_s: float, landing_period_s: float) -> None:
+                 drag_period_s: float, landing_period_s: float,
+                 spread_period_s: float = 5.0, logger=None) -> None:
         self.core, self.status, self.forecaster = core, status, forecaster
+        self.logger = logger
         self.liftoff_s = liftoff_s
         self.drag_period_s, self.landing_period_s = drag_period_s, landing_period_s
+        self.spread_period_s = spread_period_s
+        status.values["ellipse"] = "the state's alone (no spread of the fall's model yet)"
         self._wake, self._stop = threading.Event(), threading.Event()
         self._thread = threading.Thread(target=self._loop, name="tracker_worker",
                                         daemon=True)
         self._thread.start()
+
+    def _separated_fall(self, st: TrackState):
+        """``fly(rocket, env, state)``: the tracked body's IIP after its separation (its
+        planned descent), or None while the vehicle is whole (or no plan is had)."""
+        body = self.core.filter.separated
+        if body is None or st.time_s < body.time_s:
+            return None
+        plan = self.forecaster.plan(self.core.env)
+        if plan is None:
+            return None
+        return lambda rocket, env, s: separated_iip(rocket, plan, body.name, s, env)
+
+    def _spread(self, fall, fly) -> None:
+        """The fall model's spread about the fall's IIP, for the ellipse; said."""
+        try:
+            sp = fall_spread(self.core.rocket, fall.state, self.core.env, fall.drag,
+                             fly=None if fly is None else (
+                                 lambda r, e: fly(r, e, fall.state)))
+        except Exception as exc:  # noqa: BLE001 - the worker reports and goes on
+            self.status.error("fall_spread_failed", f"the fall model's spread at "
+                              f"{fall.time_s:.2f} s: {exc!r}")
+            return
+        self.core.set_spread(sp)
+        if sp is not None and self.logger is not None:   # exact, for a replay
+            self.logger.info(f"fall spread of {sp.time_s!r} s: "
+                             f"{[float(x) for x in sp.covariance_en_m2.ravel()]!r}")
+        self.status.values["ellipse"] = (
+            "the state's alone: the fall model's spread could not be had (fewer than 3 "
+            f"of its draws landed at {fall.time_s:.2f} s)" if sp is None else
+            f"the state's and the fall model's ({sp.draws} draws of the uncertainty "
+            f"model at {sp.time_s:.2f} s, {sp.compute_s:.2f} s"
+            + (f"; {sp.reason}" if sp.reason else "") + ")")
 
     def wake(self) -> None:
         self._wake.set()
@@ -168,7 +210,9 @@ class TrackerWorker:
         self._thread.join(timeout=5.0)
 
     def _loop(self) -> None:
-        done, forecast_at = -math.inf, -math.inf      # (flight time, monotonic wall time)
+        # (flight time; monotonic wall times)
+        done, forecast_at, spread_at = -math.inf, -math.inf, -math.inf
+        spread_mode = None        # the body the last spread's fall flew (None: whole)
         while not self._stop.is_set():
             self._wake.wait(timeout=1.0)
             self._wake.clear()
@@ -177,11 +221,23 @@ class TrackerWorker:
             st = self.core.latest_state()
             if st is None or st.time_s <= done:
                 continue
+            fall, fly = None, self._separated_fall(st)
             try:
-                self.core.set_fall(compute_fall(self.core.rocket, self.core.env, st))
+                fall = compute_fall(self.core.rocket, self.core.env, st,
+                                    None if fly is None else (lambda s: fly(
+                                        self.core.rocket, self.core.env, s)))
+                self.core.set_fall(fall)
             except Exception as exc:  # noqa: BLE001 - the worker reports and goes on
                 self.status.error("drag_iip_failed", f"the IIP with drag at "
                                   f"{st.time_s:.2f} s: {exc!r}")
+            mode = None if fly is None else self.core.filter.separated
+            if fall is not None and fall.drag.ok and (
+                    mode is not spread_mode
+                    or time.monotonic() - spread_at >= self.spread_period_s):
+                # at once when the fall's body changes (the separation): the old
+                # spread is of another fall
+                self._spread(fall, fly)
+                spread_at, spread_mode = time.monotonic(), mode
             if time.monotonic() - forecast_at >= self.landing_period_s:
                 try:
                     self.forecaster.run(st, self.core.env, self.liftoff_s())

@@ -97,6 +97,7 @@ from sounding_ros.sim.phases import (
     TwoBodyRecord,
     fly_chain,
 )
+from sounding_ros.sim.rigid import flight_context
 from sounding_ros.sim.staging import STAGE_NOT_IGNITED, not_ignited
 from sounding_ros.vehicle.recovery_system import (
     DeviceRecovery,
@@ -494,7 +495,8 @@ def simulate_mission_from_state(rocket: Rocket, env: Environment, state: Initial
 
 def simulate_body_from_state(rocket: Rocket, plan: MissionResult, body: str,
                              state: BodyState, *,
-                             options: MissionOptions | None = None) -> Track:
+                             options: MissionOptions | None = None,
+                             env: Environment | None = None) -> Track:
     """One body of a flown (planned) mission to the ground from a state of its own after
     the separation: the spent motor's phases as the plan flies them (its fall, or its
     drag devices on the plan's clock), or the sonde under its open canopy (the
@@ -514,6 +516,9 @@ def simulate_body_from_state(rocket: Rocket, plan: MissionResult, body: str,
         velocity, altitude.
     options : MissionOptions, optional
         The tolerances (``descent_rtol``) and the flight's ground altitude.
+    env : Environment, optional
+        The air and wind to fly it in (default: the plan's); the site must be the
+        plan's.
 
     Returns
     -------
@@ -533,10 +538,12 @@ def simulate_body_from_state(rocket: Rocket, plan: MissionResult, body: str,
     if not isinstance(rec, RecoverySystem) or plan.separation.time_s is None:
         raise ConfigError("the plan has no sonde system with a separation: no body of it "
                           "to fly on from a state")
-    env = plan.environment
     fo = options.flight
+    if env is None:
+        env, kernel = plan.environment, _kernel(plan.ascent)
+    else:
+        kernel = flight_context(rocket, env)
     ground = env.site.altitude_m if fo.ground_altitude_m is None else fo.ground_altitude_m
-    kernel = _kernel(plan.ascent)
     if body == "motor":
         phases = _motor_phases(rec, kernel, options, plan.separation, ground,
                                _burnout_s(plan.ascent, rocket))

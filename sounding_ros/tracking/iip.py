@@ -58,7 +58,8 @@ from sounding_ros.vehicle.rocket import MassProperties, Rocket
 
 __all__ = ["TrackState", "IipStatus", "ImpactPoint", "GroundEllipse", "vacuum_iip",
            "drag_iip", "drag_fall", "iip_jacobian", "iip_covariance", "ground_ellipse",
-           "J2_NODES", "MAX_FALL_S", "cut_motor", "impact_offset_en", "zero_aoa_state"]
+           "J2_NODES", "MAX_FALL_S", "cut_motor", "impact_offset_en", "zero_aoa_state",
+           "ground_impact"]
 
 #: Gauss-Legendre nodes of the J2 correction's quadrature along the conic. The integrand
 #: (the impact point's response to a velocity impulse, times the J2 acceleration) is
@@ -570,13 +571,21 @@ def drag_fall(rocket: Rocket, state: TrackState, env: Environment, *,
     if imp is None:
         return ImpactPoint(IipStatus.FAILED, f"the fall did not reach the ground in "
                            f"{max_fall_s:g} s ({res.status})", "drag", state.time_s), res
-    e, n, u = (float(c) for c in imp.state[0:3])
+    return ground_impact(env, state.time_s, float(imp.time_s), imp.state[0:3]), res
+
+
+def ground_impact(env: Environment, time_s: float, impact_time_s: float,
+                  position_enu_m, method: str = "drag") -> ImpactPoint:
+    """The impact point of a fall that reached the ground at ``position_enu_m`` (site
+    ENU, m) at ``impact_time_s``, flown from the state of ``time_s``: its latitude,
+    longitude and range from the launcher along the ground (the Earth model's)."""
+    e, n, u = (float(c) for c in position_enu_m)
     lat, lon, _ = env.enu_to_latlon(e, n, u)
     lat, lon = float(lat), float(lon)
     rng = (math.hypot(e, n) if env.earth.model is EarthModel.FLAT
            else _range_m(env, lat, lon))
-    return ImpactPoint(IipStatus.OK, "", "drag", state.time_s, float(imp.time_s), lat,
-                       lon, e, n, rng), res
+    return ImpactPoint(IipStatus.OK, "", method, time_s, float(impact_time_s), lat, lon,
+                       e, n, rng)
 
 
 # -- the covariance -----------------------------------------------------------------------

@@ -43,12 +43,18 @@ from sounding_ros.sim.mission import (
 )
 from sounding_ros.sim.phases import BodyState
 from sounding_ros.tracking.filter import SeparatedBody
-from sounding_ros.tracking.iip import TrackState, zero_aoa_state
+from sounding_ros.tracking.iip import (
+    IipStatus,
+    ImpactPoint,
+    TrackState,
+    ground_impact,
+    zero_aoa_state,
+)
 from sounding_ros.vehicle.recovery_system import RecoverySystem
 from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["LandingStatus", "BodyLanding", "LandingForecast", "PlannedSequence",
-           "forecast_landings", "STEADY_PHASES"]
+           "forecast_landings", "separated_iip", "STEADY_PHASES"]
 
 #: the phases of a sonde's chain under its open canopy (``sim.mission``'s nominal chain)
 STEADY_PHASES = ("quasi_steady_descent", "two_body_descent")
@@ -266,6 +272,51 @@ def forecast_landings(rocket: Rocket, env: Environment, state: TrackState,
                               t) for n in names]
         reason = f"the forecast from {t:.2f} s failed: {exc}"
     return LandingForecast(t, tuple(bodies), reason, time.perf_counter() - t0)
+
+
+def separated_iip(rocket: Rocket, plan: PlannedSequence, body: str, state: TrackState,
+                  env: Environment, *,
+                  options: MissionOptions | None = None) -> ImpactPoint:
+    """The IIP with drag of the tracked body after the separation: its planned descent
+    from the state (it has no thrust: where it lands is where it would come down).
+
+    Parameters
+    ----------
+    rocket : Rocket
+        The vehicle the plan flew.
+    plan : PlannedSequence
+        The planned mission (``mission`` flown).
+    body : str
+        The tracked body, ``"motor"`` or ``"sonde"``.
+    state : TrackState
+        The tracked state, after the separation.
+    env : Environment
+        The current environment.
+    options : MissionOptions, optional
+        The tolerances.
+
+    Returns
+    -------
+    ImpactPoint
+        Method ``drag_<body>``; ``failed`` with the reason when it cannot be flown.
+    """
+    if plan.mission is None:
+        return ImpactPoint(IipStatus.FAILED, "no planned mission", f"drag_{body}",
+                           state.time_s)
+    p = np.asarray(state.position_enu_m, float)
+    alt = float(env.enu_to_latlon(p[0], p[1], p[2])[2])
+    try:
+        track = simulate_body_from_state(rocket, plan.mission, body, BodyState(
+            state.time_s, p, np.asarray(state.velocity_enu_mps, float), alt),
+            options=options, env=env)
+    except (FlightError, ConfigError, ValueError, RuntimeError) as exc:
+        return ImpactPoint(IipStatus.FAILED, f"the {body}'s fall failed: {exc}",
+                           f"drag_{body}", state.time_s)
+    if not track.landed:
+        return ImpactPoint(IipStatus.FAILED, f"the {body}'s fall did not reach the "
+                           "ground", f"drag_{body}", state.time_s)
+    return ground_impact(env, state.time_s, float(track.time_s[-1]),
+                         track.position_enu_m[-1], f"drag_{body}")
 
 
 def _body_landing(env: Environment, body: str, track, from_s: float) -> BodyLanding:

@@ -1,0 +1,124 @@
+"""How far the fall with drag may land from the IIP the tracker predicts: the spread of
+the fall's own model, from the range's uncertainty model (issue 28; docs/tracking.md,
+section 5).
+
+The IIP ellipse from the state covariance alone (J P J^T) says how well the state is
+known, not how well the fall is: the vehicle's drag, mass and the wind below it are the
+a-priori model's. In a rehearsal whose true flight is one draw of config/uncertainty.yaml
+that ellipse held the true IIP 0.4 % of the time (3 sigma, 1,673 IIPs). The spread
+flies the same fall from the same state again for ``n`` draws of the uncertainty
+model's fall inputs (``FALL_INPUTS``: mass, aerodynamics; the wind's forecast error and
+its correlated layer perturbations, exactly as the dispersion draws them) and takes the
+second moment of their impacts about the predicted one: the model's error covariance,
+added to J P J^T. The draws are seeded, the same at every state (common random
+numbers: the spread changes with the state, not with the dice).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from sounding_ros.env.environment import Environment
+from sounding_ros.errors import FlightError
+from sounding_ros.planning.dispersion.sampling import (
+    perturb_rocket,
+    perturbed_wind,
+    sample_draws,
+)
+from sounding_ros.planning.dispersion.uncertainty import UncertaintyModel
+from sounding_ros.tracking.iip import ImpactPoint, TrackState, drag_iip, impact_offset_en
+from sounding_ros.vehicle.rocket import Rocket
+
+__all__ = ["FALL_INPUTS", "SPREAD_DRAWS", "FallSpread", "fall_spread"]
+
+#: the uncertainty model's inputs that act on a fall with the thrust cut (the motor's
+#: and the launcher's act before; the wind's two are drawn apart, below)
+FALL_INPUTS = ("mass.liftoff_mass_scale", "aerodynamics.axial_force_scale",
+               "aerodynamics.normal_force_scale", "aerodynamics.cp_shift_calibers")
+#: draws of a spread (assumed: 16 falls, about 1 s of the worker; the second moment of
+#: 16 draws has 16 degrees of freedom, its variances within -40 %/+70 % at 90 %)
+SPREAD_DRAWS = 16
+
+
+@dataclass(frozen=True)
+class FallSpread:
+    """The fall model's error covariance at the state of ``time_s``: east/north at the
+    predicted IIP (m^2, its local axes), from ``draws`` falls (``failed`` more did not
+    land: said in ``reason``)."""
+
+    time_s: float
+    covariance_en_m2: np.ndarray
+    draws: int
+    failed: int
+    reason: str
+    compute_s: float
+
+
+def fall_spread(rocket: Rocket, state: TrackState, env: Environment,
+                predicted: ImpactPoint, *, model: UncertaintyModel | None = None,
+                n: int = SPREAD_DRAWS, seed: int = 0,
+                fly: Callable[[Rocket, Environment], ImpactPoint] | None = None
+                ) -> FallSpread | None:
+    """The spread of the fall with drag about ``predicted`` (module notes).
+
+    Parameters
+    ----------
+    rocket : Rocket
+        The tracked vehicle as the IIP flies it (its motor cut at the state's time).
+    state : TrackState
+        The state the IIP was flown from.
+    env : Environment
+        The environment it was flown in (its wind perturbed by the draws).
+    predicted : ImpactPoint
+        The IIP with drag of that state (``drag_iip``), ok.
+    model : UncertaintyModel, optional
+        The range's uncertainty model (default: config/uncertainty.yaml).
+    n : int, default SPREAD_DRAWS
+        The number of draws.
+    seed : int, default 0
+        The draws' seed (the same at every state).
+    fly : callable, optional
+        ``fly(rocket, env)``: the IIP of the state with a drawn rocket and wind
+        (default: ``drag_iip``; after the separation, the tracked body's fall).
+
+    Returns
+    -------
+    FallSpread or None
+        None when fewer than 3 draws landed (no covariance from them).
+    """
+    t0 = time.perf_counter()
+    if not predicted.ok:
+        return None
+    model = model or UncertaintyModel.default()
+    grid = model.wind.grid(env)
+    values_a, de, dn, _ = sample_draws(model, int(seed), int(n), grid)
+    ground = float(env.site.altitude_m)        # drag_iip's impact surface
+    offsets, failed = [], 0
+    for i in range(int(n)):
+        values = {k: float(values_a[k][i]) for k in FALL_INPUTS if k in values_a}
+        env_i = env.with_wind(perturbed_wind(
+            env, grid, float(values_a.get("wind.forecast_error_scale", np.ones(n))[i]),
+            de[i], dn[i], i))
+        try:
+            drawn = perturb_rocket(rocket, values)
+            p = drag_iip(drawn, state, env_i) if fly is None else fly(drawn, env_i)
+        except (FlightError, ValueError, RuntimeError):
+            failed += 1
+            continue
+        if not p.ok:
+            failed += 1
+            continue
+        offsets.append(impact_offset_en(env, p, predicted, ground))
+    if len(offsets) < 3:
+        return None
+    d = np.asarray(offsets)
+    cov = d.T @ d / d.shape[0]          # about the prediction: its bias counts
+    reason = "" if not failed else (f"{failed} of {n} draws did not land: the spread "
+                                    f"of the {len(offsets)} that did")
+    return FallSpread(state.time_s, 0.5 * (cov + cov.T), len(offsets), failed, reason,
+                      time.perf_counter() - t0)
+
