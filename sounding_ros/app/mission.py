@@ -490,7 +490,7 @@ def _write_report(out: Path, sol, disp, params_file: Path | None = None, verdict
 #: rehearsal.csv's columns, one row per ImpactPrediction of flight_tracker
 REHEARSAL_COLUMNS = ("time_since_liftoff_s", "iip_latitude_deg", "iip_longitude_deg",
                      "miss_m", "iip_range_m", "sigma_major_m", "inside_safety_area",
-                     "alarm", "method", "status")
+                     "alarm", "method", "status", "drag_fall_age_s")
 
 
 #: the rehearsal's GNSS rate (Hz; assumed: at 20x, 40 fixes and 40 velocities a second of
@@ -502,6 +502,25 @@ _REHEARSAL_GNSS_HZ = 2.0
 LANDING_FORECAST_COLUMNS = ("time_since_liftoff_s", "body", "status", "from_time_s",
                             "latitude_deg", "longitude_deg", "landing_time_s", "miss_m",
                             "reason")
+
+
+#: truth.csv's columns, one row per body of the true flight (for the report: the other
+#: files hold the misses, not the true positions)
+TRUTH_COLUMNS = ("body", "latitude_deg", "longitude_deg", "time_s")
+
+
+def _write_truth(out: Path, truth_of: dict, t0_ns: int) -> None:
+    """truth.csv: where and when (s since lift-off) each body of the true flight landed
+    (the simulator's tracking/truth/<body>)."""
+    import csv
+
+    from sounding_ros.ros.convert import stamp_ns
+    with open(out / "truth.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(TRUTH_COLUMNS)
+        for b, tr in truth_of.items():
+            w.writerow([b, f"{tr.latitude:.7f}", f"{tr.longitude:.7f}",
+                        f"{(stamp_ns(tr.header.stamp) - t0_ns) / 1e9:.3f}"])
 
 
 def _rehearsal_landings(forecasts, truth_of: dict, out: Path) -> None:
@@ -591,6 +610,9 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
                         # longer, so 0.5 s of flight (the node's default) is 0.5/rate
                         # (the worker then runs back to back, 60-100 ms a fall)
                         "drag_iip_period_s": 0.5 / rate,
+                        # the fall model's spread (~1 s of the worker) every second
+                        # of wall time: 20 s of the flight at 20x
+                        "fall_spread_period_s": min(5.0, max(1.0, 5.0 / rate)),
                         "nominal_elevation_deg": float(sol.elevation_deg),
                         "nominal_azimuth_deg": float(sol.azimuth_deg),
                         "tracked_body": tracked})
@@ -651,13 +673,15 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
         rows.append((m.time_since_liftoff_s, m.latitude_deg, m.longitude_deg, miss,
                      m.range_m, m.sigma_major_m,
                      "" if st is None else int(bool(st.inside)),
-                     "" if st is None else int(bool(st.alarm)), m.method, m.status))
+                     "" if st is None else int(bool(st.alarm)), m.method, m.status,
+                     m.drag_fall_age_s))
     with open(out / "rehearsal.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(REHEARSAL_COLUMNS)
         for r in rows:
             w.writerow([f"{r[0]:.3f}", f"{r[1]:.7f}", f"{r[2]:.7f}", f"{r[3]:.1f}",
-                        f"{r[4]:.1f}", f"{r[5]:.1f}", r[6], r[7], r[8], r[9]])
+                        f"{r[4]:.1f}", f"{r[5]:.1f}", r[6], r[7], r[8], r[9],
+                        f"{r[10]:.3f}"])
     burnout = load_rocket(args.rocket).burn_time_s
     last_t = rows[-1][0] if rows else math.nan
     _say(f"rehearsal: {len(rows)} IIPs of the {body} (true impact at {t_impact:.1f} s, "
@@ -669,6 +693,7 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
         truth_of["sonde"] = probe.take(sonde_truth, timeout=2.0)
     except TimeoutError:
         pass
+    _write_truth(out, truth_of, t0)
     _rehearsal_landings(forecasts, truth_of, out)
     if not rows or last_t < t_impact - 30.0:
         _say(f"REHEARSAL INCOMPLETE: the tracker's predictions end at {last_t:.1f} s, "

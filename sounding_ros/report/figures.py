@@ -18,7 +18,8 @@ from sounding_ros.report.format import fmt
 from sounding_ros.report.records import FlightInfo, RunRecord, Track
 
 __all__ = ["FIGURES", "DRAWERS", "draw_figures", "landing_map_figure", "ellipse_ring",
-           "body_colour", "closest_approach_index"]
+           "body_colour", "closest_approach_index", "REHEARSAL_FIGURES",
+           "REHEARSAL_DRAWERS", "draw_rehearsal_figures"]
 
 #: (file name in figures/, the paper's figure it corresponds to, short title)
 FIGURES = (
@@ -602,6 +603,314 @@ def draw_figures(run: RunRecord, figdir: Path) -> list[tuple[str, str, str]]:
         target = figdir / name
         try:
             ok = DRAWERS[name](run, target)
+        except (KeyError, IndexError, TypeError) as exc:
+            raise ReportError(f"{run.dir}: cannot draw {name}: the run's files lack "
+                              f"data ({type(exc).__name__}: {exc})") from exc
+        if ok:
+            drawn.append((name, paper_fig, short))
+        elif target.exists():
+            target.unlink()
+    return drawn
+
+
+# -- the rehearsal (sounding mission --rehearse) -------------------------------------------
+
+#: the rehearsal's figures (file in figures/, the paper's figure, short title), drawn when
+#: the run folder holds a rehearsal (``RunRecord.rehearsal``)
+REHEARSAL_FIGURES = (
+    ("fig14_rehearsal_iip_map.png", "none (an addition)",
+     "Rehearsal: the IIP trace over the range's limit lines"),
+    ("fig15_rehearsal_iip_miss.png", "none (an addition)",
+     "Rehearsal: the IIP's miss of the true impact against time"),
+    ("fig16_rehearsal_landings.png", "none (an addition)",
+     "Rehearsal: each body's forecast landing against its true landing"),
+)
+
+#: the IIP's marker on the rehearsal's map by its method (another method: ".")
+_IIP_MARKERS = {"vacuum_kepler": "^", "drag": "o", "drag_carried": "o"}
+_ALARM = "#d62728"
+_LIMIT_STYLES = {"safety_area": (_COLOURS["safety"], "-"), "destruct_line": (_ALARM, "--")}
+
+
+def _limit_lines(ax, run: RunRecord) -> None:
+    """The range's polygons: the safety area filled, each destruct line dashed."""
+    reh = run.rehearsal
+    assert reh is not None
+    for poly in reh.limits:
+        ring = np.array(poly.lonlat + poly.lonlat[:1])
+        col, ls = _LIMIT_STYLES.get(poly.kind, ("0.4", ":"))
+        if poly.kind == "safety_area":
+            ax.fill(ring[:, 0], ring[:, 1], color=col, alpha=0.07)
+        ax.plot(ring[:, 0], ring[:, 1], color=col, ls=ls, lw=1.3,
+                label=f"{poly.kind.replace('_', ' ')}: {poly.name}")
+
+
+def _iip_layers(ax, run: RunRecord, keep: np.ndarray):
+    """The IIPs of the rows ``keep`` (by method, coloured by time), the alarms, the true
+    impact and the launcher; returns the scatter of the IIPs (for the colour bar)."""
+    reh = run.rehearsal
+    assert reh is not None and reh.iip is not None
+    iip = reh.iip
+    t = iip.time_s
+    t_range = (float(np.min(t)), float(np.max(t)))
+    sc = None
+    for method in sorted(set(iip.method[keep].tolist())):
+        sel = keep & (iip.method == method)
+        sc = ax.scatter(iip.longitude_deg[sel], iip.latitude_deg[sel], c=t[sel],
+                        cmap="viridis", vmin=t_range[0], vmax=t_range[1], s=9,
+                        marker=_IIP_MARKERS.get(method, "."), linewidths=0,
+                        label=f"IIP ({method}): {int(sel.sum())}")
+    alarm = keep & (iip.alarm == 1.0)
+    if np.any(alarm):
+        ax.scatter(iip.longitude_deg[alarm], iip.latitude_deg[alarm], s=46, marker="x",
+                   color=_ALARM, linewidths=1.4, label=f"alarm: {int(alarm.sum())}")
+    truth = reh.true_impact
+    if truth is not None:
+        ax.plot([truth.longitude_deg], [truth.latitude_deg], "*", color="w", mec="k",
+                ms=14, label=f"true impact of the {truth.body}")
+    site = run.mission.site or run.info.site
+    if site is not None and site.lat_deg is not None and site.lon_deg is not None:
+        ax.plot([site.lon_deg], [site.lat_deg], "^", color="k", ms=8, label="launcher")
+    return sc
+
+
+def _zoom_box(ax, lon: np.ndarray, lat: np.ndarray, aspect: float) -> None:
+    """Limits around the points, at least 0.005 deg of latitude across."""
+    c_lon, c_lat = 0.5 * (lon.min() + lon.max()), 0.5 * (lat.min() + lat.max())
+    half = max(0.55 * float(max(np.ptp(lat), np.ptp(lon) / aspect)), 2.5e-3)
+    ax.set_xlim(c_lon - half * aspect, c_lon + half * aspect)
+    ax.set_ylim(c_lat - half, c_lat + half)
+
+
+def _map_axes(ax, aspect: float, title: str) -> None:
+    from matplotlib.ticker import MaxNLocator
+    ax.set_aspect(aspect, adjustable="datalim")
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.set_xlabel("longitude (deg E)")
+    ax.set_ylabel("latitude (deg N)")
+    ax.grid(True, which="major", color="0.6", lw=0.6, alpha=0.6)
+    ax.ticklabel_format(useOffset=False, style="plain")
+    ax.set_title(title, fontsize=10)
+
+
+def _fig_rehearsal_map(run: RunRecord, path: Path) -> bool:
+    """The IIP trace in latitude and longitude over the range's limit lines, the alarms
+    and the true impact: the whole range, and a zoom on the IIP after burnout + 5 s."""
+    reh = run.rehearsal
+    if reh is None or reh.iip is None:
+        return False
+    iip = reh.iip
+    has = np.isfinite(iip.latitude_deg) & np.isfinite(iip.longitude_deg)
+    if not np.any(has):
+        return False
+    lat0 = float(np.median(iip.latitude_deg[has]))
+    aspect = 1.0 / max(math.cos(math.radians(lat0)), 1e-3)
+    fig = _figure(12.5, 6.0)
+    ax1, ax2 = fig.subplots(1, 2)
+    t_b = run.mission.burnout_time_s
+    late = has & (iip.time_s >= (t_b + 5.0 if t_b is not None else
+                                 float(np.median(iip.time_s[has]))))
+    if not np.any(late):
+        late = has
+    for ax, keep in ((ax1, has), (ax2, late)):
+        _limit_lines(ax, run)
+        sc = _iip_layers(ax, run, keep)
+    truth = reh.true_impact
+    lon, lat = iip.longitude_deg[late], iip.latitude_deg[late]
+    if truth is not None:
+        lon, lat = np.append(lon, truth.longitude_deg), np.append(lat, truth.latitude_deg)
+    _zoom_box(ax2, lon, lat, aspect)
+    _map_axes(ax1, aspect, f"IIP trace, {int(has.sum())} IIPs with a position, over "
+              f"the limit lines of {reh.range_name or 'the range'}")
+    _map_axes(ax2, aspect, "Zoom: the IIP from burnout + 5 s" if t_b is not None
+              else "Zoom: the IIP's second half")
+    ax2.set_aspect(aspect, adjustable="box")
+    blind = int(np.sum((iip.alarm == 1.0) & ~has))
+    if blind:
+        ax1.text(0.02, 0.02, f"{blind} alarm(s) without an IIP position (in the table)",
+                 transform=ax1.transAxes, fontsize=8, color=_ALARM)
+    ax1.legend(fontsize=7, loc="best")
+    if sc is not None:
+        fig.colorbar(sc, ax=[ax1, ax2], label="time since lift-off (s)", shrink=0.8)
+    _save(fig, path)
+    return True
+
+
+def _marks(ax, run: RunRecord, alarms: np.ndarray) -> None:
+    """Burnout (and burnout + 5 s) and each alarm (a red tick at the top) on a time axis."""
+    t_b = run.mission.burnout_time_s
+    if t_b is not None:
+        ax.axvline(t_b, color="k", ls="--", lw=0.9, label=f"burnout {t_b:.1f} s")
+        ax.axvline(t_b + 5.0, color="k", ls=":", lw=0.9, label="burnout + 5 s")
+    if alarms.size:
+        ax.plot(alarms, np.ones(alarms.size), "|", color=_ALARM, ms=14, mew=1.5,
+                transform=ax.get_xaxis_transform(), clip_on=False,
+                label=f"alarm ({alarms.size})")
+
+
+def _fig_rehearsal_miss(run: RunRecord, path: Path) -> bool:
+    """The IIP's miss of the true impact against time since lift-off (m, and % of the
+    IIP's range; log scales), per method, with the tracker's sigma_major."""
+    reh = run.rehearsal
+    iip = reh.iip if reh is not None else None
+    if iip is None or not np.any(np.isfinite(iip.miss_m) & (iip.miss_m > 0)):
+        return False
+    fig = _figure(12.5, 5.0)
+    ax1, ax2 = fig.subplots(1, 2, sharex=True)
+    cols = {"vacuum_kepler": "#7f7f7f", "drag": _COLOURS["uncompensated"],
+            "drag_carried": _COLOURS["compensated"]}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pct = 100.0 * iip.miss_m / iip.range_m
+    for method in sorted(set(iip.method.tolist())):
+        sel = (iip.method == method) & np.isfinite(iip.miss_m) & (iip.miss_m > 0)
+        if not np.any(sel):
+            continue
+        col = cols.get(method, "#17becf")
+        for ax, y in ((ax1, iip.miss_m), (ax2, pct)):
+            ax.plot(iip.time_s[sel], y[sel], ".", ms=3, color=col,
+                    label=f"IIP ({method}): {int(sel.sum())}")
+        sig = sel & np.isfinite(iip.sigma_major_m) & (iip.sigma_major_m > 0)
+        if np.any(sig) and method != "vacuum_kepler":
+            ax1.plot(iip.time_s[sig], iip.sigma_major_m[sig], ".", ms=1.5, color=col,
+                     alpha=0.35, label=f"its sigma_major ({method})")
+    ax2.axhline(1.0, color=_ALARM, lw=0.9, ls="-.", label="1 % of the IIP's range")
+    alarms = iip.time_s[iip.alarms]
+    for ax in (ax1, ax2):
+        _marks(ax, run, alarms)
+        ax.set_yscale("log")
+        ax.set_xlabel("time since lift-off (s)")
+        ax.grid(True, which="both", alpha=0.3)
+    ax1.set_ylabel("miss of the true impact (m, log scale)")
+    ax2.set_ylabel("miss / IIP range (%, log scale)")
+    truth = reh.true_impact if reh is not None else None
+    ax1.set_title("The IIP's miss of the true impact"
+                  + (f" of the {truth.body}" if truth is not None else ""), fontsize=10)
+    ax2.set_title("The same, as a share of the IIP's range", fontsize=10)
+    ax1.legend(fontsize=7, loc="upper right")
+    _save(fig, path)
+    return True
+
+
+def _forecast_miss(ax, run: RunRecord) -> None:
+    """Each body's forecast miss against time: ok filled, held open, failed at the foot."""
+    reh = run.rehearsal
+    assert reh is not None and reh.forecasts is not None
+    fc = reh.forecasts
+    bodies = list(fc.bodies)
+    for body in bodies:
+        col = body_colour(body, bodies)
+        mine = fc.body == body
+        ok = mine & np.isfinite(fc.miss_m) & (fc.miss_m > 0)
+        ax.plot(fc.time_s[ok], fc.miss_m[ok], "-", lw=0.8, color=col, alpha=0.6)
+        for status, face in (("ok", col), ("held", "none")):
+            sel = ok & (fc.status == status)
+            if np.any(sel):
+                ax.plot(fc.time_s[sel], fc.miss_m[sel], "o", ms=5, mfc=face, mec=col,
+                        label=f"{body}: {int(sel.sum())} {status}")
+        failed = mine & (fc.status == "failed")
+        if np.any(failed):
+            ax.plot(fc.time_s[failed], np.zeros(int(failed.sum())), "x", color=col,
+                    transform=ax.get_xaxis_transform(), clip_on=False, ms=8,
+                    label=f"{body}: {int(failed.sum())} failed (no landing)")
+    ax.set_yscale("log")
+    ax.set_xlabel("time since lift-off of the forecast (s)")
+    ax.set_ylabel("forecast landing's miss of the true landing (m, log scale)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title("Forecast landing miss against time", fontsize=10)
+
+
+def _forecast_map(ax, run: RunRecord, body: str, bodies: list[str]) -> None:
+    """One body's forecast landings (coloured by time; held ones open) and its true one."""
+    reh = run.rehearsal
+    assert reh is not None and reh.forecasts is not None
+    fc = reh.forecasts
+    col = body_colour(body, bodies)
+    has = (fc.body == body) & np.isfinite(fc.latitude_deg) & np.isfinite(fc.longitude_deg)
+    lon, lat = fc.longitude_deg[has], fc.latitude_deg[has]
+    for status, face in (("ok", col), ("held", "none")):
+        sel = fc.status[has] == status
+        if np.any(sel):
+            ax.plot(lon[sel], lat[sel], "o", ms=5, mfc=face, mec=col,
+                    label=f"forecast ({status}): {int(sel.sum())}")
+    truth = reh.true_landing(body)
+    if truth is not None:
+        ax.plot([truth.longitude_deg], [truth.latitude_deg], "*", color="w", mec="k",
+                ms=14, label="true landing")
+        last = np.flatnonzero(has & np.isfinite(fc.miss_m))
+        if last.size:
+            i = int(last[-1])
+            ax.plot([fc.longitude_deg[i], truth.longitude_deg],
+                    [fc.latitude_deg[i], truth.latitude_deg], ":", color="k", lw=0.9,
+                    label=f"last forecast's miss {fc.miss_m[i]:,.0f} m")
+        lon, lat = np.append(lon, truth.longitude_deg), np.append(lat, truth.latitude_deg)
+    if lon.size:
+        aspect = 1.0 / max(math.cos(math.radians(float(np.median(lat)))), 1e-3)
+        _zoom_box(ax, lon, lat, aspect)
+        _map_axes(ax, aspect, f"{body.capitalize()}: forecast and true landing")
+        ax.set_aspect(aspect, adjustable="box")
+        ax.legend(fontsize=7, loc="best")
+
+
+def _fig_rehearsal_landings(run: RunRecord, path: Path) -> bool:
+    """Each body's landing forecast against its true landing: the miss against time,
+    and per body a map of the forecast landings and the true one."""
+    reh = run.rehearsal
+    fc = reh.forecasts if reh is not None else None
+    if fc is None or fc.time_s.size == 0:
+        return False
+    bodies = list(fc.bodies)
+    fig = _figure(5.8 + 4.4 * len(bodies), 5.2)
+    axes = fig.subplots(1, 1 + len(bodies), width_ratios=[1.4] + [1.0] * len(bodies))
+    if np.any(np.isfinite(fc.miss_m) & (fc.miss_m > 0)):
+        _forecast_miss(axes[0], run)
+        _marks(axes[0], run, np.array([]))
+        axes[0].legend(fontsize=7, loc="best")
+    else:
+        axes[0].set_axis_off()
+        axes[0].text(0.5, 0.5, "no forecast with a true landing to miss",
+                     ha="center", va="center", transform=axes[0].transAxes)
+    for ax, body in zip(axes[1:], bodies):
+        _forecast_map(ax, run, body, bodies)
+    _save(fig, path)
+    return True
+
+
+#: rehearsal figure file -> its drawer (False: not drawn)
+REHEARSAL_DRAWERS: dict[str, Callable[[RunRecord, Path], bool]] = {
+    "fig14_rehearsal_iip_map.png": _fig_rehearsal_map,
+    "fig15_rehearsal_iip_miss.png": _fig_rehearsal_miss,
+    "fig16_rehearsal_landings.png": _fig_rehearsal_landings,
+}
+
+
+def draw_rehearsal_figures(run: RunRecord, figdir: Path) -> list[tuple[str, str, str]]:
+    """Draw the rehearsal's figures into ``figdir``.
+
+    Parameters
+    ----------
+    run : RunRecord
+        The run's record; its ``rehearsal`` None: none is drawn.
+    figdir : Path
+        The folder of the figures (made if missing).
+
+    Returns
+    -------
+    list of (str, str, str)
+        The REHEARSAL_FIGURES drawn; a figure left from an earlier rendering whose data
+        are gone is removed.
+
+    Raises
+    ------
+    ReportError
+        A figure's data are missing from the run's files.
+    """
+    from sounding_ros.errors import ReportError
+    figdir.mkdir(exist_ok=True)
+    drawn = []
+    for name, paper_fig, short in REHEARSAL_FIGURES:
+        target = figdir / name
+        try:
+            ok = run.rehearsal is not None and REHEARSAL_DRAWERS[name](run, target)
         except (KeyError, IndexError, TypeError) as exc:
             raise ReportError(f"{run.dir}: cannot draw {name}: the run's files lack "
                               f"data ({type(exc).__name__}: {exc})") from exc

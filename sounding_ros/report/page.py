@@ -14,13 +14,20 @@ from typing import Any
 import numpy as np
 
 from sounding_ros.files import write_text_atomic
-from sounding_ros.report.figures import closest_approach_index, draw_figures
+from sounding_ros.report.figures import (
+    closest_approach_index,
+    draw_figures,
+    draw_rehearsal_figures,
+)
 from sounding_ros.report.format import esc, fmt, g4, label_with_unit, num, pct_interval
 from sounding_ros.report.records import (
     BodyStats,
     DispersionRecord,
+    ForecastTable,
+    IipTrace,
     Place,
     Proportion,
+    RehearsalRecord,
     RunRecord,
     Scalar,
     Track,
@@ -473,7 +480,140 @@ CAPTIONS = {
     "parachute not deployed, down-triangle separation not reached), 1/2/3-sigma "
     "ellipses and means of every body over all its landings, the safety area and "
     "the launcher, in WGS-84 latitude and longitude. Not in the paper.",
+    "fig14_rehearsal_iip_map.png": "The rehearsal's instantaneous impact points as the "
+    "flight_tracker published them (marker by method: triangle the vacuum IIP, circle "
+    "the IIP with drag; colour the time since lift-off), over the range's safety area "
+    "(green) and destruct lines (red, dashed), with every alarm (red cross), the "
+    "launcher and the true impact (star); right: a zoom on the IIP from burnout + 5 s. "
+    "WGS-84 latitude and longitude. Not in the paper.",
+    "fig15_rehearsal_iip_miss.png": "The geodesic distance from each IIP to the true "
+    "impact of the tracked body against time since lift-off (left, with the tracker's "
+    "sigma_major) and as a share of the IIP's range (right, with 1 %); burnout and "
+    "burnout + 5 s dashed and dotted, each alarm a red tick at the top. Not in the paper.",
+    "fig16_rehearsal_landings.png": "The flight_tracker's landing forecasts against the "
+    "true landings: each body's forecast miss against time (filled: flown from the "
+    "tracked state, ok; open: held, the last whole-vehicle forecast; a cross at the "
+    "foot: failed), and per body the forecast landing points and the true landing "
+    "(star). Not in the paper.",
 }
+
+
+# -- the rehearsal ---------------------------------------------------------------------
+
+def _iip_miss(iip: IipTrace, i: int | None) -> str:
+    """The miss of IIP row ``i``: metres, the share of its range, its time and sigma."""
+    if i is None:
+        return "n/a (no IIP with a range there)"
+    miss, rng = iip.miss_m[i], iip.range_m[i]
+    share = f", {100.0 * miss / rng:.2f} % of the IIP's range {rng:,.0f} m" \
+        if math.isfinite(miss) and rng > 0 else ""
+    return (f"{fmt(miss, ',.1f')} at {fmt(iip.time_s[i], '.1f')} s{share} (sigma_major "
+            f"{fmt(iip.sigma_major_m[i], ',.1f')} m, {iip.method[i]})")
+
+
+def _rehearsal_rows(run: RunRecord, reh: RehearsalRecord) -> list[list[Any]]:
+    """The rehearsal's summary: the IIPs, the alarms, the true impact and the miss at
+    burnout + 5 s and at the end (as the main job prints them)."""
+    rows: list[list[Any]] = []
+    truth = reh.true_impact
+    rows.append(["True impact (deg N, deg E, s since lift-off)",
+                 "not known (the folder has no truth.csv)" if truth is None else
+                 f"the {truth.body}: {truth.latitude_deg:.6f}, {truth.longitude_deg:.6f} "
+                 f"at {truth.time_s:,.1f} s"])
+    iip = reh.iip
+    if iip is not None:
+        has = np.isfinite(iip.latitude_deg) & np.isfinite(iip.longitude_deg)
+        t_b = run.mission.burnout_time_s
+        last = iip.time_s.size - 1 if iip.time_s.size else None
+        rows += [["IIPs published (count)", iip.time_s.size],
+                 ["IIPs with a position (count)", int(has.sum())],
+                 ["Alarms (count)", iip.alarms.size],
+                 ["IIPs without a range-safety status (count)",
+                  int(np.isnan(iip.alarm).sum())],
+                 ["Burnout (s since lift-off, the mission's)", fmt(t_b, ".2f")],
+                 ["Miss at burnout + 5 s (m)", "n/a (burnout not known)" if t_b is None
+                  else _iip_miss(iip, iip.first_at(t_b + 5.0))],
+                 ["Miss at the end (m)", _iip_miss(iip, last)]]
+    rows += [["Range file (-)", reh.range_source or "n/a"],
+             ["Alarm lead time of the range file (s)", fmt(reh.alarm_lead_time_s, "g")]]
+    return rows
+
+
+def _forecast_rows(fc: ForecastTable, reh: RehearsalRecord) -> list[list[str]]:
+    """Per body: its forecasts, the first and the last one's miss of the true landing."""
+    rows = []
+    for body in fc.bodies:
+        mine = fc.body == body
+        with_miss = np.flatnonzero(mine & np.isfinite(fc.miss_m))
+        first = int(with_miss[0]) if with_miss.size else None
+        last = int(with_miss[-1]) if with_miss.size else None
+        truth = reh.true_landing(body)
+
+        def at(i: int | None, col: np.ndarray, spec: str) -> str:
+            return "n/a" if i is None else fmt(col[i], spec)
+        rows.append([body, str(int(mine.sum())),
+                     str(int((mine & (fc.status == "held")).sum())),
+                     str(int((mine & (fc.status == "failed")).sum())),
+                     at(first, fc.time_s, ".1f"), at(first, fc.miss_m, ",.1f"),
+                     at(last, fc.time_s, ".1f"), at(last, fc.miss_m, ",.1f"),
+                     "n/a" if last is None else str(fc.status[last]),
+                     "n/a" if truth is None else f"{truth.latitude_deg:.6f}",
+                     "n/a" if truth is None else f"{truth.longitude_deg:.6f}",
+                     "n/a" if truth is None else f"{truth.time_s:,.1f}"])
+    return rows
+
+
+def _alarm_html(iip: IipTrace) -> str:
+    """Every alarm of the IIP trace, in time order: its time, the IIP's status, where it
+    stood and its miss (and the alarm's reason where rehearsal.csv has one)."""
+    idx = iip.alarms
+    if not idx.size:
+        return '<p id="rehearsal-no-alarm">No alarm: every IIP with a range-safety ' \
+            "status stood inside the limit lines, none crossing within the lead time.</p>"
+    heads = ["Time since lift-off (s)", "IIP status (-)", "Method (-)",
+             "Inside safety area (yes/no)", "IIP latitude (deg)", "IIP longitude (deg)",
+             "Miss of the true impact (m)"]
+    rows = []
+    for i in idx:
+        inside = iip.inside[i]
+        rows.append([fmt(iip.time_s[i], ".3f"), iip.status[i], iip.method[i],
+                     "n/a" if math.isnan(inside) else ("yes" if inside else "no"),
+                     fmt(iip.latitude_deg[i], ".6f"), fmt(iip.longitude_deg[i], ".6f"),
+                     fmt(iip.miss_m[i], ",.1f")]
+                    + ([iip.reason[i]] if iip.reason is not None else []))
+    note = "" if iip.reason is not None else (
+        '<p class="meta">rehearsal.csv carries no alarm reason: each alarm is listed '
+        "with its IIP's status (the reason is in the recording's tracking/range_safety)."
+        "</p>")
+    return (f"<h3>Every alarm ({idx.size})</h3>" + note
+            + _table(heads + (["Reason (-)"] if iip.reason is not None else []), rows,
+                     left_cols=(1, 2, 3, 7), table_id="rehearsal-alarms"))
+
+
+def _rehearsal_html(run: RunRecord, reh: RehearsalRecord) -> str:
+    """The rehearsal's section, up to its figures (the caller closes it): what it is,
+    its summary, each body's forecast and every alarm."""
+    parts = ['<section id="rehearsal"><h2>Rehearsal</h2>',
+             "<p>The main job's rehearsal (<code>sounding mission --rehearse</code>, "
+             "docs/rehearsal.md): the tracking_simulator flew one dispersion draw of the "
+             "launch solution as the true flight and published what a GNSS receiver saw "
+             "of it; the flight_tracker tracked it without knowing the draw. Here are its "
+             "instantaneous impact points (IIP) against the true impact, its range-safety "
+             "alarms and its landing forecasts against the true landings.</p>"]
+    parts += [f'<p class="fail" id="rehearsal-note-{i}">{esc(n)}</p>'
+              for i, n in enumerate(reh.notes)]
+    parts.append(_table(["Quantity (unit)", "Value"], _rehearsal_rows(run, reh),
+                        table_id="rehearsal-summary"))
+    if reh.forecasts is not None:
+        parts.append("<h3>Landing forecasts</h3>" + _table(
+            ["Body", "Forecasts (count)", "Held (count)", "Failed (count)",
+             "First forecast (s)", "First miss (m)", "Last forecast (s)", "Last miss (m)",
+             "Last status (-)", "True latitude (deg)", "True longitude (deg)",
+             "True landing time (s)"], _forecast_rows(reh.forecasts, reh),
+            left_cols=(0, 8), table_id="rehearsal-forecasts"))
+    if reh.iip is not None:
+        parts.append(_alarm_html(reh.iip))
+    return "".join(parts)
 
 
 def _caption(name: str, run: RunRecord) -> str:
@@ -523,10 +663,23 @@ def _header(run: RunRecord, title: str) -> list[str]:
             f'{esc(info.created_utc)}.</p></header>']
 
 
+def _figure_html(i: int, entry: tuple[str, str, str], figdir: Path, run: RunRecord) -> str:
+    """Figure ``i`` (a FIGURES or REHEARSAL_FIGURES entry, read from ``figdir``), embedded."""
+    name, paper_fig, short = entry
+    data = base64.b64encode((figdir / name).read_bytes()).decode("ascii")
+    return (f'<figure id="{esc(name.removesuffix(".png"))}">'
+            f'<img src="data:image/png;base64,{data}" alt="{esc(short)}">'
+            f"<figcaption><b>Figure {i}. {esc(short)}</b> (paper: "
+            f"{esc(paper_fig)}). {esc(_caption(name, run))}</figcaption></figure>")
+
+
 def render_page(run: RunRecord, drawn: list[tuple[str, str, str]], figdir: Path,
-                title: str | None = None) -> str:
+                title: str | None = None,
+                rehearsal_drawn: list[tuple[str, str, str]] | None = None) -> str:
     """The page of a run: the figures ``drawn`` (FIGURES' entries, read from ``figdir``)
-    embedded, every table of the run; ``title`` (default: the rocket and the wind)."""
+    embedded, every table of the run; ``title`` (default: the rocket and the wind);
+    ``rehearsal_drawn``: the REHEARSAL_FIGURES drawn, shown in the rehearsal's section
+    (there when the run holds a rehearsal)."""
     m, info = run.mission, run.info
     wind = info.wind_provenance if info.wind_provenance is not None else "n/a"
     title = title or f"Mission report: {m.rocket if m.rocket is not None else 'rocket'} " \
@@ -550,16 +703,16 @@ def render_page(run: RunRecord, drawn: list[tuple[str, str, str]], figdir: Path,
         _table1_html(run), "</section>",
         _dispersion_html(run),
         '<section id="figures"><h2>Figures</h2>']
-    for i, (name, paper_fig, short) in enumerate(drawn, 1):
-        data = base64.b64encode((figdir / name).read_bytes()).decode("ascii")
-        out.append(f'<figure id="{esc(name.removesuffix(".png"))}">'
-                   f'<img src="data:image/png;base64,{data}" alt="{esc(short)}">'
-                   f"<figcaption><b>Figure {i}. {esc(short)}</b> (paper: "
-                   f"{esc(paper_fig)}). {esc(_caption(name, run))}</figcaption></figure>")
+    out += [_figure_html(i, entry, figdir, run) for i, entry in enumerate(drawn, 1)]
     if not drawn:
         out.append("<p>No figure: the run folder holds none of their data.</p>")
     files = ", ".join(f"<code>{esc(f)}</code>" for f in run.files)
     out.append("</section>")
+    if run.rehearsal is not None:
+        out.append(_rehearsal_html(run, run.rehearsal))
+        out += [_figure_html(i, entry, figdir, run) for i, entry in
+                enumerate(rehearsal_drawn or [], len(drawn) + 1)]
+        out.append("</section>")
     out.append(f"<footer>Run folder files: {files}. Written by sounding_ros "
                f"{esc(info.sounding_ros_version)} (sounding_ros.report.html); "
                "paper: Peng et al., a high-precision dynamic model of a sounding rocket "
@@ -571,13 +724,14 @@ def render_page(run: RunRecord, drawn: list[tuple[str, str, str]], figdir: Path,
 def render_report(run_dir: str | Path, *, title: str | None = None) -> Path:
     """Draw the figures of a run folder and write its ``report.html``; returns its path.
 
-    Reads only the files ``run_folder.write_run`` writes (``read_run``); each figure is
-    drawn only when its data exist (a figure left from an earlier rendering whose data
-    are gone is removed).
+    Reads only the files ``run_folder.write_run`` writes and the rehearsal's of
+    ``sounding mission --rehearse`` (``read_run``); each figure is drawn only when its
+    data exist (a figure left from an earlier rendering whose data are gone is removed).
     """
     run = read_run(run_dir)
     figdir = run.dir / "figures"
     drawn = draw_figures(run, figdir)
+    rehearsal = draw_rehearsal_figures(run, figdir)
     out = run.dir / "report.html"
-    write_text_atomic(out, render_page(run, drawn, figdir, title))
+    write_text_atomic(out, render_page(run, drawn, figdir, title, rehearsal))
     return out

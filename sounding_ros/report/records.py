@@ -32,7 +32,8 @@ __all__ = ["FlightRecord", "record_of", "track_columns", "thin_table",
            "RunSource", "MissionSummary", "FlightInfo", "RunInfo", "LaunchSolutionView",
            "RailTable", "Track", "DistanceTable", "WindTable", "WeightingRecord",
            "Ellipse", "Proportion", "BodyStats", "BodyDispersion", "SampleMode",
-           "DispersionRecord", "VerdictRecord", "RunRecord"]
+           "DispersionRecord", "VerdictRecord", "IipTrace", "ForecastTable",
+           "TrueLanding", "LimitPolygon", "RehearsalRecord", "RunRecord"]
 
 #: the flights of a launch solution's report, in the order they are recorded
 RUN_FLIGHTS = ("compensated", "uncompensated", "nominal_calm")
@@ -519,10 +520,114 @@ class VerdictRecord:
 
 
 @dataclass(frozen=True)
+class IipTrace:
+    """The rehearsal's ``rehearsal.csv``: one row per ImpactPrediction the flight_tracker
+    published, times since lift-off; ``miss_m`` is the geodesic to the tracked body's
+    true impact; ``inside``/``alarm`` are 1 or 0 from the RangeSafetyStatus of the same
+    stamp, NaN where none came; ``reason``: the alarm's reason of each row where the file
+    has a ``reason`` column (None where it has none)."""
+
+    time_s: np.ndarray
+    latitude_deg: np.ndarray
+    longitude_deg: np.ndarray
+    miss_m: np.ndarray
+    range_m: np.ndarray
+    sigma_major_m: np.ndarray
+    inside: np.ndarray
+    alarm: np.ndarray
+    method: np.ndarray
+    status: np.ndarray
+    reason: np.ndarray | None = None
+
+    @property
+    def alarms(self) -> np.ndarray:
+        """The indices of the rows with an alarm, in time order."""
+        return np.flatnonzero(self.alarm == 1.0)
+
+    def first_at(self, t: float) -> int | None:
+        """The first row at or after ``t`` whose IIP is ``ok`` with a range (None:
+        none), as ``sounding mission --rehearse`` prints "the IIP at burnout + 5 s"."""
+        ok = np.flatnonzero((self.time_s >= t) & (self.status == "ok")
+                            & (self.range_m > 0.0))
+        return int(ok[0]) if ok.size else None
+
+
+@dataclass(frozen=True)
+class ForecastTable:
+    """The rehearsal's ``landing_forecast.csv``: one row per body of each LandingForecast
+    of the tracker (``status`` ok, held or failed; ``from_time_s``: the state's time it
+    was flown from; ``miss_m``: the geodesic to the body's true landing, NaN where there
+    is none or no forecast landing)."""
+
+    time_s: np.ndarray
+    body: np.ndarray
+    status: np.ndarray
+    from_time_s: np.ndarray
+    latitude_deg: np.ndarray
+    longitude_deg: np.ndarray
+    landing_time_s: np.ndarray
+    miss_m: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def bodies(self) -> tuple[str, ...]:
+        """The bodies, in the order they first appear."""
+        return tuple(dict.fromkeys(str(b) for b in self.body))
+
+
+@dataclass(frozen=True)
+class TrueLanding:
+    """Where and when (s since lift-off) a body of the rehearsal's true flight landed
+    (``truth.csv``)."""
+
+    body: str
+    latitude_deg: float
+    longitude_deg: float
+    time_s: float
+
+
+@dataclass(frozen=True)
+class LimitPolygon:
+    """A polygon of the range file the tracker judged the IIP against: its name, kind
+    (``safety_area`` or ``destruct_line``) and (lon_deg, lat_deg) vertices."""
+
+    name: str
+    kind: str
+    lonlat: tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
+class RehearsalRecord:
+    """The rehearsal of ``sounding mission --rehearse`` (docs/rehearsal.md): the IIP
+    trace, the landing forecasts and the true landings (each None or empty where the
+    folder lacks its file), the range's limit lines and where they came from, and what
+    the report could not find (``notes``)."""
+
+    iip: IipTrace | None
+    forecasts: ForecastTable | None
+    truth: tuple[TrueLanding, ...]
+    limits: tuple[LimitPolygon, ...]
+    range_name: str = ""
+    range_source: str = ""
+    alarm_lead_time_s: float | None = None
+    notes: tuple[str, ...] = ()
+
+    def true_landing(self, body: str) -> TrueLanding | None:
+        """The true landing of ``body`` (None: the folder has none)."""
+        return next((t for t in self.truth if t.body == body), None)
+
+    @property
+    def true_impact(self) -> TrueLanding | None:
+        """The true impact the IIP is measured against: the tracked ballistic body's,
+        the spent motor's, else the rocket's (as the main job takes it)."""
+        return self.true_landing("motor") or self.true_landing("rocket")
+
+
+@dataclass(frozen=True)
 class RunRecord:
     """A run folder, read whole (``run_folder.read_run``): what the figures and the page
-    are drawn from. A table, the weighting, the dispersion or the verdict is None when
-    the folder holds none."""
+    are drawn from. A table, the weighting, the dispersion, the verdict or the rehearsal
+    is None when the folder holds none."""
 
     dir: Path
     mission: MissionSummary
@@ -543,3 +648,5 @@ class RunRecord:
     verdict: VerdictRecord | None
     #: the folder's files (not report.html), sorted
     files: tuple[str, ...]
+    #: the rehearsal (``sounding mission --rehearse``); None: the folder holds none
+    rehearsal: RehearsalRecord | None = None

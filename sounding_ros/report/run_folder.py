@@ -15,6 +15,12 @@ the figures (``report.figures``) and the page (``report.page``) are drawn from t
 it returns. The files and their columns are documented in ``docs/report.md``. CSV files:
 one header row, SI units in the column names, ``%.9g`` numbers, an empty cell for a
 missing (NaN) value. JSON files: non-finite numbers are written as ``null``.
+
+A folder of ``sounding mission --rehearse`` also holds the rehearsal's files
+(:data:`REHEARSAL_FILES`: rehearsal.csv, landing_forecast.csv, truth.csv, written by the
+main job): :func:`read_rehearsal` reads them, checked cell by cell (a damaged one is a
+ReportError naming the file, the line and the column), with the range's limit lines
+(the flight_tracker's range file), into ``RunRecord.rehearsal``.
 """
 
 from __future__ import annotations
@@ -43,13 +49,17 @@ from sounding_ros.report.records import (
     Ellipse,
     FlightInfo,
     FlightSource,
+    ForecastTable,
+    IipTrace,
     InflationSummary,
     LaunchSolutionView,
+    LimitPolygon,
     MissionSummary,
     Place,
     Proportion,
     QCrossing,
     RailTable,
+    RehearsalRecord,
     RunInfo,
     RunRecord,
     RunSource,
@@ -59,6 +69,7 @@ from sounding_ros.report.records import (
     SiteSummary,
     StagingSummary,
     Track,
+    TrueLanding,
     VerdictRecord,
     WeightingRecord,
     WindTable,
@@ -67,7 +78,9 @@ from sounding_ros.report.records import (
 
 __all__ = ["write_run", "write_run_records", "run_contents", "RunContents",
            "outside_summary", "read_run", "read_mission", "run_record", "run_record_of",
-           "mission_summary", "plain", "read_csv", "ReportError", "RUN_FILES"]
+           "mission_summary", "plain", "read_csv", "ReportError", "RUN_FILES",
+           "REHEARSAL_FILES", "REHEARSAL_READ_COLUMNS", "read_rehearsal",
+           "read_rehearsal_csv"]
 
 #: The files :func:`write_run` may write (the last five only when their data are given),
 #: besides one stage_track_<stage>.csv per jettisoned stage (mission.json's
@@ -880,7 +893,8 @@ def read_run(run_dir: str | Path) -> RunRecord:
 
     Raises ReportError when the folder is missing, is not a run folder (no mission.json
     of ``write_run``), or a file holds a field of the wrong kind or lacks a column the
-    report draws (naming the file and the field)."""
+    report draws (naming the file and the field; a rehearsal file's line too: see
+    :func:`read_rehearsal`)."""
     path = _folder(run_dir)
     data = _mission_json(path)
 
@@ -889,9 +903,11 @@ def read_run(run_dir: str | Path) -> RunRecord:
 
     def json_file(name: str) -> Any:
         return _read_json(path / name) if (path / name).is_file() else None
-    return run_record(data, table=table, json_file=json_file, run_dir=path,
-                      files=sorted(p.name for p in path.iterdir()
-                                   if p.is_file() and p.name != "report.html"))
+    rec = run_record(data, table=table, json_file=json_file, run_dir=path,
+                     files=sorted(p.name for p in path.iterdir()
+                                  if p.is_file() and p.name != "report.html"))
+    rehearsal = read_rehearsal(path, rec.info.site or rec.mission.site)
+    return rec if rehearsal is None else dataclasses.replace(rec, rehearsal=rehearsal)
 
 
 def run_record_of(**run: Any) -> RunRecord:
@@ -934,3 +950,239 @@ def run_record(mission: Mapping, *, table: Callable[[str], Mapping[str, np.ndarr
         dispersion=_dispersion_of(json_file("dispersion.json"),
                                   f"{run_dir / 'dispersion.json'}"),
         verdict=None if verdict is None else _verdict_of(verdict), files=tuple(files))
+
+
+# -- the rehearsal (sounding mission --rehearse) -------------------------------------------
+
+#: The rehearsal's files in a run folder (``sounding mission --rehearse``, docs/
+#: rehearsal.md): the IIP trace, the landing forecasts, the true landings.
+REHEARSAL_FILES = ("rehearsal.csv", "landing_forecast.csv", "truth.csv")
+
+#: each file's columns the report reads: name -> kind ("time": a finite number; "number":
+#: a number, NaN where empty or "nan"; "flag": 1, 0 or empty (NaN); "text")
+REHEARSAL_READ_COLUMNS: dict[str, dict[str, str]] = {
+    "rehearsal.csv": {"time_since_liftoff_s": "time", "iip_latitude_deg": "number",
+                      "iip_longitude_deg": "number", "miss_m": "number",
+                      "iip_range_m": "number", "sigma_major_m": "number",
+                      "inside_safety_area": "flag", "alarm": "flag", "method": "text",
+                      "status": "text"},
+    "landing_forecast.csv": {"time_since_liftoff_s": "time", "body": "text",
+                             "status": "text", "from_time_s": "number",
+                             "latitude_deg": "number", "longitude_deg": "number",
+                             "landing_time_s": "number", "miss_m": "number",
+                             "reason": "text"},
+    "truth.csv": {"body": "text", "latitude_deg": "time", "longitude_deg": "time",
+                  "time_s": "time"},
+}
+
+#: the optional columns (read when the file has them)
+_REHEARSAL_OPTIONAL = {"rehearsal.csv": {"reason": "text", "drag_fall_age_s": "number"}}
+
+
+def _cell(path: Path, line: int, name: str, kind: str, v: str) -> Any:
+    """One cell of a rehearsal file as its kind; ReportError names the file, the line
+    and the column."""
+    if kind == "text":
+        return v
+    s = v.strip()
+    if kind == "flag":
+        if s in ("", "0", "1"):
+            return float(s) if s else math.nan
+        raise ReportError(f"{path}: line {line}, column {name}: expected 1, 0 or empty, "
+                          f"got {v!r}")
+    try:
+        x = float(s) if s else math.nan
+    except ValueError:
+        raise ReportError(f"{path}: line {line}, column {name}: expected a number, got "
+                          f"{v!r}") from None
+    if kind == "time" and not math.isfinite(x):
+        raise ReportError(f"{path}: line {line}, column {name}: expected a finite number, "
+                          f"got {v!r}")
+    return x
+
+
+def read_rehearsal_csv(path: str | Path, kinds: Mapping[str, str],
+                       optional: Mapping[str, str] | None = None) -> dict[str, np.ndarray]:
+    """The columns of a rehearsal file, checked cell by cell.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file (one header row).
+    kinds : mapping of str to str
+        Column name -> kind: ``"time"`` (a finite number), ``"number"`` (NaN where empty
+        or "nan"), ``"flag"`` (1, 0, or empty: NaN) or ``"text"``.
+    optional : mapping of str to str, optional
+        More columns of the same kinds, read where the header has them.
+
+    Returns
+    -------
+    dict
+        Column name -> float array (numbers, flags) or str array (text).
+
+    Raises
+    ------
+    ReportError
+        The file cannot be read, lacks a column, or a row is damaged: naming the file,
+        the line (the header is line 1) and the column.
+    """
+    path = Path(path)
+    want = {**kinds, **{k: v for k, v in (optional or {}).items()}}
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header is None:
+                raise ReportError(f"{path}: line 1: empty file (no header row)")
+            missing = [k for k in kinds if k not in header]
+            if missing:
+                raise ReportError(f"{path}: line 1: no column {', '.join(missing)} (the "
+                                  f"header has {', '.join(header)})")
+            idx = {k: header.index(k) for k in want if k in header}
+            cols: dict[str, list] = {k: [] for k in idx}
+            for row in reader:
+                if not row:
+                    continue
+                if len(row) != len(header):
+                    raise ReportError(f"{path}: line {reader.line_num}: {len(row)} cells, "
+                                      f"the header has {len(header)}")
+                for k, j in idx.items():
+                    cols[k].append(_cell(path, reader.line_num, k, want[k], row[j]))
+    except OSError as exc:
+        raise ReportError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ReportError(f"{path}: not a CSV file ({exc})") from None
+    return {k: np.array(v, dtype=str if want[k] == "text" else float)
+            for k, v in cols.items()}
+
+
+def _iip_trace(path: Path) -> IipTrace:
+    cols = read_rehearsal_csv(path, REHEARSAL_READ_COLUMNS["rehearsal.csv"],
+                              _REHEARSAL_OPTIONAL["rehearsal.csv"])
+    return IipTrace(cols["time_since_liftoff_s"], cols["iip_latitude_deg"],
+                    cols["iip_longitude_deg"], cols["miss_m"], cols["iip_range_m"],
+                    cols["sigma_major_m"], cols["inside_safety_area"], cols["alarm"],
+                    cols["method"], cols["status"], cols.get("reason"))
+
+
+def _forecast_table(path: Path) -> ForecastTable:
+    c = read_rehearsal_csv(path, REHEARSAL_READ_COLUMNS["landing_forecast.csv"])
+    return ForecastTable(c["time_since_liftoff_s"], c["body"], c["status"], c["from_time_s"],
+                         c["latitude_deg"], c["longitude_deg"], c["landing_time_s"],
+                         c["miss_m"], c["reason"])
+
+
+def _truth(path: Path) -> tuple[TrueLanding, ...]:
+    c = read_rehearsal_csv(path, REHEARSAL_READ_COLUMNS["truth.csv"])
+    return tuple(TrueLanding(str(b), float(la), float(lo), float(t)) for b, la, lo, t in
+                 zip(c["body"], c["latitude_deg"], c["longitude_deg"], c["time_s"]))
+
+
+def _tracker_range_param(run_dir: Path) -> str:
+    """The flight_tracker's ``range`` parameter as the main job gave it
+    (logs/flight_tracker.params.yaml; "" where it gave none: the node's default)."""
+    import yaml
+    path = run_dir / "logs" / "flight_tracker.params.yaml"
+    if not path.is_file():
+        return ""
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ReportError(f"{path}: cannot read the tracker's parameters: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ReportError(f"{path}: not a ROS params file (a mapping of node names)")
+    value: Any = ""
+    for key in ("/**", "flight_tracker", "/flight_tracker"):
+        sec = doc.get(key)
+        if isinstance(sec, Mapping) and isinstance(sec.get("ros__parameters"), Mapping):
+            value = sec["ros__parameters"].get("range", value)
+    if not isinstance(value, str):
+        raise ReportError(f"{path}: range = {value!r}: expected a file name")
+    return value
+
+
+def _limit_polygons(rng, site: SiteSummary | None) -> tuple[tuple[LimitPolygon, ...],
+                                                            list[str]]:
+    """The range file's polygons in (lon, lat); an ENU polygon is taken to the ground at
+    the launcher (the run's site; without one it is left out, said)."""
+    from sounding_ros.env.earth import site_frame
+    from sounding_ros.planning.geometry import ground_geodetic
+    out, notes = [], []
+    for area in rng.areas:
+        if area.frame == "geodetic":
+            out.append(LimitPolygon(area.name, area.kind, tuple(area.xy())))
+            continue
+        if site is None or site.lat_deg is None or site.lon_deg is None:
+            notes.append(f"the {area.kind.replace('_', ' ')} {area.name} is given in the "
+                         "launcher's plane and the run has no site: not drawn")
+            continue
+        h0 = site.altitude_m or 0.0
+        e = np.array([p[0] for p in area.vertices])
+        n = np.array([p[1] for p in area.vertices])
+        lat, lon = ground_geodetic(site_frame(site.lat_deg, site.lon_deg, h0), e, n, h0)
+        out.append(LimitPolygon(area.name, area.kind,
+                                tuple(zip(lon.tolist(), lat.tolist()))))
+    return tuple(out), notes
+
+
+def _rehearsal_range(run_dir: Path, site: SiteSummary | None) -> dict[str, Any]:
+    """The range file the flight_tracker judged the IIP against (its ``range``
+    parameter, else config/range.yaml, as the node takes it), as RehearsalRecord's
+    fields; a file that is not here is said in ``notes``, a damaged one refused."""
+    from sounding_ros.errors import ConfigError
+    from sounding_ros.paths import config_dir
+    from sounding_ros.tracking.range_safety import load_range
+    given = _tracker_range_param(run_dir)
+    path = Path(given) if given else config_dir() / "range.yaml"
+    how = "the flight_tracker's range parameter" if given else \
+        "the flight_tracker's default: no range parameter given"
+    if not path.is_file():
+        return {"range_source": str(path), "notes": (
+            f"the range file {path} ({how}) is not here: no limit lines drawn",)}
+    try:
+        rng = load_range(path)
+    except ConfigError as exc:
+        raise ReportError(f"the rehearsal's range file: {exc}") from None
+    limits, notes = _limit_polygons(rng, site)
+    return {"limits": limits, "range_name": rng.name, "range_source": f"{path} ({how})",
+            "alarm_lead_time_s": rng.alarm_lead_time_s, "notes": tuple(notes)}
+
+
+def read_rehearsal(run_dir: str | Path, site: SiteSummary | None = None) \
+        -> RehearsalRecord | None:
+    """The rehearsal of a run folder (``sounding mission --rehearse``): rehearsal.csv,
+    landing_forecast.csv and truth.csv where present, and the range's limit lines.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        The run folder.
+    site : SiteSummary or None, optional
+        The launch site (for a range polygon given in the launcher's plane).
+
+    Returns
+    -------
+    RehearsalRecord or None
+        None when the folder holds neither rehearsal.csv nor landing_forecast.csv.
+
+    Raises
+    ------
+    ReportError
+        A rehearsal file is damaged (naming the file, the line and the column), or the
+        range file or the tracker's parameters are.
+    """
+    path = Path(run_dir)
+    files = {name: path / name for name in REHEARSAL_FILES if (path / name).is_file()}
+    if "rehearsal.csv" not in files and "landing_forecast.csv" not in files:
+        return None
+    notes = [] if "truth.csv" in files else [
+        "no truth.csv: the true landings are not known here (the misses are the "
+        "rehearsal's own)"]
+    rng = _rehearsal_range(path, site)
+    return RehearsalRecord(
+        _iip_trace(files["rehearsal.csv"]) if "rehearsal.csv" in files else None,
+        _forecast_table(files["landing_forecast.csv"])
+        if "landing_forecast.csv" in files else None,
+        _truth(files["truth.csv"]) if "truth.csv" in files else (),
+        rng.get("limits", ()), rng.get("range_name", ""), rng.get("range_source", ""),
+        rng.get("alarm_lead_time_s"), tuple(notes) + tuple(rng.get("notes", ())))
