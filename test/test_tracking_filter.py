@@ -160,9 +160,28 @@ def test_sounding_track_writes_iip_csv_and_track_json(flight, tmp_path):
     assert main(["track", "--rocket", "paper", "--fixes", str(path), "--out",
                  str(out)]) == 0
     rows = list(csv.reader((out / "iip.csv").open()))
-    assert tuple(rows[0]) == IIP_COLUMNS
+    assert tuple(rows[0]) == IIP_COLUMNS + ("inside_safety_area",)
     assert len(rows) == 1 + times.size - 1          # one per accepted fix
     assert all(cell != "" for cell in rows[-1])
+    assert {r[-1] for r in rows[1:]} <= {"0", "1"}
+    # with the launcher setting, each body's landing forecast from the track: the
+    # flight's own mission lands them (calm air), within the forecast's budget (0.1 %
+    # of the range: test_landing_forecast's, a tenth of EWR 127-1's 1 %)
+    out2 = tmp_path / "run2"
+    assert main(["track", "--rocket", "paper", "--fixes", str(path), "--out", str(out2),
+                 "--elevation-deg", "80", "--azimuth-deg", "45"]) == 0
+    rows = list(csv.DictReader((out2 / "iip.csv").open()))
+    from sounding_ros.sim.mission import simulate_mission
+    mission = simulate_mission(rocket, env, elevation_deg=80.0, azimuth_deg=45.0)
+    geod = __import__("pyproj").Geod(ellps="WGS84")
+    for body in ("sonde", "motor"):
+        last = rows[-1]
+        assert last[f"landing_{body}_status"] == "ok", last
+        ld = mission.landing(body)
+        _, _, d = geod.inv(float(last[f"landing_{body}_longitude_deg"]),
+                           float(last[f"landing_{body}_latitude_deg"]),
+                           ld.longitude_deg, ld.latitude_deg)
+        assert d <= 1e-3 * math.hypot(ld.east_m, ld.north_m), (body, d)
     summary = json.loads((out / "track.json").read_text())
     assert summary["rejected_count"] == 1
     assert summary["rejected"][0]["line"] == 2 + 5

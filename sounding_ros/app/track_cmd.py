@@ -14,12 +14,13 @@ import csv
 import json
 from pathlib import Path
 
+from sounding_ros.app.argtypes import AZIMUTH_DEG, ELEVATION_DEG, real
 from sounding_ros.app.options import add_environment_options, environment, vehicle
 from sounding_ros.files import atomic_output, write_text_atomic
 from sounding_ros.numbers import finite_or_none
 
 __all__ = ["add_track_parser", "cmd_track", "IIP_CSV", "TRACK_JSON", "track_summary",
-           "read_radar_pairs"]
+           "read_radar_pairs", "range_and_landing_columns"]
 
 IIP_CSV = "iip.csv"
 TRACK_JSON = "track.json"
@@ -53,10 +54,66 @@ def add_track_parser(subparsers):
                    help="that station's radar CSV (time_s, azimuth_deg, elevation_deg, "
                    "range_m; optionally range_rate_mps and sigmas): the n-th is the n-th "
                    "--radar's")
+    t.add_argument("--range", default=None, metavar="RANGE.yaml",
+                   help="the range file of the limit lines for inside_safety_area "
+                   "(default: config/range.yaml)")
+    t.add_argument("--elevation-deg", type=ELEVATION_DEG, default=None,
+                   help="the launcher setting the flight was launched at: with it, each "
+                   "body's landing is forecast from the track under the planned "
+                   "sequence (landing_<body>_... columns; without it they are empty)")
+    t.add_argument("--azimuth-deg", type=AZIMUTH_DEG, default=0.0,
+                   help="the launcher azimuth, deg clockwise from north (default 0)")
+    t.add_argument("--tracked-body", default="sonde",
+                   help="the body carrying the receiver after the separation (default: "
+                   "sonde)")
+    t.add_argument("--landing-period-s", type=real(gt=0.0, unit="s"), default=1.0,
+                   help="forecast the landings at most every this much flight time "
+                   "(default 1 s; the rows between take the last forecast)")
     t.add_argument("--out", required=True, metavar="DIR",
                    help="output folder (made if missing)")
     t.set_defaults(func=cmd_track)
     return t
+
+
+def range_and_landing_columns(rocket, env, result, rows, args) -> tuple[list[str], list]:
+    """iip.csv's further columns: ``inside_safety_area`` (the IIP with drag, else the
+    vacuum IIP, against the range file's safety area; empty: no IIP) and, with a
+    launcher setting, each body's forecast landing (``landing_<body>_latitude_deg``,
+    ``_longitude_deg``, ``_status``; ``held`` and ``failed`` said as the forecast says)."""
+    import math
+
+    from sounding_ros.paths import config_dir
+    from sounding_ros.tracking.range_safety import RangeGeometry, load_range
+    geo = RangeGeometry(load_range(args.range or config_dir() / "range.yaml"), env)
+    inside = []
+    for r in rows:
+        p = r.drag if r.drag.ok else r.vacuum
+        inside.append("" if not p.ok else int(bool(geo.status(
+            p.latitude_deg, p.longitude_deg, p.east_m, p.north_m,
+            (math.nan, math.nan)).inside)))
+    if args.elevation_deg is None:
+        return ["inside_safety_area"], [[x] for x in inside]
+    from sounding_ros.sim.mission import simulate_mission
+    from sounding_ros.tracking.landing import PlannedSequence, forecast_landings
+    plan = PlannedSequence.of(simulate_mission(rocket, env, elevation_deg=args.elevation_deg,
+                                               azimuth_deg=args.azimuth_deg))
+    names = ["inside_safety_area"] + [f"landing_{b}_{c}" for b in plan.bodies
+                                      for c in ("latitude_deg", "longitude_deg", "status")]
+    out, last, at = [], None, -math.inf
+    for est, flag in zip(result.estimates, inside):
+        if est.state.time_s - at >= args.landing_period_s:
+            last = forecast_landings(rocket, env, est.state, plan, previous=last,
+                                     tracked_body=args.tracked_body)
+            at = est.state.time_s
+        cells: list = [flag]
+        for b in plan.bodies:
+            bl = None if last is None else last.body(b)
+            ok = bl is not None and math.isfinite(bl.latitude_deg)
+            cells += [f"{bl.latitude_deg:.7f}" if ok else "",
+                      f"{bl.longitude_deg:.7f}" if ok else "",
+                      "" if bl is None else bl.status.value]
+        out.append(cells)
+    return names, out
 
 
 
@@ -151,13 +208,17 @@ def cmd_track(args) -> int:
     for r in result.rejected:
         print(f"REJECTED {r.source} line {r.line} (t {r.time_s:.2f} s): {r.reason}")
     rows = iip_series(rocket, env, result)
+    more_names, more = range_and_landing_columns(rocket, env, result, rows, args)
+    if args.elevation_deg is None:
+        print("NOTE no --elevation-deg: the landings are not forecast (the planned "
+              "sequence needs the launcher setting)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_output(out / IIP_CSV, newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(IIP_COLUMNS)
-        for row in rows:
-            w.writerow(row.csv_row())
+        w.writerow(list(IIP_COLUMNS) + more_names)
+        for row, extra in zip(rows, more):
+            w.writerow(row.csv_row() + extra)
     write_text_atomic(out / TRACK_JSON, json.dumps(
         track_summary(result, rows, rocket.name, env), indent=2) + "\n")
     per = "; ".join(f"{k}: {c['used']} used, {c['rejected']} rejected"
