@@ -48,7 +48,7 @@ import sounding_ros as sr
 from sounding_ros.paths import config_dir
 from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate, compute_fall
 from sounding_ros.sim.mission import simulate_mission
-from sounding_ros.tracking.fall_spread import fall_spread
+from sounding_ros.tracking.fall_spread import SpreadAccumulator
 from sounding_ros.tracking.filter import Measurement
 from sounding_ros.tracking.landing import PlannedSequence, forecast_landings, separated_iip
 from sounding_ros.tracking.range_safety import load_range
@@ -128,6 +128,7 @@ class Worker:
         c0 = time.thread_time()
         done, forecast_at, spread_at = -math.inf, -math.inf, -math.inf
         spread_mode = None
+        acc = SpreadAccumulator()
         core = self.core
         while not self.stop.is_set():
             self.wake.wait(timeout=1.0)
@@ -150,19 +151,23 @@ class Worker:
                 self.errors.append(f"fall at {st.time_s:.2f} s: {exc!r}")
             self.falls_s.append(time.perf_counter() - t0)
             mode = None if fly is None else body
+            if mode is not spread_mode:
+                acc.restart()
+                spread_at, spread_mode = -math.inf, mode
             if fall is not None and fall.drag.ok and (
-                    mode is not spread_mode
-                    or time.monotonic() - spread_at >= SPREAD_PERIOD_S):
-                t0 = time.perf_counter()
+                    acc.next_draw > 0 or time.monotonic() - spread_at >= SPREAD_PERIOD_S):
+                t0 = time.perf_counter()        # one draw after each fall, as the node
                 try:
-                    core.set_spread(fall_spread(
-                        core.rocket, fall.state, core.env, fall.drag,
-                        fly=None if fly is None else (
-                            lambda r, e, f=fly, s0=fall.state: f(r, e, s0))))
+                    sp = acc.add(core.rocket, fall.state, core.env, fall.drag,
+                                 None if fly is None else (
+                                     lambda r, e, f=fly, s0=fall.state: f(r, e, s0)))
+                    if acc.next_draw == 0:
+                        core.set_spread(sp)
+                        spread_at = time.monotonic()
                 except Exception as exc:  # noqa: BLE001
                     self.errors.append(f"spread at {st.time_s:.2f} s: {exc!r}")
+                    acc.restart()
                 self.spreads_s.append(time.perf_counter() - t0)
-                spread_at, spread_mode = time.monotonic(), mode
             if time.monotonic() - forecast_at >= LANDING_PERIOD_S:
                 t0 = time.perf_counter()
                 try:
@@ -326,7 +331,7 @@ def report(r: dict) -> None:
     print(_line("update service time (its thread's CPU)", r["service_cpu"]))
     print(_line("lag of an update's start behind arrival", r["lag"]))
     print(_line("worker: fall (compute_fall + set_fall)", r["fall"]))
-    print(_line("worker: the fall model's spread (16 falls)", r["spread"]))
+    print(_line("worker: one draw of the fall model's spread", r["spread"]))
     print(_line("worker: landing forecast", r["forecast"]))
     print(f"forecasts: {r['forecast'].get('n', 0)}; falls: {r['fall'].get('n', 0)}; "
           f"worker errors: {r['n_worker_errors']} {r['worker_errors']}")

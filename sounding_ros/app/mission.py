@@ -622,7 +622,10 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
                 namespace=ns, params={"rocket": args.rocket, "earth": args.earth,
                                       "earth_radius_m": earth_radius_m, "seed": args.seed,
                                       "rate": rate, "gnss_rate_hz": _REHEARSAL_GNSS_HZ,
-                                      "tracked_body": tracked})
+                                      "tracked_body": tracked,
+                                      # the tracker and the recorder: the recording
+                                      # holds every measurement (the replay needs them)
+                                      "wait_subscribers": 2})
     _say(f"rehearsal: tracking_simulator (seed {args.seed}, {rate:g}x, GNSS at "
          f"{_REHEARSAL_GNSS_HZ:g} Hz) and flight_tracker "
          "started; waiting for the true flight's last measurement")

@@ -76,6 +76,12 @@ PARAMS = [
           "motor or rocket).", read_only=True),
     Param("rate", 1.0, "Time scale: 1 real time, 10 ten times faster, 0 as fast as "
           "possible.", (0.0, 1000.0)),
+    Param("wait_subscribers", 0, "Before the first measurement, wait until each "
+          "measurement topic has this many subscribers (0: do not wait; a rehearsal "
+          "waits for the tracker and the recorder), at most wait_subscribers_timeout_s.",
+          (0, 100), read_only=True),
+    Param("wait_subscribers_timeout_s", 30.0, "The longest wait for the subscribers, s "
+          "(then the flight goes on, said).", (0.0, 3600.0), read_only=True),
     Param("pre_liftoff_s", 2.0, "Fixes on the pad this long before lift-off, s.",
           (0.0, 600.0)),
     Param("gnss_rate_hz", 10.0, "GNSS fixes per second.", (0.01, 100.0)),
@@ -195,7 +201,26 @@ class TrackingSimulator(Node):
             return
         self._publish(truth, publication_order(*sources))
 
+    def _wait_subscribers(self) -> None:
+        """Until each measurement topic has ``wait_subscribers`` subscribers (a
+        condition, not a sleep: a recorder that subscribes late loses the first fixes,
+        which are volatile), at most the timeout; a timeout is said."""
+        want = int(self.p["wait_subscribers"])
+        pubs = [self.pub_fix, self.pub_vel, *self.pub_radar.values()]
+        deadline = time.monotonic() + float(self.p["wait_subscribers_timeout_s"])
+        while want > 0 and not self._stop.is_set():
+            short = [p.topic_name for p in pubs if p.get_subscription_count() < want]
+            if not short:
+                return
+            if time.monotonic() > deadline:
+                self.status.set("publishing", f"fewer than {want} subscribers of "
+                                f"{', '.join(short)} after {self.p['wait_subscribers_timeout_s']:g}"
+                                " s: the flight goes on", Status.WARN)
+                return
+            self._stop.wait(0.05)
+
     def _publish(self, truth, events: list) -> None:
+        self._wait_subscribers()
         rate = float(self.p["rate"])
         first = min([m.publish_time_s for m in events] + [0.0])
         # the wall clock of lift-off: the first message is due now

@@ -30,7 +30,7 @@ from sounding_ros.ros.qos import LATCHED
 from sounding_ros.ros.status import StatusReporter
 from sounding_ros.ros.tracker_core import TrackerCore, compute_fall
 from sounding_ros.sim.mission import simulate_mission
-from sounding_ros.tracking.fall_spread import fall_spread
+from sounding_ros.tracking.fall_spread import SpreadAccumulator
 from sounding_ros.tracking.iip import TrackState
 from sounding_ros.tracking.landing import (
     LandingForecast,
@@ -163,6 +163,7 @@ class TrackerWorker:
         self.liftoff_s = liftoff_s
         self.drag_period_s, self.landing_period_s = drag_period_s, landing_period_s
         self.spread_period_s = spread_period_s
+        self.acc = SpreadAccumulator()
         status.values["ellipse"] = "the state's alone (no spread of the fall's model yet)"
         self._wake, self._stop = threading.Event(), threading.Event()
         self._thread = threading.Thread(target=self._loop, name="tracker_worker",
@@ -180,16 +181,20 @@ class TrackerWorker:
             return None
         return lambda rocket, env, s: separated_iip(rocket, plan, body.name, s, env)
 
-    def _spread(self, fall, fly) -> None:
-        """The fall model's spread about the fall's IIP, for the ellipse; said."""
+    def _spread_draw(self, fall, fly) -> bool:
+        """One draw of the fall model's spread from the fall's state; when it is the
+        last of the spread, the spread set and said. True: a spread was completed."""
         try:
-            sp = fall_spread(self.core.rocket, fall.state, self.core.env, fall.drag,
-                             fly=None if fly is None else (
-                                 lambda r, e: fly(r, e, fall.state)))
+            sp = self.acc.add(self.core.rocket, fall.state, self.core.env, fall.drag,
+                              None if fly is None else (
+                                  lambda r, e: fly(r, e, fall.state)))
         except Exception as exc:  # noqa: BLE001 - the worker reports and goes on
+            self.acc.restart()
             self.status.error("fall_spread_failed", f"the fall model's spread at "
                               f"{fall.time_s:.2f} s: {exc!r}")
-            return
+            return True
+        if self.acc.next_draw != 0:
+            return False
         self.core.set_spread(sp)
         if sp is not None and self.logger is not None:   # exact, for a replay
             self.logger.info(f"fall spread of {sp.time_s!r} s: "
@@ -198,8 +203,9 @@ class TrackerWorker:
             "the state's alone: the fall model's spread could not be had (fewer than 3 "
             f"of its draws landed at {fall.time_s:.2f} s)" if sp is None else
             f"the state's and the fall model's ({sp.draws} draws of the uncertainty "
-            f"model at {sp.time_s:.2f} s, {sp.compute_s:.2f} s"
+            f"model by {sp.time_s:.2f} s, {sp.compute_s:.2f} s"
             + (f"; {sp.reason}" if sp.reason else "") + ")")
+        return True
 
     def wake(self) -> None:
         self._wake.set()
@@ -231,13 +237,17 @@ class TrackerWorker:
                 self.status.error("drag_iip_failed", f"the IIP with drag at "
                                   f"{st.time_s:.2f} s: {exc!r}")
             mode = None if fly is None else self.core.filter.separated
+            if mode is not spread_mode:
+                # the fall's body changed (the separation): the draws so far, and the
+                # spread in force, are of another fall
+                self.acc.restart()
+                spread_at, spread_mode = -math.inf, mode
             if fall is not None and fall.drag.ok and (
-                    mode is not spread_mode
+                    self.acc.next_draw > 0
                     or time.monotonic() - spread_at >= self.spread_period_s):
-                # at once when the fall's body changes (the separation): the old
-                # spread is of another fall
-                self._spread(fall, fly)
-                spread_at, spread_mode = time.monotonic(), mode
+                # one draw after each fall: a spread never holds up the next fall
+                if self._spread_draw(fall, fly):
+                    spread_at = time.monotonic()
             if time.monotonic() - forecast_at >= self.landing_period_s:
                 try:
                     self.forecaster.run(st, self.core.env, self.liftoff_s())

@@ -33,7 +33,8 @@ from sounding_ros.planning.dispersion.uncertainty import UncertaintyModel
 from sounding_ros.tracking.iip import ImpactPoint, TrackState, drag_iip, impact_offset_en
 from sounding_ros.vehicle.rocket import Rocket
 
-__all__ = ["FALL_INPUTS", "SPREAD_DRAWS", "FallSpread", "fall_spread"]
+__all__ = ["FALL_INPUTS", "SPREAD_DRAWS", "FallSpread", "fall_spread",
+           "SpreadAccumulator"]
 
 #: the uncertainty model's inputs that act on a fall with the thrust cut (the motor's
 #: and the launcher's act before; the wind's two are drawn apart, below)
@@ -58,12 +59,85 @@ class FallSpread:
     compute_s: float
 
 
+class SpreadAccumulator:
+    """A spread flown one draw at a time (the tracker's worker adds one after each of
+    its falls, so that the 16 falls of a spread never hold up the next IIP with drag:
+    done at once, they stalled it for 0.3-1 s, tens of seconds of flight at 20x).
+    Each draw's offset is from the IIP of the state it was flown from; the spread is
+    the offsets' second moment, of the states of the last ``n`` falls."""
+
+    def __init__(self, model: UncertaintyModel | None = None, n: int = SPREAD_DRAWS,
+                 seed: int = 0) -> None:
+        self.model = model or UncertaintyModel.default()
+        self.n, self.seed = int(n), int(seed)
+        self._draws: tuple | None = None            # (env, grid, values, de, dn)
+        self.offsets: list[np.ndarray] = []
+        self.failed = 0
+        self.next_draw = 0
+        self.compute_s = 0.0
+
+    def _drawn(self, env: Environment):
+        if self._draws is None or self._draws[0] is not env:
+            grid = self.model.wind.grid(env)
+            values_a, de, dn, _ = sample_draws(self.model, self.seed, self.n, grid)
+            self._draws = (env, grid, values_a, de, dn)
+        return self._draws
+
+    def add(self, rocket: Rocket, state: TrackState, env: Environment,
+            predicted: ImpactPoint,
+            fly: Callable[[Rocket, Environment], ImpactPoint] | None = None
+            ) -> FallSpread | None:
+        """Fly the next draw from ``state``; the spread when the ``n``-th is in (the
+        accumulator then starts again), else None."""
+        t0 = time.perf_counter()
+        if predicted.ok:
+            _, grid, values_a, de, dn = self._drawn(env)
+            i = self.next_draw
+            values = {k: float(values_a[k][i]) for k in FALL_INPUTS if k in values_a}
+            scale = float(values_a["wind.forecast_error_scale"][i]) \
+                if "wind.forecast_error_scale" in values_a else 1.0
+            env_i = env.with_wind(perturbed_wind(env, grid, scale, de[i], dn[i], i))
+            try:
+                drawn = perturb_rocket(rocket, values)
+                p = drag_iip(drawn, state, env_i) if fly is None else fly(drawn, env_i)
+            except (FlightError, ValueError, RuntimeError):
+                p = None
+            if p is None or not p.ok:
+                self.failed += 1
+            else:
+                self.offsets.append(impact_offset_en(env, p, predicted,
+                                                     float(env.site.altitude_m)))
+        self.next_draw += 1
+        self.compute_s += time.perf_counter() - t0
+        if self.next_draw < self.n:
+            return None
+        out = self._spread(state.time_s)
+        self.offsets, self.failed, self.next_draw, self.compute_s = [], 0, 0, 0.0
+        return out
+
+    def restart(self) -> None:
+        """Drop the draws so far (the fall changed: another body, a lost track)."""
+        self.offsets, self.failed, self.next_draw, self.compute_s = [], 0, 0, 0.0
+
+    def _spread(self, time_s: float) -> FallSpread | None:
+        if len(self.offsets) < 3:
+            return None
+        d = np.asarray(self.offsets)
+        cov = d.T @ d / d.shape[0]          # about the prediction: its bias counts
+        reason = "" if not self.failed else (
+            f"{self.failed} of {self.n} draws did not land: the spread of the "
+            f"{len(self.offsets)} that did")
+        return FallSpread(time_s, 0.5 * (cov + cov.T), len(self.offsets), self.failed,
+                          reason, self.compute_s)
+
+
 def fall_spread(rocket: Rocket, state: TrackState, env: Environment,
                 predicted: ImpactPoint, *, model: UncertaintyModel | None = None,
                 n: int = SPREAD_DRAWS, seed: int = 0,
                 fly: Callable[[Rocket, Environment], ImpactPoint] | None = None
                 ) -> FallSpread | None:
-    """The spread of the fall with drag about ``predicted`` (module notes).
+    """The spread of the fall with drag about ``predicted``, all its draws from one
+    state (module notes).
 
     Parameters
     ----------
@@ -90,35 +164,9 @@ def fall_spread(rocket: Rocket, state: TrackState, env: Environment,
     FallSpread or None
         None when fewer than 3 draws landed (no covariance from them).
     """
-    t0 = time.perf_counter()
     if not predicted.ok:
         return None
-    model = model or UncertaintyModel.default()
-    grid = model.wind.grid(env)
-    values_a, de, dn, _ = sample_draws(model, int(seed), int(n), grid)
-    ground = float(env.site.altitude_m)        # drag_iip's impact surface
-    offsets, failed = [], 0
-    for i in range(int(n)):
-        values = {k: float(values_a[k][i]) for k in FALL_INPUTS if k in values_a}
-        env_i = env.with_wind(perturbed_wind(
-            env, grid, float(values_a.get("wind.forecast_error_scale", np.ones(n))[i]),
-            de[i], dn[i], i))
-        try:
-            drawn = perturb_rocket(rocket, values)
-            p = drag_iip(drawn, state, env_i) if fly is None else fly(drawn, env_i)
-        except (FlightError, ValueError, RuntimeError):
-            failed += 1
-            continue
-        if not p.ok:
-            failed += 1
-            continue
-        offsets.append(impact_offset_en(env, p, predicted, ground))
-    if len(offsets) < 3:
-        return None
-    d = np.asarray(offsets)
-    cov = d.T @ d / d.shape[0]          # about the prediction: its bias counts
-    reason = "" if not failed else (f"{failed} of {n} draws did not land: the spread "
-                                    f"of the {len(offsets)} that did")
-    return FallSpread(state.time_s, 0.5 * (cov + cov.T), len(offsets), failed, reason,
-                      time.perf_counter() - t0)
-
+    acc = SpreadAccumulator(model, n, seed)
+    for _ in range(int(n)):
+        out = acc.add(rocket, state, env, predicted, fly)
+    return out
