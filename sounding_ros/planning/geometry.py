@@ -14,6 +14,30 @@ import shapely
 from sounding_ros.env.earth import SITE_H_M, enu_to_geodetic
 
 
+def section_vertices(sec, frame: str) -> tuple[tuple[float, float], ...]:
+    """A config section's ``vertices``: at least 3 pairs of finite numbers, in range as
+    [lat_deg, lon_deg] in the geodetic frame; each error names the vertex and its value
+    (``sec``: a ``config.Section``). The safety area of the uncertainty model and the
+    range file's limit lines read theirs with it."""
+    import math
+    raw = sec.raw("vertices")
+    if not isinstance(raw, (list, tuple)) or len(raw) < 3:
+        raise sec.error("vertices", "must be a list of at least 3 [a, b] pairs "
+                        "([lat_deg, lon_deg], or [east_m, north_m] with frame: enu)", raw)
+    verts = []
+    for i, p in enumerate(raw):
+        key = f"vertices[{i}]"
+        if (not isinstance(p, (list, tuple)) or len(p) != 2 or any(
+                isinstance(x, bool) or not isinstance(x, (int, float))
+                or not math.isfinite(x) for x in p)):
+            raise sec.error(key, "must be a pair of finite numbers", p)
+        a, b = float(p[0]), float(p[1])
+        if frame == "geodetic" and not (-90.0 <= a <= 90.0 and -180.0 <= b <= 180.0):
+            raise sec.error(key, "must be [lat_deg in [-90, 90], lon_deg in [-180, 180]]", p)
+        verts.append((a, b))
+    return tuple(verts)
+
+
 def polygon_problem(vertices) -> str | None:
     """Why ``vertices`` (x, y pairs, closed implicitly) do not make a simple polygon with
     an area, or None when they do."""

@@ -48,7 +48,7 @@ import shapely
 from sounding_ros.config import ConfigError, Section, load_yaml
 from sounding_ros.env.earth import SITE_H_M, geodetic_to_enu, site_frame
 from sounding_ros.env.environment import Environment
-from sounding_ros.planning.geometry import ground_geodetic, polygon_problem
+from sounding_ros.planning.geometry import ground_geodetic, polygon_problem, section_vertices
 
 __all__ = ["LimitArea", "RangeFile", "load_range", "LimitStatus", "RangeSafety",
            "SafetyStatus", "range_status", "DENSIFY_DEG", "KINDS",
@@ -122,26 +122,12 @@ class RangeFile:
 def _area(sec: Section, kind: str, default_name: str) -> LimitArea:
     name = sec.str("name", default_name)
     frame = sec.str("frame", "geodetic", choices=FRAMES)
-    raw = sec.raw("vertices")
-    if not isinstance(raw, (list, tuple)) or len(raw) < 3:
-        raise sec.error("vertices", "must be a list of at least 3 [a, b] pairs "
-                        "([lat_deg, lon_deg], or [east_m, north_m] with frame: enu)", raw)
-    verts = []
-    for i, p in enumerate(raw):
-        key = f"vertices[{i}]"
-        if (not isinstance(p, (list, tuple)) or len(p) != 2 or any(
-                isinstance(x, bool) or not isinstance(x, (int, float))
-                or not math.isfinite(x) for x in p)):
-            raise sec.error(key, "must be a pair of finite numbers", p)
-        a, b = float(p[0]), float(p[1])
-        if frame == "geodetic" and not (-90.0 <= a <= 90.0 and -180.0 <= b <= 180.0):
-            raise sec.error(key, "must be [lat_deg in [-90, 90], lon_deg in [-180, 180]]", p)
-        verts.append((a, b))
+    verts = section_vertices(sec, frame)
     sec.finish()
     try:
-        return LimitArea(name, kind, frame, tuple(verts))
+        return LimitArea(name, kind, frame, verts)
     except ValueError as exc:
-        raise sec.error("vertices", str(exc), raw) from None
+        raise sec.error("vertices", str(exc), [list(v) for v in verts]) from None
 
 
 def load_range(path: str | Path) -> RangeFile:

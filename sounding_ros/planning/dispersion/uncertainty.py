@@ -22,7 +22,12 @@ from sounding_ros.planning.dispersion.failures import (
     check_modes,
     modes_from_config,
 )
-from sounding_ros.planning.geometry import ground_geodetic, points_in_polygon, polygon_problem
+from sounding_ros.planning.geometry import (
+    ground_geodetic,
+    points_in_polygon,
+    polygon_problem,
+    section_vertices,
+)
 
 #: The shipped model; ``UncertaintyModel.default()`` equals ``from_yaml`` of this file.
 UNCERTAINTY_YAML = config_dir() / "uncertainty.yaml"
@@ -398,27 +403,12 @@ class SafetyArea:
     def from_section(cls, sec: Section) -> SafetyArea:
         frame = sec.str("frame", "geodetic", choices=("geodetic", "enu"))
         name = sec.str("name", "safety area")
-        raw = sec.raw("vertices")
-        if not isinstance(raw, (list, tuple)) or len(raw) < 3:
-            raise sec.error("vertices", "must be a list of at least 3 [a, b] pairs "
-                            "([lat_deg, lon_deg] or [east_m, north_m])", raw)
-        verts = []
-        for i, p in enumerate(raw):
-            key = f"vertices[{i}]"
-            if (not isinstance(p, (list, tuple)) or len(p) != 2 or any(
-                    isinstance(x, bool) or not isinstance(x, (int, float))
-                    or not math.isfinite(x) for x in p)):
-                raise sec.error(key, "must be a pair of finite numbers", p)
-            a, b = float(p[0]), float(p[1])
-            if frame == "geodetic" and not (-90.0 <= a <= 90.0 and -180.0 <= b <= 180.0):
-                raise sec.error(key, "must be [lat_deg in [-90, 90], lon_deg in "
-                                "[-180, 180]]", p)
-            verts.append((a, b))
+        verts = section_vertices(sec, frame)
         sec.finish()
         try:
-            return cls(tuple(verts), frame, name)
+            return cls(verts, frame, name)
         except ValueError as exc:
-            raise sec.error("vertices", str(exc), raw) from None
+            raise sec.error("vertices", str(exc), [list(v) for v in verts]) from None
 
 
 #: The notional impact range of ``config/uncertainty.yaml`` around the default site.
