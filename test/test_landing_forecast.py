@@ -243,3 +243,36 @@ def test_a_prediction_that_diverges_restarts_the_filter_and_says_so(planned):
     assert diverged and all(o.outcome is Outcome.REINITIALISED for o in diverged)
     for o in outs:
         assert o.estimate is None or np.all(np.isfinite(o.estimate.state.vector))
+
+
+def test_the_forecast_goes_on_the_map_and_the_markers(planned):
+    """Each body's forecast landing as a GeoJSON point (its status and the time it is
+    from) and a marker of namespace landing/<body>, where the forecast puts it."""
+    import json
+
+    from sounding_ros.paths import config_dir
+    from sounding_ros.ros.convert import stamp_to_msg
+    from sounding_ros.ros.impact_msgs import tracker_geojson, tracker_markers
+    from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate
+    from sounding_ros.tracking.range_safety import load_range
+    rocket, env, mission = planned
+    rng = load_range(config_dir() / "range.yaml")
+    core = TrackerCore(rocket, env, rng, launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
+    u = None
+    for m in _motor_measurements(env, mission)[:20]:
+        out = core.update(m)
+        u = out if isinstance(out, TrackerUpdate) else u
+    assert u is not None
+    f = forecast_landings(rocket, env, u.state, PlannedSequence.of(mission))
+    feats = json.loads(tracker_geojson(u, rng, env, [], f))["features"]
+    pts = {x["properties"]["name"]: x for x in feats if x["properties"]["name"]
+           .startswith("landing: ")}
+    for b in f.bodies:
+        p = pts[f"landing: {b.body}"]
+        assert p["geometry"]["coordinates"] == [b.longitude_deg, b.latitude_deg]
+        assert p["properties"]["status"] == "ok"
+    marks = {mk.ns: mk for mk in tracker_markers(stamp_to_msg(0.0), u, rng, env,
+                                                 f).markers}
+    for b in f.bodies:
+        mk = marks[f"landing/{b.body}"]
+        assert (mk.pose.position.x, mk.pose.position.y) == (b.east_m, b.north_m)

@@ -243,7 +243,8 @@ class FlightTracker(Node):
             self._fault(out.outcome.value, head + out.reason)
             return
         try:
-            self.pubs.publish(stamp, self.epoch, out, self.core.env, t0)
+            self.pubs.publish(stamp, self.epoch, out, self.core.env, t0,
+                              self.forecaster.last)
         except Exception as exc:  # noqa: BLE001 - a value a message cannot hold
             self.status.error("publish_failed", f"{head}{m.source}: {exc!r}")
             return

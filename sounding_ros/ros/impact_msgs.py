@@ -19,10 +19,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from sounding_ros.env.environment import Environment
 from sounding_ros.planning.dispersion import ellipse_points
-from sounding_ros.ros.geo import FRAME_ID, landing_fix, make_marker, points_of
+from sounding_ros.ros.geo import FRAME_ID, body_colour, landing_fix, make_marker, points_of
 from sounding_ros.ros.tracker_core import TrackerUpdate
 from sounding_ros.tracking.filter import Measurement
 from sounding_ros.tracking.iip import ImpactPoint
+from sounding_ros.tracking.landing import LandingForecast
 from sounding_ros.tracking.range_safety import RangeFile, RangeSafety
 
 __all__ = ["measurement_from_fix", "measurement_from_twist", "prediction_to_msg",
@@ -155,11 +156,20 @@ def _ring(lonlat) -> list[list[float]]:
 
 
 def tracker_geojson(u: TrackerUpdate, rng: RangeFile, env: Environment,
-                    track_lonlat: list[tuple[float, float]]) -> str:
-    """The IIPs, the ellipse, the limit polygons and the ground track, as GeoJSON
-    (RFC 7946: [lon, lat]) for Foxglove's Map panel; NaN-free (a value GeoJSON cannot
-    hold raises ValueError)."""
+                    track_lonlat: list[tuple[float, float]],
+                    landings: LandingForecast | None = None) -> str:
+    """The IIPs, the ellipse, the limit polygons, the ground track and each body's
+    forecast landing (the last forecast: ok or held, its status and the time it is
+    from), as GeoJSON (RFC 7946: [lon, lat]) for Foxglove's Map panel; NaN-free (a value
+    GeoJSON cannot hold raises ValueError)."""
     feats = []
+    for b in () if landings is None else landings.bodies:
+        if b.ok:
+            feats.append({"type": "Feature", "properties": {
+                "name": f"landing: {b.body}", "status": b.status.value,
+                "from_time_since_liftoff_s": round(float(b.from_time_s), 3)},
+                "geometry": {"type": "Point", "coordinates": [b.longitude_deg,
+                                                              b.latitude_deg]}})
 
     def point(p: ImpactPoint, name: str) -> None:
         if p.ok:
@@ -192,9 +202,11 @@ def tracker_geojson(u: TrackerUpdate, rng: RangeFile, env: Environment,
 
 
 def tracker_markers(stamp: Time, u: TrackerUpdate, rng: RangeFile,
-                    env: Environment) -> MarkerArray:
-    """The vehicle, the IIPs, the 1/2/3-sigma ellipses and the limit polygons, in the
-    launcher's ENU frame."""
+                    env: Environment, landings: LandingForecast | None = None
+                    ) -> MarkerArray:
+    """The vehicle, the IIPs, the 1/2/3-sigma ellipses, the limit polygons and each
+    body's forecast landing (namespace ``landing/<body>``), in the launcher's ENU
+    frame."""
     from sounding_ros.env.earth import geodetic_to_enu
     out = MarkerArray()
     out.markers.append(Marker(header=Header(stamp=stamp, frame_id=FRAME_ID),
@@ -217,6 +229,13 @@ def tracker_markers(stamp: Time, u: TrackerUpdate, rng: RangeFile,
                              width=60.0, alpha=1.0 - 0.25 * j)
                 mk.points = points_of(np.column_stack([ring, np.zeros(len(ring))]))
                 out.markers.append(mk)
+    for k, bl in enumerate(() if landings is None else landings.bodies):
+        if bl.ok:
+            mk = make_marker(stamp, f"landing/{bl.body}", k, Marker.CYLINDER,
+                             body_colour(bl.body, [x.body for x in landings.bodies]),
+                             scale=400.0)
+            mk.pose.position.x, mk.pose.position.y = float(bl.east_m), float(bl.north_m)
+            out.markers.append(mk)
     sf = env.site_frame()
     for k, a in enumerate(rng.areas):
         if a.frame == "geodetic":

@@ -26,6 +26,7 @@ from sounding_ros.ros.impact_msgs import (
 from sounding_ros.ros.qos import DIAGNOSTICS, DIAGNOSTICS_TOPIC, LATCHED
 from sounding_ros.ros.status import StatusReporter
 from sounding_ros.ros.tracker_core import TrackerUpdate
+from sounding_ros.tracking.landing import LandingForecast
 from sounding_ros.tracking.range_safety import RangeFile
 
 __all__ = ["TOPICS", "TrackerPublishers", "SourceWatch"]
@@ -69,7 +70,7 @@ class TrackerPublishers:
         self._last_time = math.nan
 
     def publish(self, stamp, liftoff_s: float, u: TrackerUpdate, env: Environment,
-                t0: float = math.nan) -> None:
+                t0: float = math.nan, landings: LandingForecast | None = None) -> None:
         """Everything of an update; ``t0`` (perf_counter when its measurement came in,
         NaN: not timed) times it to the IIP's topics (ImpactPrediction,
         RangeSafetyStatus, the two fixes: ``latencies_s``) and to the displays too
@@ -87,10 +88,10 @@ class TrackerPublishers:
             self.track.append((judged.longitude_deg, judged.latitude_deg))
             if len(self.track) > _TRACK_POINTS:
                 self.track = self.track[::2]
-        self.markers.publish(tracker_markers(stamp, u, self.range, env))
+        self.markers.publish(tracker_markers(stamp, u, self.range, env, landings))
         if self.geojson is not None:
             try:
-                text = tracker_geojson(u, self.range, env, self.track)
+                text = tracker_geojson(u, self.range, env, self.track, landings)
             except (ValueError, TypeError) as exc:      # a value GeoJSON cannot hold
                 self._status.error("geojson_failed", f"no GeoJSON published: {exc}")
             else:
