@@ -3,7 +3,7 @@
     ros2 launch sounding_ros mission.launch.py
     ros2 launch sounding_ros mission.launch.py wind:=profile_b namespace:=pad_a samples:=1000
 
-Five nodes under one namespace (relative names: two pads run side by side in one
+Seven nodes under one namespace (relative names: two pads run side by side in one
 domain), each reading the shipped params file (``/**/`` keys reach namespaced nodes)
 with the launch arguments on top. The Fast DDS profile of the graph (a 3 s discovery
 lease: dead peers are seen in seconds) is set for every node.
@@ -40,6 +40,12 @@ def generate_launch_description():
                               description="Monte Carlo samples per solution"),
         DeclareLaunchArgument("output", default_value="mission_bag",
                               description="bag folder the recorder creates"),
+        DeclareLaunchArgument("tracked_body", default_value="sonde",
+                              description="the body the tracked receiver rides after "
+                              "the separation"),
+        DeclareLaunchArgument("radar_stations", default_value="",
+                              description="the tracker's radar station files, "
+                              "comma-separated (empty: no radar)"),
         DeclareLaunchArgument(
             "params_file", default_value=os.path.join(share, "config", "params",
                                                       "mission.yaml")),
@@ -59,7 +65,8 @@ def generate_launch_description():
         node("trajectory_simulator", rocket=arg("rocket")),
         node("recovery_predictor", rocket=arg("rocket"), samples=arg("samples")),
         node("launch_window"),
-        node("flight_tracker", rocket=arg("rocket"),
+        node("flight_tracker", rocket=arg("rocket"), tracked_body=arg("tracked_body"),
+             radar_stations=arg("radar_stations"),
              site_latitude_deg=arg("site_latitude_deg"),
              site_longitude_deg=arg("site_longitude_deg"),
              site_altitude_m=arg("site_altitude_m")),
