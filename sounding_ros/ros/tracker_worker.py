@@ -238,8 +238,9 @@ class TrackerWorker:
                                   f"{st.time_s:.2f} s: {exc!r}")
             mode = None if fly is None else self.core.filter.separated
             if mode is not spread_mode:
-                # the fall's body changed (the separation): the draws so far, and the
-                # spread in force, are of another fall
+                # the fall's body changed (the separation): the draws so far are of
+                # another fall; the spread in force stays until the new one is in
+                # (ImpactPrediction.fall_spread_age_s says how old it is)
                 self.acc.restart()
                 spread_at, spread_mode = -math.inf, mode
             if fall is not None and fall.drag.ok and (
