@@ -596,13 +596,18 @@ DRAWERS: dict[str, Callable[[RunRecord, Path], bool]] = {
 def draw_figures(run: RunRecord, figdir: Path) -> list[tuple[str, str, str]]:
     """Draw each figure whose data the run holds into ``figdir`` (a figure left from an
     earlier rendering whose data are gone is removed); returns the FIGURES drawn."""
+    return _draw(run, figdir, FIGURES, DRAWERS)
+
+
+def _draw(run: RunRecord, figdir: Path, figures, drawers) -> list[tuple[str, str, str]]:
+    """Each figure of ``figures`` by its drawer; one whose data are gone removed."""
     from sounding_ros.errors import ReportError
     figdir.mkdir(exist_ok=True)
     drawn = []
-    for name, paper_fig, short in FIGURES:
+    for name, paper_fig, short in figures:
         target = figdir / name
         try:
-            ok = DRAWERS[name](run, target)
+            ok = drawers[name](run, target)
         except (KeyError, IndexError, TypeError) as exc:
             raise ReportError(f"{run.dir}: cannot draw {name}: the run's files lack "
                               f"data ({type(exc).__name__}: {exc})") from exc
@@ -904,18 +909,6 @@ def draw_rehearsal_figures(run: RunRecord, figdir: Path) -> list[tuple[str, str,
     ReportError
         A figure's data are missing from the run's files.
     """
-    from sounding_ros.errors import ReportError
-    figdir.mkdir(exist_ok=True)
-    drawn = []
-    for name, paper_fig, short in REHEARSAL_FIGURES:
-        target = figdir / name
-        try:
-            ok = run.rehearsal is not None and REHEARSAL_DRAWERS[name](run, target)
-        except (KeyError, IndexError, TypeError) as exc:
-            raise ReportError(f"{run.dir}: cannot draw {name}: the run's files lack "
-                              f"data ({type(exc).__name__}: {exc})") from exc
-        if ok:
-            drawn.append((name, paper_fig, short))
-        elif target.exists():
-            target.unlink()
-    return drawn
+    drawers = {k: (lambda r, t, d=d: r.rehearsal is not None and d(r, t))
+               for k, d in REHEARSAL_DRAWERS.items()}
+    return _draw(run, figdir, REHEARSAL_FIGURES, drawers)
