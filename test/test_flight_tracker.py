@@ -347,3 +347,68 @@ def test_the_tracker_follows_a_flight_and_names_every_fault(ros_graph, tmp_path)
     t, lat, lon, h, _ = samples[-1]
     assert send(fix_pub, _navsatfix(stamp(t), lat, lon, h), "gnss").level == Status.WARN
     assert g.take(preds, timeout=30).status == "ok"        # it goes on, one source silent
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_tracker_says_its_worker_process_died_and_goes_on(ros_graph, flight):
+    """The worker's kernel runs in a process of its own (docs/tracking.md, section 9):
+    killed outright, the node says so on ~/status with its exit code, starts another,
+    and the IIP with drag comes again from falls of the new one."""
+    import os
+    import signal
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+    from sensor_msgs.msg import NavSatFix
+    from sounding_ros_interfaces.msg import ImpactPrediction, Status
+
+    from sounding_ros.ros.convert import stamp_to_msg
+    from sounding_ros.ros.qos import DIAGNOSTICS, LATCHED, STATUS
+    rocket, env, res = flight
+    g = ros_graph
+    diags = g.probe.subscribe(DiagnosticArray, "/diagnostics", DIAGNOSTICS)
+    epoch = time.time() - 400.0
+    g.start("flight_tracker", name="flight_tracker",
+            params={"liftoff_time_s": epoch, "reliable_inputs": True,
+                    "site_altitude_m": env.site.altitude_m,
+                    "site_latitude_deg": env.site.latitude_deg,
+                    "site_longitude_deg": env.site.longitude_deg})
+    preds = g.probe.subscribe(ImpactPrediction, "/tracking/impact_prediction", LATCHED)
+    statuses = g.probe.subscribe(Status, "/flight_tracker/status", STATUS)
+    fix_pub = g.probe.publisher(NavSatFix, "/tracking/gnss_fix", 10)
+    vel_pub = g.probe.publisher(TwistWithCovarianceStamped, "/tracking/gnss_velocity", 10)
+    for topic in ("/tracking/gnss_fix", "/tracking/gnss_velocity"):
+        g.probe.wait_for_subscribers(topic, timeout=60)
+
+    def worker_said(d, name="/flight_tracker"):
+        return {kv.key: kv.value for st in d.status if st.name == name
+                for kv in st.values}.get("worker", "")
+    said = worker_said(g.take(diags, timeout=60, where=lambda d: re.search(
+        r"a process of its own \(pid \d+\)", worker_said(d))))
+    pid = int(re.search(r"pid (\d+)", said).group(1))
+    samples = iter(_samples(env, res, np.round(np.arange(0.5, 100.0, 0.1), 6)))
+
+    def fly_until(cond, what):
+        """Publish the flight's fixes, one epoch per prediction, until ``cond`` holds
+        for a prediction (a condition, not a time: the samples run out first)."""
+        for t, lat, lon, h, v in samples:
+            st = stamp_to_msg(epoch + t)
+            fix_pub.publish(_navsatfix(st, lat, lon, h))
+            vel_pub.publish(_twist(st, v))
+            p = g.take(preds, timeout=30, where=lambda p, t=t: abs(
+                p.time_since_liftoff_s - t) < 1e-6)
+            if cond(p):
+                return p
+        raise AssertionError(f"the flight's samples ran out before {what}")
+    fly_until(lambda p: p.method == "drag_carried", "an IIP with drag")
+    os.kill(pid, signal.SIGKILL)
+    died = g.take(statuses, timeout=60, where=lambda s: s.state == "worker_process_died")
+    assert died.level == Status.ERROR and f"(pid {pid}) died, exit code -9" in died.message
+    t_kill = fly_until(lambda p: True, "a fix after the kill").time_since_liftoff_s
+    fly_until(lambda p: p.method == "drag_carried"
+              and p.time_since_liftoff_s - p.drag_fall_age_s > t_kill,
+              "a fall of the new kernel")
+    again = worker_said(g.take(diags, timeout=60, where=lambda d: "1 died" in
+                               worker_said(d)))
+    assert f"pid {pid}" not in again, again

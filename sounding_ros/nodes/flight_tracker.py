@@ -17,14 +17,16 @@ polygons, the distance to the nearest limit line, the time to crossing it),
 (MarkerArray, frame ``launcher_enu``) and ``tracking/iip_geojson`` (foxglove_msgs/GeoJSON,
 when installed); and "<node>: range safety" on ``/diagnostics``, ERROR when the IIP is
 outside or will cross a limit within the range file's ``alarm_lead_time_s`` (an alarm to
-a person, not an action). The IIP with drag (the 6-DoF fall, 12-100 ms) is computed on
-a worker thread at most every ``drag_iip_period_s`` and carried to each update through
-the state's change since (``ros/tracker_core.py``), so an update costs milliseconds.
-On the same worker, at most every ``landing_period_s``, each body's landing under the
-planned sequence is forecast from the state (``tracking/landing.py``) and published
-latched on ``tracking/landing_forecast`` (LandingForecast); the plan is the nominal
-mission at the launcher setting of the latest ``mission/launch_solution`` taken before
-lift-off, else of ``nominal_elevation_deg``/``nominal_azimuth_deg`` (said on ~/status).
+a person, not an action). The IIP with drag (the 6-DoF fall, 12-100 ms) is computed by
+a worker, in a process of its own (``worker_process``), at most every
+``drag_iip_period_s`` and carried to each update through the state's change since
+(``ros/tracker_core.py``), so an update costs milliseconds and shares no interpreter
+lock with the falls. On the same worker, at most every ``landing_period_s``, each
+body's landing under the planned sequence is forecast from the state
+(``tracking/landing.py``) and published latched on ``tracking/landing_forecast``
+(LandingForecast); the plan is the nominal mission at the launcher setting of the
+latest ``mission/launch_solution`` taken before lift-off, else of
+``nominal_elevation_deg``/``nominal_azimuth_deg`` (said on ~/status).
 Every fault is reported on ``~/status`` and counted on /diagnostics, and the node goes
 on: a NaN fix, one from the future, a jump (gated), a late or duplicate stamp, a gap
 (bridged), a source silent for ``silence_timeout_s``, a bad wind profile.
@@ -72,7 +74,7 @@ from sounding_ros.ros.tracker_worker import (
     TrackerWorker,
     take_launch_solution,
 )
-from sounding_ros.tracking.filter import LiftoffDetector, Measurement, Outcome
+from sounding_ros.tracking.filter import LiftoffDetector, Measurement, Outcome, SeparatedBody
 from sounding_ros.tracking.range_safety import load_range
 from sounding_ros.vehicle.rocket import load_rocket
 
@@ -134,12 +136,13 @@ class FlightTracker(Node):
                                  LATCHED)
         self.create_timer(0.5, self._tick)
         self._waiting: list[tuple[Measurement, object, float]] = []
-        self.forecaster = LandingForecaster(self, self.status, self.rocket, setting,
-                                            p["tracked_body"], self._on_plan)
-        self.worker = TrackerWorker(self.core, self.status, self.forecaster,
-                                    lambda: self.epoch, p["drag_iip_period_s"],
-                                    p["landing_period_s"], p["fall_spread_period_s"],
-                                    self.get_logger())
+        self.forecaster = LandingForecaster(self, self.status, setting)
+        self.worker = TrackerWorker(self.core, self.status, self.forecaster, self.rocket,
+                                    p["tracked_body"], lambda: self.epoch,
+                                    p["drag_iip_period_s"], p["landing_period_s"],
+                                    p["fall_spread_period_s"],
+                                    in_process=not p["worker_process"],
+                                    logger=self.get_logger(), on_plan=self._on_plan)
         self.status.set("waiting", "waiting for lift-off" if self.detector else
                         f"waiting for fixes (lift-off at {self.epoch:.3f} s POSIX)")
 
@@ -165,10 +168,9 @@ class FlightTracker(Node):
         take_launch_solution(msg, self.core, self.forecaster, self.status,
                              self.get_logger(), flying)
 
-    def _on_plan(self, plan) -> None:
-        """A plan flown (on the worker): the tracked body after its separation for the
+    def _on_plan(self, body: SeparatedBody | None) -> None:
+        """A plan flown (by the worker): the tracked body after its separation for the
         process model, said (none: the rocket's model throughout, said too)."""
-        body = plan.separated_body(self.rocket, self.p["tracked_body"])
         self.core.set_separated(body)
         # exact (repr), for the replay of a recording (app/track_replay.py)
         self.get_logger().info(f"process model after the separation: {body!r}")

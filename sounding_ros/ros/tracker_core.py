@@ -25,14 +25,12 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from sounding_ros.env.earth import WGS84_A_M, WGS84_E2
 from sounding_ros.env.environment import EarthModel, Environment
-from sounding_ros.errors import FlightError
 from sounding_ros.tracking.fall_spread import FallSpread
 from sounding_ros.tracking.filter import (
     FilterSettings,
@@ -46,61 +44,17 @@ from sounding_ros.tracking.filter import (
 )
 from sounding_ros.tracking.iip import (
     GroundEllipse,
-    IipStatus,
     ImpactPoint,
     TrackState,
     cut_motor,
-    drag_iip,
     ground_ellipse,
-    iip_jacobian,
     vacuum_iip,
 )
 from sounding_ros.tracking.range_safety import RangeFile, RangeGeometry, RangeSafety
+from sounding_ros.tracking.worker_kernel import DragFall, compute_fall
 from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["DragFall", "TrackerCore", "TrackerUpdate", "compute_fall"]
-
-
-@dataclass(frozen=True)
-class DragFall:
-    """The worker's result for the state at ``time_s``: the IIP with drag, the vacuum
-    IIP with and without J2 (their difference is carried as the J2 offset), and the
-    vacuum IIP's Jacobian (None when it could not be had: the reason says why)."""
-
-    state: TrackState
-    drag: ImpactPoint
-    vacuum_j2: ImpactPoint
-    vacuum_bare: ImpactPoint
-    jacobian: np.ndarray | None
-    reason: str = ""
-    compute_s: float = math.nan
-
-    @property
-    def time_s(self) -> float:
-        return self.state.time_s
-
-
-def compute_fall(rocket: Rocket, env: Environment, state: TrackState,
-                 fall_of: Callable[[TrackState], ImpactPoint] | None = None) -> DragFall:
-    """The heavy part (12-100 ms): the IIP with drag, the vacuum IIP with J2, the
-    Jacobian. ``fall_of``: the IIP with drag of a state (default: the rocket's 6-DoF
-    fall with its motor cut; after the separation, the tracked body's descent)."""
-    import time
-    t0 = time.perf_counter()
-    try:
-        drag = drag_iip(rocket, state, env) if fall_of is None else fall_of(state)
-    except (FlightError, ValueError, RuntimeError) as exc:
-        drag = ImpactPoint(IipStatus.FAILED, f"the fall with drag failed: {exc}", "drag",
-                           state.time_s)
-    vac_j2 = vacuum_iip(state, env)
-    bare = vacuum_iip(state, env, j2=False)
-    jac, why = None, ""
-    if bare.ok:
-        try:
-            _, jac = iip_jacobian(state, env, j2=False)
-        except FlightError as exc:
-            why = str(exc)
-    return DragFall(state, drag, vac_j2, bare, jac, why, time.perf_counter() - t0)
 
 
 @dataclass(frozen=True)

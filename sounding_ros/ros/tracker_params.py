@@ -40,7 +40,10 @@ PARAMS = [
     Param("site_altitude_m", 1000.0, "Launcher altitude above MSL until a wind profile, m.",
           (-500.0, 9000.0), read_only=True),
     Param("drag_iip_period_s", 0.5, "The IIP with drag is computed at most this often, s "
-          "(on a worker thread; carried to every update).", (0.0, 60.0), read_only=True),
+          "(by the worker; carried to every update).", (0.0, 60.0), read_only=True),
+    Param("worker_process", True, "Fly the falls, the spread and the landing forecasts "
+          "in a process of their own (false: on a thread of the node's, sharing its "
+          "interpreter lock with the updates).", read_only=True),
     Param("silence_timeout_s", 2.0, "A source heard from and then silent this long is "
           "reported, s.", (0.1, 3600.0), read_only=True),
     Param("reliable_inputs", False, "Subscribe to the fixes and velocities reliably (false: "

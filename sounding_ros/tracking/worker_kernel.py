@@ -1,0 +1,329 @@
+"""The flight tracker's heavy work, in a process of its own (issue 28; docs/tracking.md,
+section 9): the IIP with drag of a state, one draw of the fall model's spread, the
+planned mission and each body's landing forecast from a state.
+
+Why a process and not a thread: the tracker's update path (the EKF, the vacuum IIP, the
+carry, the range status: about 4 ms of CPU) shares one interpreter lock with whatever
+else runs in its process. A worker thread's 6-DoF falls (12-100 ms each, in numba and
+numpy with the lock held between their calls) put the update's p99 latency at 28-31 ms
+with an idle second core (bench/RESULTS.md), against 11.9 ms without them. In a process
+of its own the worker's work takes the other core and none of the lock; the tracker's
+thread that drives it only waits on a pipe.
+
+:class:`FallKernel` holds the work's state (the environment, the launcher setting, the
+plan flown in them, the spread's draws so far, the last forecast) and is the same object
+in both places: :class:`LocalKernel` calls it in this process (``worker_process: false``,
+and the benchmark's A/B), :class:`KernelProcess` in a spawned child, over a pipe. Each
+call's value or error comes back as the call's own; a child that died is said
+(:class:`KernelDied`) and started again at the next call, the environment and the
+setting sent to it again.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sounding_ros.env.environment import Environment
+from sounding_ros.errors import ConfigError, FlightError
+from sounding_ros.tracking.fall_spread import SPREAD_DRAWS, FallSpread, SpreadAccumulator
+from sounding_ros.tracking.filter import SeparatedBody
+from sounding_ros.tracking.iip import (
+    IipStatus,
+    ImpactPoint,
+    TrackState,
+    drag_iip,
+    iip_jacobian,
+    vacuum_iip,
+)
+from sounding_ros.tracking.landing import (
+    LandingForecast,
+    PlannedSequence,
+    forecast_landings,
+    separated_iip,
+)
+from sounding_ros.vehicle.rocket import Rocket
+
+__all__ = ["DragFall", "FallKernel", "KernelDied", "KernelError", "KernelProcess",
+           "LocalKernel", "PlanInfo", "SpreadStep", "compute_fall"]
+
+
+@dataclass(frozen=True)
+class DragFall:
+    """The worker's result for the state at ``time_s``: the IIP with drag, the vacuum
+    IIP with and without J2 (their difference is carried as the J2 offset), and the
+    vacuum IIP's Jacobian (None when it could not be had: the reason says why)."""
+
+    state: TrackState
+    drag: ImpactPoint
+    vacuum_j2: ImpactPoint
+    vacuum_bare: ImpactPoint
+    jacobian: np.ndarray | None
+    reason: str = ""
+    compute_s: float = math.nan
+
+    @property
+    def time_s(self) -> float:
+        return self.state.time_s
+
+
+def compute_fall(rocket: Rocket, env: Environment, state: TrackState,
+                 fall_of: Callable[[TrackState], ImpactPoint] | None = None) -> DragFall:
+    """The heavy part (12-100 ms): the IIP with drag, the vacuum IIP with J2, the
+    Jacobian. ``fall_of``: the IIP with drag of a state (default: the rocket's 6-DoF
+    fall with its motor cut; after the separation, the tracked body's descent)."""
+    t0 = time.perf_counter()
+    try:
+        drag = drag_iip(rocket, state, env) if fall_of is None else fall_of(state)
+    except (FlightError, ValueError, RuntimeError) as exc:
+        drag = ImpactPoint(IipStatus.FAILED, f"the fall with drag failed: {exc}", "drag",
+                           state.time_s)
+    vac_j2 = vacuum_iip(state, env)
+    bare = vacuum_iip(state, env, j2=False)
+    jac, why = None, ""
+    if bare.ok:
+        try:
+            _, jac = iip_jacobian(state, env, j2=False)
+        except FlightError as exc:
+            why = str(exc)
+    return DragFall(state, drag, vac_j2, bare, jac, why, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class PlanInfo:
+    """What the tracker needs of the plan flown in the kernel (the plan itself, about
+    2 MB of trajectories, stays there): its version (one more at each flight of it),
+    whether it flew (``reason``: why not), and the tracked body after its separation
+    (None: no body of that name in the plan)."""
+
+    version: int
+    ok: bool
+    reason: str
+    separated: SeparatedBody | None
+    compute_s: float
+
+
+@dataclass(frozen=True)
+class SpreadStep:
+    """One draw of the fall model's spread: ``done`` when it was the last of a spread
+    (``spread`` then the spread, or None with fewer than 3 of its draws landed), or when
+    the draw failed (``error``: why; the spread then starts again)."""
+
+    done: bool
+    spread: FallSpread | None = None
+    error: str = ""
+
+
+class FallKernel:
+    """The worker's computations and their state (docs/tracking.md, sections 5, 9, 10)."""
+
+    def __init__(self, rocket: Rocket, tracked_body: str, spread_draws: int = SPREAD_DRAWS,
+                 spread_seed: int = 0) -> None:
+        self.rocket, self.tracked_body = rocket, tracked_body
+        self.env: Environment | None = None
+        self.setting: tuple[float, float] | None = None
+        self.acc = SpreadAccumulator(n=spread_draws, seed=spread_seed)
+        self.last: LandingForecast | None = None
+        self._plan: PlannedSequence | None = None
+        self._info: PlanInfo | None = None
+        self._version = 0
+
+    def configure(self, env: Environment, setting: tuple[float, float]) -> None:
+        """The environment and the launcher setting (elevation, azimuth, deg) of what
+        follows; a change of either drops the plan (flown again when next asked)."""
+        setting = (float(setting[0]), float(setting[1]))
+        if env is not self.env or setting != self.setting:
+            self.env, self.setting, self._info, self._plan = env, setting, None, None
+
+    def _env(self) -> Environment:
+        if self.env is None or self.setting is None:
+            raise RuntimeError("the kernel has no environment yet (configure first)")
+        return self.env
+
+    def plan_info(self) -> PlanInfo:
+        """The nominal mission at the setting in the environment, flown once each."""
+        if self._info is not None:
+            return self._info
+        from sounding_ros.sim.mission import simulate_mission
+        env = self._env()
+        assert self.setting is not None
+        t0 = time.perf_counter()
+        self._version += 1
+        try:
+            mission = simulate_mission(self.rocket, env, elevation_deg=self.setting[0],
+                                       azimuth_deg=self.setting[1])
+        except (FlightError, ConfigError, ValueError, RuntimeError) as exc:
+            self._plan = None
+            self._info = PlanInfo(self._version, False, str(exc), None,
+                                  time.perf_counter() - t0)
+            return self._info
+        self._plan = PlannedSequence.of(mission)
+        self._info = PlanInfo(self._version, True, "",
+                              self._plan.separated_body(self.rocket, self.tracked_body),
+                              time.perf_counter() - t0)
+        return self._info
+
+    def _fly(self, separated: str | None) -> Callable[[Rocket, Environment, TrackState],
+                                                        ImpactPoint] | None:
+        """The tracked body's planned descent after its separation (None: the vehicle's
+        fall with the motor cut; also when there is no plan to follow)."""
+        if separated is None or self._plan is None:
+            return None
+        plan = self._plan
+        return lambda rocket, env, s: separated_iip(rocket, plan, separated, s, env)
+
+    def fall(self, state: TrackState, separated: str | None = None) -> DragFall:
+        """The fall of ``state`` (``separated``: the body flown, after its separation)."""
+        env = self._env()
+        fly = self._fly(separated)
+        return compute_fall(self.rocket, env, state,
+                            None if fly is None else (lambda s: fly(self.rocket, env, s)))
+
+    def spread_draw(self, fall: DragFall, separated: str | None = None) -> SpreadStep:
+        """The next draw of the spread about ``fall`` (flown from its state)."""
+        env, fly = self._env(), self._fly(separated)
+        try:
+            sp = self.acc.add(self.rocket, fall.state, env, fall.drag,
+                              None if fly is None else (
+                                  lambda r, e: fly(r, e, fall.state)))
+        except Exception as exc:  # noqa: BLE001 - said by the caller, the kernel goes on
+            self.acc.restart()
+            return SpreadStep(True, None, repr(exc))
+        return SpreadStep(self.acc.next_draw == 0, sp)
+
+    def restart_spread(self) -> None:
+        self.acc.restart()
+
+    def forecast(self, state: TrackState) -> LandingForecast | None:
+        """Each body's landing from ``state`` under the plan (None: no plan flew)."""
+        info = self.plan_info()
+        if not info.ok or self._plan is None:
+            return None
+        self.last = forecast_landings(self.rocket, self._env(), state, self._plan,
+                                      previous=self.last, tracked_body=self.tracked_body)
+        return self.last
+
+
+class KernelError(RuntimeError):
+    """A call that raised in the kernel's process (its type and text)."""
+
+
+class KernelDied(RuntimeError):
+    """The kernel's process is gone (its exit code said); the next call starts one."""
+
+
+class LocalKernel:
+    """A :class:`FallKernel` called in this process (its errors are its own)."""
+
+    process_id: int | None = None
+
+    def __init__(self, rocket: Rocket, tracked_body: str, **kw: Any) -> None:
+        self.kernel = FallKernel(rocket, tracked_body, **kw)
+        self.starts = 1
+
+    def call(self, name: str, *args: Any) -> Any:
+        return getattr(self.kernel, name)(*args)
+
+    def close(self) -> None:
+        pass
+
+
+def _serve(conn, rocket: Rocket, tracked_body: str, kw: dict) -> None:
+    """The child's loop: one call at a time, its value or its error sent back; ends
+    when the parent closes its end (or dies: the pipe reads end of file)."""
+    # the parent's process group gets the terminal's and the launcher's SIGINT: the
+    # child ends with its parent, not on its own
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    kernel = FallKernel(rocket, tracked_body, **kw)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        name, args = msg
+        try:
+            reply = ("ok", getattr(kernel, name)(*args))
+        except Exception as exc:  # noqa: BLE001 - sent back as the call's error
+            reply = ("error", f"{type(exc).__name__}: {exc}")
+        try:
+            conn.send(reply)
+        except (BrokenPipeError, OSError):
+            return
+
+
+class KernelProcess:
+    """A :class:`FallKernel` in a spawned child process (spawned: a fork of a process
+    with DDS threads running is unsafe), called over a pipe, one call at a time (the
+    tracker's worker thread is its one caller)."""
+
+    #: how often a call waiting for its answer looks whether the child still lives, s
+    POLL_S = 0.5
+
+    def __init__(self, rocket: Rocket, tracked_body: str, **kw: Any) -> None:
+        self._args = (rocket, tracked_body, dict(kw))
+        self._ctx = multiprocessing.get_context("spawn")
+        self._proc: Any = None
+        self._conn: Any = None
+        self.starts = 0
+        self._start()
+
+    @property
+    def process_id(self) -> int | None:
+        return None if self._proc is None else self._proc.pid
+
+    def _start(self) -> None:
+        parent, child = self._ctx.Pipe()
+        proc = self._ctx.Process(target=_serve, args=(child, *self._args),
+                                 name="tracker_kernel", daemon=True)
+        proc.start()
+        child.close()
+        self._proc, self._conn = proc, parent
+        self.starts += 1
+
+    def _died(self) -> KernelDied:
+        proc = self._proc
+        proc.join(timeout=1.0)
+        code = proc.exitcode
+        self._conn.close()
+        self._proc = self._conn = None
+        return KernelDied(f"the tracker's kernel process (pid {proc.pid}) died, exit "
+                          f"code {code}; started again at the next call")
+
+    def call(self, name: str, *args: Any) -> Any:
+        if self._proc is None:
+            self._start()
+        try:
+            self._conn.send((name, args))
+            while not self._conn.poll(self.POLL_S):
+                if not self._proc.is_alive():
+                    raise self._died()
+            status, value = self._conn.recv()
+        except (EOFError, BrokenPipeError, ConnectionResetError) as exc:
+            raise self._died() from exc
+        if status == "error":
+            raise KernelError(value)
+        return value
+
+    def close(self) -> None:
+        """End the child (it ends on the pipe's end of file; killed if it does not)."""
+        if self._proc is None:
+            return
+        try:
+            self._conn.send(None)
+        except OSError:
+            pass
+        self._conn.close()
+        self._proc.join(timeout=5.0)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join(timeout=5.0)
+        self._proc = self._conn = None
