@@ -14,13 +14,15 @@ azimuth); the receiver on the spent motor (the ascent's path to the separation, 
 
 They go through the library the node runs, ``TrackerCore.update``, each at its stamp in
 wall time (``--accelerate K``: K times faster, for a quick check only; the figures to
-publish are of K = 1), the fix of an epoch first. Beside it a thread does the node's
-worker loop without ROS (``TrackerWorker._loop``): woken at each update, the fall with
-drag on the newest state (``compute_fall`` + ``set_fall``), then, at most every 1.0 s of
-wall time, ``forecast_landings`` under the planned sequence, then 0.5 s of wall time
-asleep. The plan is the nominal mission itself (``PlannedSequence.of``), and the
-tracked body after the separation the plan's motor (``core.set_separated``), set
-before the flight as the node does when it flies its plan.
+publish are of K = 1), the fix of an epoch first. Beside it runs the node's own worker
+loop (``ros/tracker_loop.FallWorker``, with a sink in place of the node's publishers):
+woken at each update, the fall with drag on the newest state (set in the core), one
+draw of the fall model's spread, at most every 1.0 s of wall time each body's landing
+forecast, then 0.5 s of wall time asleep; its kernel in a process of its own as in the
+node (``--in-process``: on the loop's thread, the node's ``worker_process: false``).
+The kernel flies the plan (the nominal mission) before the first measurement; the
+tracked body after the separation is the plan's motor (``core.set_separated``), set
+before the flight as the node does when its plan is flown.
 
 Measured per update: its service time (``core.update``: filter, vacuum IIP, carry,
 range status; wall and the thread's CPU time) and its latency, from the scheduled
@@ -39,7 +41,6 @@ import math
 import os
 import platform
 import sys
-import threading
 import time
 
 import numpy as np
@@ -47,11 +48,12 @@ import numpy as np
 import sounding_ros as sr
 from sounding_ros.paths import config_dir
 from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate, compute_fall
+from sounding_ros.ros.tracker_loop import FallWorker
 from sounding_ros.sim.mission import simulate_mission
-from sounding_ros.tracking.fall_spread import SpreadAccumulator
 from sounding_ros.tracking.filter import Measurement
-from sounding_ros.tracking.landing import PlannedSequence, forecast_landings, separated_iip
+from sounding_ros.tracking.landing import PlannedSequence, forecast_landings
 from sounding_ros.tracking.range_safety import load_range
+from sounding_ros.tracking.worker_kernel import KernelProcess, LocalKernel
 from sounding_ros.vehicle.rocket import load_rocket
 
 ELEVATION_DEG, AZIMUTH_DEG = 84.0, 30.0
@@ -109,78 +111,31 @@ def measurements(env, mission, until_s: float, seed: int = 11) -> list[Measureme
     return out
 
 
-class Worker:
-    """The node's worker loop (ros/tracker_worker.py ``TrackerWorker._loop``) without
-    ROS: the fall on the newest state, the landing forecast when due; timed."""
+class Sink:
+    """The node's worker sink (ros/tracker_worker.py ``TrackerWorker``) without ROS:
+    the setting, the forecasts and the failures kept."""
 
-    def __init__(self, core: TrackerCore, plan: PlannedSequence) -> None:
-        self.core, self.plan = core, plan
-        self.wake, self.stop = threading.Event(), threading.Event()
-        self.falls_s: list[float] = []          # compute_fall + set_fall, wall
-        self.forecasts_s: list[float] = []      # forecast_landings, wall
-        self.spreads_s: list[float] = []        # fall_spread + set_spread, wall
-        self.cpu_s = 0.0                        # the thread's CPU time
+    def __init__(self) -> None:
         self.errors: list[str] = []
         self.last = None
-        self.thread = threading.Thread(target=self._loop, name="worker", daemon=True)
+        self.plans = 0
 
-    def _loop(self) -> None:
-        c0 = time.thread_time()
-        done, forecast_at, spread_at = -math.inf, -math.inf, -math.inf
-        spread_mode = None
-        acc = SpreadAccumulator()
-        core = self.core
-        while not self.stop.is_set():
-            self.wake.wait(timeout=1.0)
-            self.wake.clear()
-            if self.stop.is_set():
-                break
-            st = core.latest_state()
-            if st is None or st.time_s <= done:
-                continue
-            t0 = time.perf_counter()
-            body = core.filter.separated
-            fly = None if body is None or st.time_s < body.time_s else (
-                lambda r, e, s, name=body.name: separated_iip(r, self.plan, name, s, e))
-            fall = None
-            try:
-                fall = compute_fall(core.rocket, core.env, st, None if fly is None else (
-                    lambda s: fly(core.rocket, core.env, s)))
-                core.set_fall(fall)
-            except Exception as exc:  # noqa: BLE001 - the worker says and goes on
-                self.errors.append(f"fall at {st.time_s:.2f} s: {exc!r}")
-            self.falls_s.append(time.perf_counter() - t0)
-            mode = None if fly is None else body
-            if mode is not spread_mode:
-                acc.restart()
-                spread_at, spread_mode = -math.inf, mode
-            if fall is not None and fall.drag.ok and (
-                    acc.next_draw > 0 or time.monotonic() - spread_at >= SPREAD_PERIOD_S):
-                t0 = time.perf_counter()        # one draw after each fall, as the node
-                try:
-                    sp = acc.add(core.rocket, fall.state, core.env, fall.drag,
-                                 None if fly is None else (
-                                     lambda r, e, f=fly, s0=fall.state: f(r, e, s0)))
-                    if acc.next_draw == 0:
-                        core.set_spread(sp)
-                        spread_at = time.monotonic()
-                except Exception as exc:  # noqa: BLE001
-                    self.errors.append(f"spread at {st.time_s:.2f} s: {exc!r}")
-                    acc.restart()
-                self.spreads_s.append(time.perf_counter() - t0)
-            if time.monotonic() - forecast_at >= LANDING_PERIOD_S:
-                t0 = time.perf_counter()
-                try:
-                    self.last = forecast_landings(core.rocket, core.env, st, self.plan,
-                                                  previous=self.last,
-                                                  tracked_body=TRACKED_BODY)
-                except Exception as exc:  # noqa: BLE001
-                    self.errors.append(f"forecast at {st.time_s:.2f} s: {exc!r}")
-                self.forecasts_s.append(time.perf_counter() - t0)
-                forecast_at = time.monotonic()
-            done = st.time_s
-            self.stop.wait(DRAG_PERIOD_S)
-        self.cpu_s = time.thread_time() - c0
+    def setting(self) -> tuple[float, float]:
+        return (ELEVATION_DEG, AZIMUTH_DEG)
+
+    def error(self, kind: str, text: str) -> None:
+        self.errors.append(f"{kind}: {text}")
+
+    def plan(self, info) -> None:
+        self.plans += 1
+        if not info.ok:
+            self.errors.append(f"plan: {info.reason}")
+
+    def spread(self, step, fall) -> None:
+        pass
+
+    def forecast(self, forecast) -> None:
+        self.last = forecast
 
 
 def _warm(rocket, env, rng, plan, ms: list[Measurement]) -> None:
@@ -216,7 +171,8 @@ def _line(name: str, s: dict[str, float]) -> str:
             f"{_ms(s['p95']):>7}  p99 {_ms(s['p99']):>7}  max {_ms(s['max']):>8} ms")
 
 
-def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
+def run(accelerate: float, until_s: float, with_worker: bool = True,
+        in_process: bool = False) -> dict:
     rocket = load_rocket("paper")
     env = sr.load_environment("profile_a", sr.LaunchSite.default())
     rng = load_range(config_dir() / "range.yaml")
@@ -234,7 +190,14 @@ def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
 
     core = TrackerCore(rocket, env, rng, launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
     core.set_separated(body)
-    worker = Worker(core, plan)
+    sink = Sink()
+    kernel = (LocalKernel if in_process else KernelProcess)(rocket, TRACKED_BODY)
+    worker = FallWorker(core, kernel, sink, DRAG_PERIOD_S, LANDING_PERIOD_S,
+                        SPREAD_PERIOD_S, record=True)
+    if with_worker:
+        worker.start()
+        while sink.plans == 0 and not sink.errors:     # the kernel up, the plan flown
+            time.sleep(0.05)
     n = len(ms)
     sched = np.empty(n)
     start, end, cpu = np.empty(n), np.empty(n), np.empty(n)
@@ -243,8 +206,7 @@ def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
     loads = [os.getloadavg()]
     load_at = time.monotonic()
     c_main = time.thread_time()
-    if with_worker:
-        worker.thread.start()
+    p_main = time.process_time()
     base = time.perf_counter() + 0.2
     t_first = ms[0].time_s
     for i, m in enumerate(ms):
@@ -258,7 +220,7 @@ def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
         cpu[i] = time.thread_time() - c
         end[i] = time.perf_counter()
         sched[i], start[i] = s, a
-        worker.wake.set()
+        worker.wake()
         res = out.result if isinstance(out, TrackerUpdate) else out
         outcomes[res.outcome.value] = outcomes.get(res.outcome.value, 0) + 1
         if isinstance(out, TrackerUpdate):
@@ -267,11 +229,9 @@ def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
             loads.append(os.getloadavg())
             load_at = time.monotonic()
     c_main = time.thread_time() - c_main
+    p_main = time.process_time() - p_main
     wall = time.perf_counter() - base
-    worker.stop.set()
-    worker.wake.set()
-    if with_worker:
-        worker.thread.join(timeout=10.0)
+    worker.stop()
     loads.append(os.getloadavg())
 
     service, latency, lag = end - start, end - sched, start - sched
@@ -292,7 +252,8 @@ def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
                             "latency_median": float(np.median(latency[sel])),
                             "latency_p99": float(np.percentile(latency[sel], 99)),
                             "lag_max": float(lag[sel].max())})
-    last = worker.last
+    last = sink.last
+    timings = worker.timings or {}
     motor_true = mission.motor.position_enu_m[-1]
     fc = None
     if last is not None and last.body(TRACKED_BODY) is not None:
@@ -306,11 +267,13 @@ def run(accelerate: float, until_s: float, with_worker: bool = True) -> dict:
         "latency_gnss": _summary(latency[0::2]), "latency_velocity": _summary(latency[1::2]),
         "service_cpu": _summary(cpu), "lag": _summary(lag),
         "late_epochs": late_epochs, "max_queue_depth": depth, "windows": windows,
-        "fall": _summary(worker.falls_s), "forecast": _summary(worker.forecasts_s),
-        "spread": _summary(worker.spreads_s),
-        "worker_errors": worker.errors[:10], "n_worker_errors": len(worker.errors),
+        "fall": _summary(timings.get("fall", [])),
+        "forecast": _summary(timings.get("forecast", [])),
+        "spread": _summary(timings.get("spread", [])),
+        "worker_errors": sink.errors[:10], "n_worker_errors": len(sink.errors),
+        "worker_process": with_worker and not in_process,
         "outcomes": outcomes, "iip_methods": methods, "last_forecast": fc,
-        "cpu_s": {"updates_thread": c_main, "worker_thread": worker.cpu_s},
+        "cpu_s": {"updates_thread": c_main, "process": p_main},
         "load_start": loads[0], "load_end": loads[-1],
         "load_max_1min": max(x[0] for x in loads),
         "python": platform.python_version(), "numpy": np.__version__,
@@ -322,6 +285,8 @@ def report(r: dict) -> None:
     print(f"\n{r['updates']} updates, flight {r['flight_s'][0]:.2f}-{r['flight_s'][1]:.2f} s,"
           f" {r['wall_s']:.1f} s wall (x{r['accelerate']:g})"
           + ("" if r["worker"] else ", NO worker thread (a diagnosis)")
+          + (", the worker's kernel IN THIS PROCESS (worker_process: false)"
+             if r["worker"] and not r["worker_process"] else "")
           + f"; Python {r['python']}, "
           f"numpy {r['numpy']}, {r['cores']} cores")
     print(_line("update latency (arrival -> update done)", r["latency"]))
@@ -347,8 +312,9 @@ def report(r: dict) -> None:
         f = r["last_forecast"]
         print(f"last forecast at {f['time_s']:.1f} s: {TRACKED_BODY} {f['status']}, "
               f"{f['miss_m']:.1f} m from its true landing")
-    print(f"CPU: updates' thread {r['cpu_s']['updates_thread']:.1f} s, worker "
-          f"{r['cpu_s']['worker_thread']:.1f} s")
+    print(f"CPU of this process: {r['cpu_s']['process']:.1f} s, of it the updates' "
+          f"thread {r['cpu_s']['updates_thread']:.1f} s (the worker's kernel "
+          + ("in a process of its own)" if r["worker_process"] else "in this one)"))
     ls, le = r["load_start"], r["load_end"]
     print(f"load average: start {ls[0]:.2f} {ls[1]:.2f} {ls[2]:.2f}, end {le[0]:.2f} "
           f"{le[1]:.2f} {le[2]:.2f}, max 1-min {r['load_max_1min']:.2f}")
@@ -371,6 +337,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-worker", action="store_true",
                     help="without the worker thread (the falls and forecasts): a diagnosis "
                     "of what the worker costs the updates; the IIP stays the vacuum IIP")
+    ap.add_argument("--in-process", action="store_true",
+                    help="the worker's kernel in this process, on its thread (the node's "
+                    "worker_process: false): the A/B of the kernel's own process")
     ap.add_argument("--switch-interval", type=float, default=None, metavar="S",
                     help="sys.setswitchinterval(S) first (a diagnosis: Python's default "
                     "is 0.005 s, the longest an update waits for the GIL per hand-over)")
@@ -380,7 +349,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--accelerate must be positive")
     if a.switch_interval is not None:
         sys.setswitchinterval(a.switch_interval)
-    r = run(a.accelerate, a.until, not a.no_worker)
+    r = run(a.accelerate, a.until, not a.no_worker, a.in_process)
     r["switch_interval_s"] = sys.getswitchinterval()
     print(f"GIL switch interval {r['switch_interval_s']:g} s")
     report(r)
