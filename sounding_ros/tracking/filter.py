@@ -660,19 +660,22 @@ IIP_COLUMNS = ("time_s", "iip_latitude_deg", "iip_longitude_deg", "iip_time_to_i
 __all__ += ["IIP_COLUMNS"]
 
 
-def iip_series(rocket: Rocket, env: Environment, result: TrackResult) -> tuple[IipRow, ...]:
-    """The IIP (with drag and in vacuum) and its ellipse at every estimate."""
+def iip_series(rocket: Rocket, env: Environment, result: TrackResult, *,
+               ground_altitude_m: float | None = None) -> tuple[IipRow, ...]:
+    """The IIP (with drag and in vacuum) and its ellipse at every estimate, on the
+    impact surface ``ground_altitude_m`` above the ellipsoid (None: the site's)."""
     rows = []
+    g = ground_altitude_m
     for est in result.estimates:
-        drag = drag_iip(rocket, est.state, env)
-        vac = vacuum_iip(est.state, env)
+        drag = drag_iip(rocket, est.state, env, ground_altitude_m=g)
+        vac = vacuum_iip(est.state, env, ground_altitude_m=g)
         major = minor = az = math.nan
         if vac.ok:
             # the bare Kepler Jacobian: J2 moves the point by 0.15-1.5 % of the range
             # (docs/tracking.md, section 3) and its derivatives by as little, so the
             # sigmas by ~1 %; 13 bare IIPs cost 2 ms, with J2 90 ms
             try:
-                _, jac = iip_jacobian(est.state, env, j2=False)
+                _, jac = iip_jacobian(est.state, env, ground_altitude_m=g, j2=False)
             except FlightError:      # a step of the state off the conic's impact
                 jac = None
             if jac is not None:
