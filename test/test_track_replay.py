@@ -1,7 +1,7 @@
 """Replaying the recorded tracking from the bag gives the same IIP trace (issue 28).
 
 One accelerated rehearsal (``sounding mission --rehearse``, as test_rehearsal.py runs
-it) is recorded, then replayed from its bag alone (``sounding track-replay``'s library:
+it, with a radar station besides the GNSS) is recorded, then replayed from its bag alone (``sounding track-replay``'s library:
 app/track_replay.py): the measurements the tracker took, in the order its ~/status
 says, through the same TrackerCore. The filter's state and covariance, every outcome,
 the vacuum IIP, the ellipse and every fall's own values are compared bit for bit; the
@@ -47,16 +47,26 @@ def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path):
         write_replay,
     )
     from sounding_ros.io.tracking_bag import read_tracking_recording
+    from sounding_ros.paths import config_dir
     out = tmp_path / "run"
+    # a radar station besides the GNSS: the shipped example at 2 Hz of flight time (the
+    # rehearsal's GNSS rate; its own 10 Hz is 200 tracks a second of wall time at 20x)
+    station = tmp_path / "radar_sw.yaml"
+    station.write_text((config_dir() / "radar" / "example_station.yaml").read_text()
+                       .replace("rate_hz: 10.0", "rate_hz: 2.0"))
     r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
                         "raise SystemExit(main())", "mission", "--samples", "20",
-                        "--rehearse", "--out", str(out), "--timeout-s", "300"],
+                        "--rehearse", "--rehearse-radar", str(station), "--out", str(out),
+                        "--timeout-s", "300"],
                        capture_output=True, text=True, timeout=500,
                        env=local_dds_env(next_domain_id()))
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     rec = read_tracking_recording(out / "bag")
     assert len(rec.predictions) > 100 and rec.statuses, rec.notes
     params = tracker_params(out / "logs" / "flight_tracker.params.yaml")
+    assert params.radar_stations == (str(station.resolve()),)
+    radar = [p for p in rec.predictions if p.msg.update_source == "radar/radar_sw"]
+    assert len(rec.radars) > 100 and len(radar) > 100, (len(rec.radars), len(radar))
     replay = replay_tracking(rec, params)
     cmp = compare_replay(replay)
     notes = "; ".join((*replay.order.notes, *replay.env_notes))[:2000]

@@ -436,6 +436,10 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--rehearse", action="store_true",
                    help="also fly a true flight of the seed (tracking_simulator) and track "
                    "it (flight_tracker): rehearsal.csv, the IIP's miss, the alarms")
+    m.add_argument("--rehearse-radar", action="append", default=[], metavar="STATION.yaml",
+                   help="a radar station file (config/radar/*.yaml) whose tracks the "
+                   "rehearsal's simulator publishes and its tracker filters; repeat for "
+                   "more stations")
     m.add_argument("--rehearse-rate", type=real(gt=0.0, le=1000.0, unit="x"), default=20.0,
                    help="the rehearsal's time scale (default 20: 20 times real time)")
     m.set_defaults(func=cmd_mission)

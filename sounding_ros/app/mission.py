@@ -213,6 +213,7 @@ def run_mission(args) -> int:
     from sounding_ros.app.options import earth as earth_of
     earth_of(args)
     earth_radius_m = float(getattr(args, "earth_radius_m", None) or 0.0)
+    radar = _rehearsal_radar(args)
     _say(f"output folder {out}")
     _say("DDS on loopback only" + (f", unicast peers {args.range_peers}"
                                    if args.range_peers else "") + f", domain {domain}")
@@ -285,7 +286,8 @@ def run_mission(args) -> int:
         print(format_solution(sol, disp, verdict))
         print()
         if getattr(args, "rehearse", False):
-            rehearsal_ok = _rehearse(args, graph, probe, sol, out, ns, pf, earth_radius_m)
+            rehearsal_ok = _rehearse(args, graph, probe, sol, out, ns, pf, earth_radius_m,
+                                     radar)
         # the results, and the request and the answer (two service events) of every
         # simulation the solution and its report took (a recorder that lagged gets what
         # it missed at the writers' next heartbeat)
@@ -560,8 +562,19 @@ def _rehearsal_landings(forecasts, truth_of: dict, out: Path) -> None:
              f"({last[2]}, from the state of {last[3]:.1f} s)")
 
 
+def _rehearsal_radar(args) -> str:
+    """The rehearsal's radar stations (``--rehearse-radar``), read here so that a
+    damaged file is refused before any node starts (its file, field and value named),
+    as one ``radar_stations`` value for both nodes: absolute paths, comma-separated."""
+    paths = [str(Path(p).resolve()) for p in (getattr(args, "rehearse_radar", None) or [])]
+    if paths:
+        from sounding_ros.ros.radar_input import load_stations
+        load_stations(paths, parameter="--rehearse-radar")
+    return ",".join(paths)
+
+
 def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: list,
-              earth_radius_m: float) -> bool:
+              earth_radius_m: float, radar: str = "") -> bool:
     """The rehearsal (docs/rehearsal.md): flight_tracker, then tracking_simulator (its
     lift-off right after it starts: the solution is latched), both in the graph; waits
     for the simulator's truth and for its last measurement, drains the tracker's
@@ -615,7 +628,7 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
                         "fall_spread_period_s": min(5.0, max(1.0, 5.0 / rate)),
                         "nominal_elevation_deg": float(sol.elevation_deg),
                         "nominal_azimuth_deg": float(sol.azimuth_deg),
-                        "tracked_body": tracked})
+                        "tracked_body": tracked, "radar_stations": radar})
     fix_topic = (f"/{ns}/" if ns else "/") + tm.GNSS_FIX_TOPIC
     probe.wait_for_subscribers(fix_topic, timeout=args.timeout_s)
     graph.start("tracking_simulator", name="tracking_simulator", params_files=pf,
@@ -623,11 +636,13 @@ def _rehearse(args, graph: ProcessGraph, probe, sol, out: Path, ns: str, pf: lis
                                       "earth_radius_m": earth_radius_m, "seed": args.seed,
                                       "rate": rate, "gnss_rate_hz": _REHEARSAL_GNSS_HZ,
                                       "tracked_body": tracked,
+                                      "radar_stations": radar,
                                       # the tracker and the recorder: the recording
                                       # holds every measurement (the replay needs them)
                                       "wait_subscribers": 2})
     _say(f"rehearsal: tracking_simulator (seed {args.seed}, {rate:g}x, GNSS at "
-         f"{_REHEARSAL_GNSS_HZ:g} Hz) and flight_tracker "
+         f"{_REHEARSAL_GNSS_HZ:g} Hz" + (f"; radar {radar}" if radar else "")
+         + ") and flight_tracker "
          "started; waiting for the true flight's last measurement")
     try:
         _take_watching(probe, sim_status, args.timeout_s, graph,

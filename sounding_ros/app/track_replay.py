@@ -13,6 +13,11 @@ restored from them (said; ambiguous when fewer were taken than the recording hol
 in the gap). A measurement's time is its stamp minus the lift-off epoch of the
 predictions (``liftoff_stamp_s``), as the node computes it.
 
+**Radar.** The stations are the tracker's ``radar_stations`` files, from its params
+file as the node read them; each recorded RadarTrack (``tracking/radar/<station>``) is
+a measurement of source ``radar/<station>``, the station its message names, ordered by
+the statuses as the GNSS are.
+
 **What is exact and what is not.** The filter's state and covariance, the outcome of
 every measurement and the vacuum IIP's Kepler part are functions of the measurements in
 order: replayed bit for bit. The IIP with drag is the worker's fall of the estimate of
@@ -75,9 +80,10 @@ EXACT_COLUMNS = (
     "vacuum_ground_velocity_east_mps", "vacuum_ground_velocity_north_mps")
 #: the carried IIP's fields: within CARRY_TOLERANCE_M (latitude/longitude in metres)
 CARRY_COLUMNS = ("latitude_deg", "longitude_deg", "east_m", "north_m", "range_m")
-#: the tracker's source names (tracking.filter.Measurement.source) by topic key
+#: the tracker's source names (tracking.filter.Measurement.source) by topic key (a
+#: radar's: ``radar/<station>``, the station its message names)
 _SOURCES = {"fixes": "gnss", "velocities": "velocity"}
-_HEAD = re.compile(r"^at (-?\d+\.\d{3}) s: ([\w/]+):")
+_HEAD = re.compile(r"^at (-?\d+\.\d{3}) s: ([^:]+):")
 _TAKEN = re.compile(r"taken: ([^;]*);")
 _WIND_LINE = "process model in the wind profile "
 
@@ -100,6 +106,8 @@ class TrackerParams:
     site_longitude_deg: float
     site_altitude_m: float
     future_tolerance_s: float
+    #: the station files of ``radar_stations`` (none: no radar)
+    radar_stations: tuple[str, ...] = ()
     sources: dict[str, str] = field(default_factory=dict)
 
 
@@ -154,7 +162,8 @@ def tracker_params(params_file: str | Path | None = None,
         from sounding_ros.nodes.flight_tracker import PARAMS
     # a node without the azimuth parameter assumed north for the rail's axis
     defaults = {"nominal_azimuth_deg": 0.0, **{p.name: p.default for p in PARAMS}}
-    names = [f for f in TrackerParams.__dataclass_fields__ if f != "sources"]
+    names = [f for f in TrackerParams.__dataclass_fields__
+             if f not in ("sources", "radar_stations")]
     filed = _params_yaml(Path(params_file)) if params_file is not None else {}
     values, sources = {}, {}
     for n in names:
@@ -170,7 +179,19 @@ def tracker_params(params_file: str | Path | None = None,
         except (TypeError, ValueError):
             raise ConfigError(f"{sources[n]}: parameter {n} = {values[n]!r}: not a "
                               f"{want.__name__}") from None
-    return TrackerParams(**values, sources=sources)
+    from sounding_ros.ros.radar_input import station_paths
+    n = "radar_stations"
+    if overrides and overrides.get(n) is not None:
+        radar, sources[n] = overrides[n], "option"
+    elif n in filed:
+        radar, sources[n] = filed[n], str(params_file)
+    else:
+        radar, sources[n] = "", "the node's default"
+    try:
+        stations = tuple(station_paths(radar, n))
+    except ConfigError as exc:
+        raise ConfigError(f"{sources[n]}: {exc}") from None
+    return TrackerParams(**values, radar_stations=stations, sources=sources)
 
 
 # -- the order the tracker took the measurements in ---------------------------------------
@@ -227,12 +248,13 @@ def _measurements(rec: TrackingRecording, epoch: float) -> dict:
     from sounding_ros.ros.impact_msgs import stamp_s
     preds = {(p.msg.update_source, _stamp_ns(p.msg.header)): p for p in rec.predictions}
     out: dict = {}
-    for key, src in _SOURCES.items():
-        for m in getattr(rec, key):
-            t = stamp_s(m.msg.header.stamp) - epoch
-            ns = _stamp_ns(m.msg.header)
-            out.setdefault((src, f"{t:.3f}"), []).append(
-                Taken(src, t, ns, m, prediction=preds.get((src, ns))))
+    recorded = [(src, m) for key, src in _SOURCES.items() for m in getattr(rec, key)]
+    recorded += [(f"radar/{m.msg.station_name}", m) for m in rec.radars]
+    for src, m in recorded:
+        t = stamp_s(m.msg.header.stamp) - epoch
+        ns = _stamp_ns(m.msg.header)
+        out.setdefault((src, f"{t:.3f}"), []).append(
+            Taken(src, t, ns, m, prediction=preds.get((src, ns))))
     return out
 
 
@@ -284,13 +306,16 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
     notes: list[str] = []
     exact = True
     used: set[int] = set()
-    last_t = {s: -math.inf for s in _SOURCES.values()}
-    prev = {s: 0 for s in _SOURCES.values()}
+    # every source recorded or named (the two radar stations' names are the messages')
+    srcs = sorted({m.source for ms in meas.values() for m in ms}
+                  | {src for src, _, _, _ in statuses})
+    last_t = {s: -math.inf for s in srcs}
+    prev = {s: 0 for s in srcs}
     # the time of the next measurement of each source a status names: a hidden one of
     # that source lies before it
     named = {s: [float(t) for src_, t, _, _ in statuses if src_ == s]
-             for s in _SOURCES.values()}
-    nxt = {s: 0 for s in _SOURCES.values()}
+             for s in srcs}
+    nxt = {s: 0 for s in srcs}
     for src, ttext, state, counts in statuses:
         nxt[src] += 1
         hits = [m for m in meas.get((src, ttext), []) if id(m) not in used]
@@ -299,7 +324,7 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                          f"which matches {len(hits)} recorded measurements: left out")
             exact = False
             continue
-        for s in _SOURCES.values():
+        for s in srcs:
             hidden = counts.get(s, 0) - prev[s] - (1 if s == src else 0)
             if hidden > 0:
                 upto = hits[0].time_s if s == src else (
@@ -320,7 +345,7 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
     n_all = sum(len(v) for v in meas.values())
     skipped = sorted((m for ms in meas.values() for m in ms if id(m) not in used),
                      key=lambda m: m.time_s)
-    for src in _SOURCES.values():
+    for src in srcs:
         mine = [m.time_s for m in skipped if m.source == src]
         if mine:
             notes.append(f"{rec.source}: {len(mine)} recorded {src} measurement(s) the "
@@ -620,6 +645,7 @@ def _core(params: TrackerParams, launcher_deg: tuple[float, float]):
     from sounding_ros.env.environment import Environment, earth_from_parameters
     from sounding_ros.env.site import LaunchSite
     from sounding_ros.paths import config_dir
+    from sounding_ros.ros.radar_input import load_stations
     from sounding_ros.ros.tracker_core import TrackerCore
     from sounding_ros.tracking.range_safety import load_range
     from sounding_ros.vehicle.rocket import load_rocket
@@ -632,6 +658,7 @@ def _core(params: TrackerParams, launcher_deg: tuple[float, float]):
     env = Environment.standard(site, earth=earth)
     core = TrackerCore(rocket, env, rng, future_tolerance_s=params.future_tolerance_s,
                        launcher_deg=launcher_deg)
+    core.filter.set_stations(load_stations(params.radar_stations).values())
     return rocket, earth, core
 
 
@@ -659,6 +686,7 @@ def replay_tracking(rec: TrackingRecording, params: TrackerParams) -> Replay:
         The rocket, range file or Earth of the parameters cannot be had.
     """
     from sounding_ros.ros.impact_msgs import measurement_from_fix, measurement_from_twist
+    from sounding_ros.ros.radar_input import measurement_from_radar_track
     from sounding_ros.ros.tracker_core import TrackerUpdate
     order = taken_order(rec, params)
     launcher_deg, how = _launcher(rec, params)
@@ -684,7 +712,8 @@ def replay_tracking(rec: TrackingRecording, params: TrackerParams) -> Replay:
             core.set_separated(separations.pop(0)[1])
             falls.separated = core.filter.separated
         _set_recorded_spread(core, spreads, t)
-        conv = measurement_from_fix if t.source == "gnss" else measurement_from_twist
+        conv = (measurement_from_fix if t.source == "gnss" else measurement_from_twist
+                if t.source == "velocity" else measurement_from_radar_track)
         m, why = conv(t.message.msg, t.time_s)
         if m is None:
             steps.append(ReplayStep(t, None, None, skipped=f"{t.source}: {why}"))
@@ -1015,8 +1044,8 @@ def add_track_replay_parser(subparsers):
         "track-replay", help="replay the flight tracker from a recording and compare its "
         "IIP trace with the recorded one",
         description="Read a recording of the graph (sounding mission --rehearse), feed the "
-        "GNSS fixes and velocities the flight tracker took, in the order its ~/status says "
-        "it took them, through the same tracker core, and write DIR/iip.csv and "
+        "GNSS fixes, velocities and radar tracks the flight tracker took, in the order its "
+        "~/status says it took them, through the same tracker core, and write DIR/iip.csv and "
         "DIR/track.json (as sounding track) and DIR/comparison.json (every field of "
         "every ImpactPrediction against the recorded one). Exit status: 0 the same trace, "
         "1 a difference (said; the files are written), 2 a bad option or recording.")

@@ -15,6 +15,8 @@ holds, on the graph's topics (``<ns>/`` before each when the graph had a namespa
 * ``flight_tracker/status`` (sounding_ros_interfaces/Status): one per measurement the
   tracker took, used or refused ("at T s: SOURCE: ...; taken: gnss N, velocity M;
   faults: ..."), in the order it took them: the record of that order;
+* ``tracking/radar/<station>`` (sounding_ros_interfaces/RadarTrack), one topic per
+  station, when the tracker had radar stations;
 * ``wind/profile`` and ``/rosout`` (the tracker's "process model in the wind profile"
   line: when it took the profile).
 
@@ -46,6 +48,8 @@ TRACKING_TOPICS = {
     "winds": ("wind/profile", "sounding_ros_interfaces/msg/WindProfile"),
     "solutions": ("mission/launch_solution", "sounding_ros_interfaces/msg/LaunchSolution"),
 }
+#: the radar stations' topics: this prefix and the station's token, this type
+RADAR_PREFIX, RADAR_TYPE = "tracking/radar/", "sounding_ros_interfaces/msg/RadarTrack"
 #: the topics without which there is nothing to replay
 _REQUIRED = ("fixes", "velocities")
 _ROSOUT = ("/rosout", "rcl_interfaces/msg/Log")
@@ -78,6 +82,8 @@ class TrackingRecording:
     safety: tuple[RecordedMessage, ...] = ()
     statuses: tuple[RecordedMessage, ...] = ()
     winds: tuple[RecordedMessage, ...] = ()
+    #: every station's RadarTrack messages, in log-time order
+    radars: tuple[RecordedMessage, ...] = ()
     solutions: tuple[RecordedMessage, ...] = ()
     #: the tracker's own /rosout lines (its node name ends in ``flight_tracker``)
     tracker_log: tuple[RecordedMessage, ...] = ()
@@ -163,8 +169,18 @@ def read_tracking_recording(path: str | Path, *, namespace: str | None = None
             notes.append(f"{path}: topic {TRACKING_TOPICS[k][0]} not recorded")
     by_topic = {t: k for k, t in wanted.items() if t is not None}
     by_topic[_ROSOUT[0]] = "tracker_log"
+    # the stations' topics in the fixes' namespace
+    fixes_topic = wanted["fixes"]
+    assert fixes_topic is not None              # required, above
+    prefix = fixes_topic[:-len(TRACKING_TOPICS["fixes"][0])] + RADAR_PREFIX
+    for t in sorted(have):
+        if t.startswith(prefix) and "/" not in t[len(prefix):]:
+            if have[t] != RADAR_TYPE:
+                raise RecordingError(f"{path}: topic {t} has type {have[t]!r}, not "
+                                     f"{RADAR_TYPE!r}")
+            by_topic[t] = "radars"
     out: dict[str, list[RecordedMessage]] = {k: [] for k in (*TRACKING_TOPICS,
-                                                             "tracker_log")}
+                                                             "tracker_log", "radars")}
     stores: dict = {}
     for rec in recs:
         for topic, ty, m in iter_messages(rec):
