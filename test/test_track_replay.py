@@ -1,13 +1,13 @@
 """Replaying the recorded tracking from the bag gives the same IIP trace (issue 28).
 
 One accelerated rehearsal (``sounding mission --rehearse``, as test_rehearsal.py runs
-it, with a radar station besides the GNSS) is recorded, then replayed from its bag alone (``sounding track-replay``'s library:
-app/track_replay.py): the measurements the tracker took, in the order its ~/status
-says, through the same TrackerCore. The filter's state and covariance, every outcome,
-the vacuum IIP, the ellipse and every fall's own values are compared bit for bit; the
-carried IIP within CARRY_TOLERANCE_M (a different split of the same RK4 coast: round-
-off; derived in the module); every recorded prediction must have its replayed one and
-the other way round."""
+it, with a radar station besides the GNSS) is recorded, then replayed from its bag
+alone (``sounding track-replay``'s library: app/track_replay.py): the measurements the
+tracker took, in the order its ~/status says, through the same TrackerCore. The
+filter's state and covariance, every outcome, the vacuum IIP, the ellipse and every
+fall's own values are compared bit for bit; the carried IIP within CARRY_TOLERANCE_M
+(a different split of the same RK4 coast: round-off; derived in the module); every
+recorded prediction must have its replayed one and the other way round."""
 
 from __future__ import annotations
 
