@@ -405,10 +405,11 @@ def test_the_tracker_says_its_worker_process_died_and_goes_on(ros_graph, flight)
     os.kill(pid, signal.SIGKILL)
     died = g.take(statuses, timeout=60, where=lambda s: s.state == "worker_process_died")
     assert died.level == Status.ERROR and f"(pid {pid}) died, exit code -9" in died.message
+    # the new kernel is up, its plan flown (a condition, before any more fixes)
+    again = worker_said(g.take(diags, timeout=120, where=lambda d: "1 died" in
+                               worker_said(d)))
+    assert not re.search(rf"pid {pid}\b", again), again
     t_kill = fly_until(lambda p: True, "a fix after the kill").time_since_liftoff_s
     fly_until(lambda p: p.method == "drag_carried"
               and p.time_since_liftoff_s - p.drag_fall_age_s > t_kill,
               "a fall of the new kernel")
-    again = worker_said(g.take(diags, timeout=60, where=lambda d: "1 died" in
-                               worker_said(d)))
-    assert f"pid {pid}" not in again, again

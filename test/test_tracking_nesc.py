@@ -56,7 +56,6 @@ def _scored(rocket, env, ref, seed, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.slow
 @pytest.mark.parametrize("sim", ["sim_01", "sim_05"])
 def test_the_tracked_cannonball_s_iip_lands_on_the_nesc_reference(sim, tmp_path):
     """Five noise draws of one reference's fixes: every IIP within 1 %, and the 3-sigma

@@ -51,7 +51,8 @@ def _state(mission, i: int) -> TrackState:
 
 
 def _work(kernel, env, states, motor_state):
-    """Everything the loop asks of a kernel, in the loop's order."""
+    """Everything the loop asks of a kernel, in the loop's order; the forecasts' held
+    bodies are the caller's (they outlive a kernel process)."""
     kernel.call("configure", env, (ELEVATION_DEG, AZIMUTH_DEG))
     info = kernel.call("plan_info")
     out = [info.ok, info.separated]
@@ -60,8 +61,9 @@ def _work(kernel, env, states, motor_state):
         step = kernel.call("spread_draw", fall, None)
         out += [fall.drag, fall.vacuum_j2, fall.vacuum_bare, fall.jacobian.tolist(),
                 step.done, step.error]
+    whole = kernel.call("forecast", states[-1])
     fall = kernel.call("fall", motor_state, "motor")        # the motor's own descent
-    out += [fall.drag, kernel.call("forecast", motor_state)]
+    out += [whole, fall.drag, kernel.call("forecast", motor_state, whole)]
     return out
 
 
@@ -94,6 +96,8 @@ def test_the_kernel_in_its_process_computes_what_it_computes_here(flight):
         there.close()
     assert a[0] and a[1] is not None and a[1].name == "motor"
     assert a[-2].ok and a[-1] is not None and a[-1].body("motor").ok
+    held = a[-1].body("sonde")          # the whole vehicle's forecast, held
+    assert held.status.value == "held" and held.east_m == a[-3].body("sonde").east_m
     # the same numbers, to the last bit (repr: a float's is exact, and NaN is NaN)
     assert repr(_strip(a)) == repr(_strip(b))
 
@@ -217,9 +221,12 @@ def test_the_kernel_ends_when_its_parent_is_killed(tmp_path):
             print(k.process_id, flush=True)
             time.sleep(600)
     """))
+    import select
     parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
                               text=True)
     try:
+        ready, _, _ = select.select([parent.stdout], [], [], 120.0)
+        assert ready, "the parent never said its child's pid"
         child = int(parent.stdout.readline())
         parent.kill()
         parent.wait(timeout=60)
@@ -240,3 +247,39 @@ def test_the_kernel_ends_when_its_parent_is_killed(tmp_path):
     finally:
         if parent.poll() is None:
             parent.kill()
+
+
+class _DiesInTheChild(str):
+    """A body name whose unpickling ends the process that unpickles it (exit code 3):
+    a kernel process that dies as it starts, every time; this process never unpickles
+    it (a kernel here takes it as it is)."""
+
+    def __reduce__(self):
+        return (os._exit, (3,))
+
+
+def test_a_kernel_process_that_keeps_dying_is_given_up_for_this_process(flight):
+    from sounding_ros.ros.tracker_loop import FALLBACK_AFTER
+    rocket, env, mission = flight
+    rng = load_range(sr.paths.config_dir() / "range.yaml")
+    core = TrackerCore(rocket, env, rng, launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
+    sink = _Sink()
+    loop = FallWorker(core, KernelProcess(rocket, _DiesInTheChild("motor")), sink, 0.0, 0.2)
+    loop.start()
+    a = mission.ascent
+    try:
+        for t in np.arange(0.5, 10.0, 0.1):
+            p = [float(np.interp(t, a.time_s, a.state[:, k])) for k in range(3)]
+            lat, lon, h = env.enu_to_latlon(*p)
+            core.update(Measurement(float(t), "gnss", (float(lat), float(lon), float(h)),
+                                    4.0 * np.eye(3)), now_s=float(t))
+        _until(lambda: isinstance(loop.kernel, LocalKernel), "the fallback to this process")
+        died = [t for k, t in sink.errors if k == "worker_process_died"]
+        assert len(died) == FALLBACK_AFTER, sink.errors
+        assert "exit code 3" in died[0], died[0]
+        assert "from now on" in died[-1] and "from now on" not in died[-2]
+        loop.wake()
+        _until(lambda: core.fall is not None, "a fall in this process")
+        assert sink.plans and sink.plans[-1].ok
+    finally:
+        loop.stop()

@@ -701,6 +701,11 @@ def replay_tracking(rec: TrackingRecording, params: TrackerParams) -> Replay:
                          f"the tracker at {t_ns} ns (its /rosout)")
     env_notes.append(f"the rail's axis at {launcher_deg[0]!r} deg elevation, "
                      f"{launcher_deg[1]!r} deg azimuth: {how}")
+    if core.filter.stations:
+        from sounding_ros.ros.radar_input import stations_text
+        env_notes.append("the radar stations of radar_stations, read now (the tracker's "
+                         "~/status said its own as it started): "
+                         + stations_text(core.filter.stations))
     clocks = _status_clocks(rec)
     falls = _Falls(rocket, launcher_deg)
     steps = []

@@ -25,7 +25,11 @@ from sounding_ros.tracking.worker_kernel import (
     SpreadStep,
 )
 
-__all__ = ["FallWorker", "WorkerSink"]
+__all__ = ["FallWorker", "WorkerSink", "FALLBACK_AFTER"]
+
+#: a kernel process that died this many times in a row (no fall between) is given up:
+#: the kernel runs in this process from then on (said)
+FALLBACK_AFTER = 5
 
 
 class WorkerSink(Protocol):
@@ -62,6 +66,8 @@ class FallWorker:
         self.timings: dict[str, list[float]] | None = (
             {"fall": [], "spread": [], "forecast": []} if record else None)
         self.deaths = 0
+        self._in_a_row = 0                  # deaths since the last fall
+        self._last: LandingForecast | None = None   # outlives a kernel process
         self._sent: tuple[Any, tuple[float, float]] | None = None   # (env, setting)
         self._info: PlanInfo | None = None
         # monotonic wall times of the last forecast and spread; the body the spread's
@@ -109,13 +115,32 @@ class FallWorker:
             self.sink.plan(info)
         return info
 
-    def _lost(self, exc: KernelDied) -> None:
+    def _lost(self, exc: KernelDied) -> float:
         """The kernel's process died: said; everything it held is sent again, its
-        spread so far is lost."""
+        spread so far is lost; after ``FALLBACK_AFTER`` in a row the kernel runs in
+        this process. The wait before the next try (s), doubling from 0.5 s."""
         self.deaths += 1
+        self._in_a_row += 1
         self._sent = self._info = None
         self._spread_mode, self._pending = None, False
-        self.sink.error("worker_process_died", f"{exc} ({self.deaths} in all)")
+        text = f"{exc} ({self.deaths} in all)"
+        local = getattr(self.kernel, "local", None)
+        if self._in_a_row >= FALLBACK_AFTER and local is not None:
+            self.kernel.close()
+            self.kernel = local()
+            text += (f"; {self._in_a_row} in a row: the worker runs in the node's "
+                     "process from now on")
+        self.sink.error("worker_process_died", text)
+        return min(30.0, 0.5 * 2.0 ** (self._in_a_row - 1))
+
+    def _synced(self) -> PlanInfo | None:
+        """:meth:`_sync`, an error of the kernel's said (the falls go on without the
+        plan: the whole vehicle's)."""
+        try:
+            return self._sync()
+        except KernelError as exc:
+            self.sink.error("worker_failed", f"the worker's kernel: {exc}")
+            return None
 
     def _loop(self) -> None:
         done = -math.inf                    # the flight time of the last state worked
@@ -124,29 +149,31 @@ class FallWorker:
             if not first:
                 self._wake.wait(timeout=1.0)
                 self._wake.clear()
+            first = False
             if self._stop.is_set():
                 return
             try:
-                info = self._sync()
-                first = False
+                info = self._synced()
                 st = self.core.latest_state()
                 if st is None or st.time_s <= done:
                     continue
                 self._work(st, info)
-                done = st.time_s
+                done, self._in_a_row = st.time_s, 0
             except KernelDied as exc:
-                self._lost(exc)
-                first = False
-            except KernelError as exc:          # configure or plan_info
-                self.sink.error("worker_failed", f"the worker's kernel: {exc}")
+                if self._stop.is_set():     # closed by stop()
+                    return
+                self._stop.wait(self._lost(exc))
+                continue
+            except Exception as exc:  # noqa: BLE001 - the loop never dies unsaid
+                self.sink.error("worker_failed", f"the worker's loop: {exc!r}")
             self._stop.wait(self.drag_period_s)
 
-    def _work(self, st, info: PlanInfo) -> None:
+    def _work(self, st, info: PlanInfo | None) -> None:
         """The fall of ``st``, a draw of the spread, the forecast when due; a failure
         of one is said, the others go on (the kernel's death is the caller's)."""
         body = self.core.filter.separated
         sep = body.name if (body is not None and st.time_s >= body.time_s
-                            and info.ok) else None
+                            and info is not None and info.ok) else None
         try:
             fall = self._timed("fall", "fall", st, sep)
             self.core.set_fall(fall)
@@ -159,8 +186,9 @@ class FallWorker:
             self._spread(fall, sep, info)
         if time.monotonic() - self._forecast_at >= self.landing_period_s:
             try:
-                f = self._timed("forecast", "forecast", st)
+                f = self._timed("forecast", "forecast", st, self._last)
                 if f is not None:
+                    self._last = f
                     self.sink.forecast(f)
             except KernelDied:
                 raise
@@ -169,10 +197,10 @@ class FallWorker:
                                 f"{st.time_s:.2f} s: {exc!r}")
             self._forecast_at = time.monotonic()
 
-    def _spread(self, fall: DragFall, sep: str | None, info: PlanInfo) -> None:
+    def _spread(self, fall: DragFall, sep: str | None, info: PlanInfo | None) -> None:
         """One draw of the spread after each fall (so that a spread never holds up the
         next fall), a new spread at most every ``spread_period_s``."""
-        mode = None if sep is None else (sep, info.version)
+        mode = None if sep is None or info is None else (sep, info.version)
         if mode != self._spread_mode:
             # the fall's body changed (the separation): the draws so far are of another
             # fall; the spread in force stays until the new one is in

@@ -157,11 +157,12 @@ class TrackerWorker:
 
     def plan(self, info: PlanInfo) -> None:
         pid = self.loop.kernel.process_id        # the kernel's first plan, or a restart's
-        if pid is not None:
-            self.status.values["worker"] = (
-                f"a process of its own (pid {pid}" + (
-                    f"; started {self.loop.kernel.starts} times: {self.loop.deaths} "
-                    "died" if self.loop.deaths else "") + ")")
+        died = self.loop.deaths
+        self.status.values["worker"] = (
+            f"a process of its own (pid {pid}" + (
+                f"; started {self.loop.kernel.starts} times: {died} died" if died else "")
+            + ")" if pid is not None else "in the node's process" + (
+                f" (its own process died {died} times)" if died else ""))
         if not info.ok:
             self.status.error("landing_plan_failed", f"the planned mission at "
                               f"{self.forecaster.setting.describe()} cannot be flown: "

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -130,7 +131,6 @@ class FallKernel:
         self.env: Environment | None = None
         self.setting: tuple[float, float] | None = None
         self.acc = SpreadAccumulator(n=spread_draws, seed=spread_seed)
-        self.last: LandingForecast | None = None
         self._plan: PlannedSequence | None = None
         self._info: PlanInfo | None = None
         self._version = 0
@@ -159,15 +159,17 @@ class FallKernel:
         try:
             mission = simulate_mission(self.rocket, env, elevation_deg=self.setting[0],
                                        azimuth_deg=self.setting[1])
-        except (FlightError, ConfigError, ValueError, RuntimeError) as exc:
+            plan = PlannedSequence.of(mission)
+            body = plan.separated_body(self.rocket, self.tracked_body)
+        except Exception as exc:  # noqa: BLE001 - said (PlanInfo.reason), kept till a change
             self._plan = None
-            self._info = PlanInfo(self._version, False, str(exc), None,
+            why = str(exc) if isinstance(exc, (FlightError, ConfigError, ValueError,
+                                               RuntimeError)) else repr(exc)
+            self._info = PlanInfo(self._version, False, why, None,
                                   time.perf_counter() - t0)
             return self._info
-        self._plan = PlannedSequence.of(mission)
-        self._info = PlanInfo(self._version, True, "",
-                              self._plan.separated_body(self.rocket, self.tracked_body),
-                              time.perf_counter() - t0)
+        self._plan = plan
+        self._info = PlanInfo(self._version, True, "", body, time.perf_counter() - t0)
         return self._info
 
     def _fly(self, separated: str | None) -> Callable[[Rocket, Environment, TrackState],
@@ -201,14 +203,16 @@ class FallKernel:
     def restart_spread(self) -> None:
         self.acc.restart()
 
-    def forecast(self, state: TrackState) -> LandingForecast | None:
-        """Each body's landing from ``state`` under the plan (None: no plan flew)."""
+    def forecast(self, state: TrackState,
+                 previous: LandingForecast | None = None) -> LandingForecast | None:
+        """Each body's landing from ``state`` under the plan (None: no plan flew);
+        ``previous``: the last forecast, what the bodies not flown keep (the caller's:
+        it outlives a kernel process that died)."""
         info = self.plan_info()
         if not info.ok or self._plan is None:
             return None
-        self.last = forecast_landings(self.rocket, self._env(), state, self._plan,
-                                      previous=self.last, tracked_body=self.tracked_body)
-        return self.last
+        return forecast_landings(self.rocket, self._env(), state, self._plan,
+                                 previous=previous, tracked_body=self.tracked_body)
 
 
 class KernelError(RuntimeError):
@@ -220,7 +224,8 @@ class KernelDied(RuntimeError):
 
 
 class LocalKernel:
-    """A :class:`FallKernel` called in this process (its errors are its own)."""
+    """A :class:`FallKernel` called in this process (an error raised in it comes back
+    as :class:`KernelError`, as from the process)."""
 
     process_id: int | None = None
 
@@ -229,7 +234,10 @@ class LocalKernel:
         self.starts = 1
 
     def call(self, name: str, *args: Any) -> Any:
-        return getattr(self.kernel, name)(*args)
+        try:
+            return getattr(self.kernel, name)(*args)
+        except Exception as exc:  # noqa: BLE001 - the call's error, named
+            raise KernelError(f"{type(exc).__name__}: {exc}") from exc
 
     def close(self) -> None:
         pass
@@ -256,8 +264,13 @@ def _serve(conn, rocket: Rocket, tracked_body: str, kw: dict) -> None:
             reply = ("error", f"{type(exc).__name__}: {exc}")
         try:
             conn.send(reply)
-        except (BrokenPipeError, OSError):
+        except (BrokenPipeError, EOFError, OSError):
             return
+        except Exception as exc:  # noqa: BLE001 - a reply that cannot be pickled
+            try:
+                conn.send(("error", f"the reply to {name} could not be sent: {exc!r}"))
+            except Exception:  # noqa: BLE001 - the pipe is gone
+                return
 
 
 class KernelProcess:
@@ -273,12 +286,19 @@ class KernelProcess:
         self._ctx = multiprocessing.get_context("spawn")
         self._proc: Any = None
         self._conn: Any = None
+        self._closed = False
+        self._lock = threading.Lock()        # start, death and close, one at a time
         self.starts = 0
         self._start()
 
     @property
     def process_id(self) -> int | None:
         return None if self._proc is None else self._proc.pid
+
+    def local(self) -> LocalKernel:
+        """A kernel of the same arguments in this process (the fallback of a child
+        that keeps dying)."""
+        return LocalKernel(self._args[0], self._args[1], **self._args[2])
 
     def _start(self) -> None:
         parent, child = self._ctx.Pipe()
@@ -289,41 +309,61 @@ class KernelProcess:
         self._proc, self._conn = proc, parent
         self.starts += 1
 
-    def _died(self) -> KernelDied:
-        proc = self._proc
-        proc.join(timeout=1.0)
-        code = proc.exitcode
-        self._conn.close()
-        self._proc = self._conn = None
+    def _died(self, proc: Any, conn: Any) -> KernelDied:
+        """The child ``proc`` is gone (or its pipe is): made sure of, its exit code."""
+        proc.join(timeout=5.0)
+        if proc.is_alive():                 # its pipe broke, the child lives on: ended
+            proc.kill()
+            proc.join(timeout=5.0)
+        with self._lock:
+            try:
+                conn.close()
+            except OSError:
+                pass
+            if self._proc is proc:
+                self._proc = self._conn = None
+        if self._closed:
+            return KernelDied("the tracker's kernel process was closed")
         return KernelDied(f"the tracker's kernel process (pid {proc.pid}) died, exit "
-                          f"code {code}; started again at the next call")
+                          f"code {proc.exitcode}; started again at the next call")
 
     def call(self, name: str, *args: Any) -> Any:
-        if self._proc is None:
-            self._start()
+        with self._lock:
+            if self._closed:
+                raise KernelDied("the tracker's kernel process was closed")
+            if self._proc is None:
+                self._start()
+            proc, conn = self._proc, self._conn
         try:
-            self._conn.send((name, args))
-            while not self._conn.poll(self.POLL_S):
-                if not self._proc.is_alive():
-                    raise self._died()
-            status, value = self._conn.recv()
-        except (EOFError, BrokenPipeError, ConnectionResetError) as exc:
-            raise self._died() from exc
+            conn.send((name, args))
+            while not conn.poll(self.POLL_S):
+                if not proc.is_alive():
+                    raise self._died(proc, conn)
+            status, value = conn.recv()
+        except (EOFError, OSError) as exc:       # a broken pipe, or closed meanwhile
+            raise self._died(proc, conn) from exc
         if status == "error":
             raise KernelError(value)
         return value
 
     def close(self) -> None:
-        """End the child (it ends on the pipe's end of file; killed if it does not)."""
-        if self._proc is None:
+        """End the child (it ends on the pipe's end of file; killed if it does not);
+        no call starts another after it."""
+        with self._lock:
+            self._closed = True
+            proc, conn = self._proc, self._conn
+            self._proc = self._conn = None
+        if proc is None:
             return
         try:
-            self._conn.send(None)
+            conn.send(None)
         except OSError:
             pass
-        self._conn.close()
-        self._proc.join(timeout=5.0)
-        if self._proc.is_alive():
-            self._proc.kill()
-            self._proc.join(timeout=5.0)
-        self._proc = self._conn = None
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(timeout=5.0)
+        try:
+            conn.close()
+        except OSError:
+            pass
