@@ -64,6 +64,7 @@ from sounding_ros.ros.radar_input import (
     stations_text,
 )
 from sounding_ros.ros.run import run_node
+from sounding_ros.ros.stamp_order import StampOrder
 from sounding_ros.ros.status import StatusReporter
 from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate
 from sounding_ros.ros.tracker_params import PARAMS
@@ -123,14 +124,16 @@ class FlightTracker(Node):
             return SubscriptionEventCallbacks(message_lost=lambda ev: self._fault(
                 "lost", f"{source}: {ev.total_count_change} sample(s) lost in transport "
                 f"({ev.total_count} in all)"))
-        self.create_subscription(NavSatFix, FIX_TOPIC, self._on_fix, sensor,
-                                 event_callbacks=lost("gnss"))
-        self.create_subscription(TwistWithCovarianceStamped, VELOCITY_TOPIC, self._on_twist,
-                                 sensor, event_callbacks=lost("velocity"))
+        self.order = order = StampOrder()       # what waits is taken by stamp
+        order.add(lambda cb: self.create_subscription(
+            NavSatFix, FIX_TOPIC, cb, sensor, event_callbacks=lost("gnss")), self._on_fix)
+        order.add(lambda cb: self.create_subscription(
+            TwistWithCovarianceStamped, VELOCITY_TOPIC, cb, sensor,
+            event_callbacks=lost("velocity")), self._on_twist)
         for topic, name in radar_topics(self.radar_stations).items():
-            self.create_subscription(RadarTrack, topic,
-                                     lambda msg, n=name: self._on_radar(msg, n), sensor,
-                                     event_callbacks=lost(radar_source(name)))
+            order.add(lambda cb, t=topic, n=name: self.create_subscription(
+                RadarTrack, t, cb, sensor, event_callbacks=lost(radar_source(n))),
+                lambda msg, n=name: self._on_radar(msg, n))
         self.create_subscription(WindProfileMsg, WIND_TOPIC, self._on_wind, WIND)
         self.create_subscription(LaunchSolution, LAUNCH_SOLUTION_TOPIC, self._on_solution,
                                  LATCHED)
@@ -284,6 +287,7 @@ class FlightTracker(Node):
             self.status.set("source_silent", f"{', '.join(new)} silent for more than "
                             f"{self.watch.timeout_s:g} s; {self.watch.tally()}",
                             Status.WARN)
+        self.status.values["taken by stamp"] = f"{self.order.reordered} reordered"
         self.pubs.republish()
 
 

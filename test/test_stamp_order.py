@@ -1,0 +1,69 @@
+"""The flight tracker's measurements in stamp order when it lags (ros/stamp_order.py):
+over real DDS (two nodes of one process, loopback), messages already waiting on two
+topics are handed on by their stamps, whichever subscription the executor serves first,
+and nothing that has not come is waited for."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def _fix(stamp_s: float):
+    from sensor_msgs.msg import NavSatFix
+    m = NavSatFix()
+    m.header.stamp.sec = int(stamp_s)
+    m.header.stamp.nanosec = int(round((stamp_s - int(stamp_s)) * 1e9))
+    return m
+
+
+def test_waiting_measurements_are_handed_on_by_their_stamps():
+    import rclpy
+    from harness import next_domain_id
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import NavSatFix
+
+    from sounding_ros.ros.stamp_order import StampOrder
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=next_domain_id())
+    qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    try:
+        tx = rclpy.create_node("stamp_order_tx", context=ctx)
+        rx = rclpy.create_node("stamp_order_rx", context=ctx)
+        got: list[tuple[str, float]] = []
+        order = StampOrder()
+        for topic in ("a", "b"):
+            order.add(lambda cb, t=topic: rx.create_subscription(NavSatFix, t, cb, qos),
+                      lambda m, t=topic: got.append(
+                          (t, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)))
+        pubs = {t: tx.create_publisher(NavSatFix, t, qos) for t in ("a", "b")}
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(tx)
+        ex.add_node(rx)
+        for p in pubs.values():                 # matched (a condition, spun for)
+            while p.get_subscription_count() < 1:
+                ex.spin_once(timeout_sec=0.1)
+        # the tracker behind: on "a" a fix of 2 s and one of 3 s, on "b" one of 1 s and
+        # one of 2.5 s, all waiting before the executor serves any
+        for t, s in (("a", 2.0), ("a", 3.0), ("b", 1.0), ("b", 2.5)):
+            pubs[t].publish(_fix(s))
+        for p in pubs.values():
+            # in the subscriber's history, waiting (the deadline only ends a hung run)
+            assert p.wait_for_all_acked(Duration(seconds=60))
+        while len(got) < 4:
+            ex.spin_once(timeout_sec=1.0)
+        assert got == [("b", 1.0), ("a", 2.0), ("b", 2.5), ("a", 3.0)], got
+        assert order.batches == 1 and order.reordered >= 2
+        # one that comes after a later one was handed on is not waited for: it goes on
+        # alone, late (the filter says so)
+        pubs["b"].publish(_fix(1.5))
+        while len(got) < 5:
+            ex.spin_once(timeout_sec=1.0)
+        assert got[-1] == ("b", 1.5)
+        ex.shutdown()
+    finally:
+        rclpy.shutdown(context=ctx)
