@@ -280,6 +280,7 @@ def test_a_kernel_process_that_keeps_dying_is_given_up_for_this_process(flight):
         assert "from now on" in died[-1] and "from now on" not in died[-2]
         loop.wake()
         _until(lambda: core.fall is not None, "a fall in this process")
-        assert sink.plans and sink.plans[-1].ok
+        _until(lambda: sink.plans, "the plan flown in this process")
+        assert sink.plans[-1].ok
     finally:
         loop.stop()

@@ -102,13 +102,20 @@ class FallWorker:
             if self.timings is not None:
                 self.timings[what].append(time.perf_counter() - t0)
 
-    def _sync(self) -> PlanInfo:
-        """The core's environment and the sink's setting sent when they changed; the
-        plan in them (flown in the kernel once each), said when it is new."""
+    def _configure(self):
+        """The core's environment and the sink's setting sent when they changed (a
+        fall is flown in the environment of its time: a wind profile that came while
+        the plan was flown is sent before the next fall); the environment sent."""
         env, setting = self.core.env, self.sink.setting()
         if self._sent is None or self._sent[0] is not env or self._sent[1] != setting:
             self.kernel.call("configure", env, setting)
             self._sent = (env, setting)
+        return env
+
+    def _sync(self) -> PlanInfo:
+        """:meth:`_configure`, then the plan (flown in the kernel once per environment
+        and setting), said when it is new."""
+        self._configure()
         info = self.kernel.call("plan_info")
         if self._info is None or info.version != self._info.version:
             self._info = info
@@ -153,11 +160,12 @@ class FallWorker:
             if self._stop.is_set():
                 return
             try:
-                info = self._synced()
                 st = self.core.latest_state()
                 if st is None or st.time_s <= done:
+                    # nothing new to fly: the kernel up and the plan flown meanwhile
+                    self._synced()
                     continue
-                self._work(st, info)
+                self._work(st)
                 done, self._in_a_row = st.time_s, 0
             except KernelDied as exc:
                 if self._stop.is_set():     # closed by stop()
@@ -168,21 +176,28 @@ class FallWorker:
                 self.sink.error("worker_failed", f"the worker's loop: {exc!r}")
             self._stop.wait(self.drag_period_s)
 
-    def _work(self, st, info: PlanInfo | None) -> None:
-        """The fall of ``st``, a draw of the spread, the forecast when due; a failure
-        of one is said, the others go on (the kernel's death is the caller's)."""
+    def _work(self, st) -> None:
+        """The fall of ``st`` first (in the environment of now), then the plan (when
+        the environment or the setting changed), a draw of the spread, the forecast
+        when due; a failure of one is said, the others go on (the kernel's death is
+        the caller's)."""
         body = self.core.filter.separated
+        # the tracked body's fall needs the plan: the kernel flies it first if dropped
         sep = body.name if (body is not None and st.time_s >= body.time_s
-                            and info is not None and info.ok) else None
+                            and self._info is not None and self._info.ok) else None
+        fall = None
         try:
+            env = self._configure()
             fall = self._timed("fall", "fall", st, sep)
-            self.core.set_fall(fall)
+            if self.core.env is env:        # not of a wind that has been replaced since
+                self.core.set_fall(fall)
         except KernelDied:
             raise
         except Exception as exc:  # noqa: BLE001 - the worker reports and goes on
             self.sink.error("drag_iip_failed", f"the IIP with drag at {st.time_s:.2f} "
                             f"s: {exc!r}")
-        else:
+        info = self._synced()
+        if fall is not None:
             self._spread(fall, sep, info)
         if time.monotonic() - self._forecast_at >= self.landing_period_s:
             try:

@@ -176,7 +176,11 @@ class FallKernel:
                                                         ImpactPoint] | None:
         """The tracked body's planned descent after its separation (None: the vehicle's
         fall with the motor cut; also when there is no plan to follow)."""
-        if separated is None or self._plan is None:
+        if separated is None:
+            return None
+        if self._info is None:          # dropped by a new environment or setting
+            self.plan_info()
+        if self._plan is None:
             return None
         plan = self._plan
         return lambda rocket, env, s: separated_iip(rocket, plan, separated, s, env)
