@@ -264,7 +264,9 @@ def test_a_kernel_process_that_keeps_dying_is_given_up_for_this_process(flight):
     rng = load_range(sr.paths.config_dir() / "range.yaml")
     core = TrackerCore(rocket, env, rng, launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
     sink = _Sink()
-    loop = FallWorker(core, KernelProcess(rocket, _DiesInTheChild("motor")), sink, 0.0, 0.2)
+    # (the waits between the tries from 10 ms, not the node's 0.5 s: the test's time)
+    loop = FallWorker(core, KernelProcess(rocket, _DiesInTheChild("motor")), sink, 0.0, 0.2,
+                      retry_s=0.01)
     loop.start()
     a = mission.ascent
     try:

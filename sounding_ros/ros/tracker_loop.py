@@ -58,10 +58,12 @@ class FallWorker:
 
     def __init__(self, core: TrackerCore, kernel: Any, sink: WorkerSink,
                  drag_period_s: float, landing_period_s: float,
-                 spread_period_s: float = 5.0, record: bool = False) -> None:
+                 spread_period_s: float = 5.0, record: bool = False,
+                 retry_s: float = 0.5) -> None:
         self.core, self.kernel, self.sink = core, kernel, sink
         self.drag_period_s, self.landing_period_s = drag_period_s, landing_period_s
         self.spread_period_s = spread_period_s
+        self.retry_s = retry_s              # the first wait after a kernel's death, s
         #: wall time of each call, when recorded (the benchmark's)
         self.timings: dict[str, list[float]] | None = (
             {"fall": [], "spread": [], "forecast": []} if record else None)
@@ -125,7 +127,7 @@ class FallWorker:
     def _lost(self, exc: KernelDied) -> float:
         """The kernel's process died: said; everything it held is sent again, its
         spread so far is lost; after ``FALLBACK_AFTER`` in a row the kernel runs in
-        this process. The wait before the next try (s), doubling from 0.5 s."""
+        this process. The wait before the next try (s), doubling from ``retry_s``."""
         self.deaths += 1
         self._in_a_row += 1
         self._sent = self._info = None
@@ -138,7 +140,7 @@ class FallWorker:
             text += (f"; {self._in_a_row} in a row: the worker runs in the node's "
                      "process from now on")
         self.sink.error("worker_process_died", text)
-        return min(30.0, 0.5 * 2.0 ** (self._in_a_row - 1))
+        return min(30.0, self.retry_s * 2.0 ** (self._in_a_row - 1))
 
     def _synced(self) -> PlanInfo | None:
         """:meth:`_sync`, an error of the kernel's said (the falls go on without the
