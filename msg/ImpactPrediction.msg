@@ -15,10 +15,12 @@ string update_outcome            # accepted, initialised (tracking/filter.py Out
 
 # the IIP with drag
 string status                    # ok, no_impact, below_surface, failed
-string reason                    # why not ok (or why it is the vacuum IIP)
+string reason                    # why not ok (or why it is the vacuum IIP, or that the
+                                 # fall is of a predicted burnout state)
 string method                    # drag_carried: the last fall with drag, carried by the
-                                 # state's change since its state (J dx); before the first
-                                 # fall the vacuum IIP's (vacuum_kepler...)
+                                 # vacuum IIP's change since its state (docs/tracking.md
+                                 # section 9); before the first fall the vacuum IIP's
+                                 # (vacuum_kepler...)
 float64 latitude_deg
 float64 longitude_deg
 float64 east_m
@@ -26,7 +28,9 @@ float64 north_m
 float64 range_m                  # from the launcher along the ground
 float64 impact_time_since_liftoff_s
 float64 time_to_impact_s
-float64 drag_fall_age_s          # this update's time minus the time of the fall's state
+float64 drag_fall_age_s          # this update's time minus the time of the estimate
+                                 # behind the fall (of a predicted burnout state:
+                                 # the estimate it was predicted from)
 # its 1-sigma ellipse: the state covariance through the vacuum IIP's Jacobian (an
 # approximation for the IIP with drag, docs/tracking.md section 5) plus the fall model's
 # spread (16 falls of the uncertainty model's draws: tracking/fall_spread.py)

@@ -136,6 +136,72 @@ def test_a_held_drag_correction_would_miss_where_the_carried_fall_does_not(fligh
     assert miss_held > 1000.0 and miss_carried < 100.0, (miss_held, miss_carried)
 
 
+def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_states(flight):
+    """A worker that falls behind at the end of the burn (a loaded machine, a rehearsal
+    at 20x: its last fall 3 s before the burnout): from 5 s after the burnout (the
+    rehearsal test's start) the carried IIP is within the issue's 1 % of the IIP range
+    of the fall of the true state (the nominal rocket's 6-DoF fall, drag_iip, of each
+    true state: what a tracker with a fall at every update would carry). The truth is a
+    dispersed draw (its motor, drag and wind off the tracker's model by tens of m/s at
+    burnout), flown by the 6-DoF simulator. The fall of the powered state, carried as it
+    was before 24 Dec 2026 (J (x - x_c), its coast with the motor cut at t_w), misses by
+    more than that: the thrust's gain since t_w is not linear through J."""
+    from types import SimpleNamespace
+
+    from sounding_ros.env.site import LaunchSite
+    from sounding_ros.io.winds import load_environment
+    from sounding_ros.paths import config_dir
+    from sounding_ros.ros.tracker_core import TrackerCore, TrackerUpdate, _moved
+    from sounding_ros.tracking.filter import PointMassModel
+    from sounding_ros.tracking.iip import TrackState, cut_motor, drag_iip
+    from sounding_ros.tracking.range_safety import load_range
+    from sounding_ros.tracking.truth import true_flight
+    from sounding_ros.tracking.worker_kernel import FallKernel
+    rocket = flight[0]
+    env = load_environment("profile_a", LaunchSite.default())
+    truth = true_flight(rocket, env, elevation_deg=ELEVATION_DEG, azimuth_deg=AZIMUTH_DEG,
+                        seed=1)
+    grid = np.arange(0.0, 60.0, 0.01)
+    pos, vel = truth.history.state_at(grid)
+    res = SimpleNamespace(time_s=grid, state=pos, velocity_enu_mps=vel)
+    kernel = FallKernel(rocket, "motor")
+    kernel.configure(env, (ELEVATION_DEG, AZIMUTH_DEG))
+    core = TrackerCore(rocket, env, load_range(config_dir() / "range.yaml"),
+                       launcher_deg=(ELEVATION_DEG, AZIMUTH_DEG))
+    t_b, last = rocket.burn_time_s, None
+    misses, old_misses, early = [], [], []
+    for i, s in enumerate(_samples(env, res, np.arange(0.5, t_b + 20.0, 0.1))):
+        u = core.update(_measurement(s), now_s=s[0])
+        assert isinstance(u, TrackerUpdate), u
+        if i % 5 == 0 and u.state.time_s <= t_b - 3.0:
+            last = kernel.fall(u.state)
+            core.set_fall(last)
+        t = u.state.time_s
+        if t < t_b or i % 2:
+            continue
+        assert last is not None and last.burnout is not None
+        assert u.fall_age_s == pytest.approx(t - last.time_s)
+        assert "burnout state predicted" in u.iip.reason, u.iip.reason
+        p, v = truth.history.state_at([t])
+        ref = drag_iip(rocket, TrackState(t, tuple(p[0]), tuple(v[0])), env)
+        miss = math.hypot(u.iip.east_m - ref.east_m, u.iip.north_m - ref.north_m)
+        if t < t_b + 5.0:               # max q: the model's burn's error moves it most
+            early.append(miss)
+            continue
+        misses.append(miss)
+        assert miss <= ACCURACY * ref.range_m, (t, miss, ref.range_m)
+        x_c = PointMassModel.of(cut_motor(rocket, last.time_s), env).propagate(
+            last.time_s, last.state.vector, t)
+        old = _moved(env, last.drag, last.jacobian @ (u.state.vector - x_c), "drag_carried")
+        old_misses.append(math.hypot(old.east_m - ref.east_m, old.north_m - ref.north_m))
+    assert len(misses) > 50
+    print(f"the fall of {last.time_s:.1f} s carried from burnout + 5 s: miss median "
+          f"{np.median(misses):.0f} m, max {max(misses):.0f} m; carried as before: "
+          f"median {np.median(old_misses):.0f} m; in the 5 s after burnout: "
+          f"{min(early):.0f}-{max(early):.0f} m")
+    assert min(old_misses) > ACCURACY * ref.range_m
+
+
 # -- the node over DDS --------------------------------------------------------------------
 
 def _navsatfix(stamp, lat, lon, h, sigma=SIGMA_P_M):

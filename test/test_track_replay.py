@@ -5,9 +5,9 @@ it, with a radar station besides the GNSS) is recorded, then replayed from its b
 alone (``sounding track-replay``'s library: app/track_replay.py): the measurements the
 tracker took, in the order its ~/status says, through the same TrackerCore. The
 filter's state and covariance, every outcome, the vacuum IIP, the ellipse and every
-fall's own values are compared bit for bit; the carried IIP within CARRY_TOLERANCE_M
-(a different split of the same RK4 coast: round-off; derived in the module); every
-recorded prediction must have its replayed one and the other way round."""
+fall's own values are compared bit for bit, the carried IIP too (CARRY_TOLERANCE_M is
+0: its coast is a function of the fall and the time alone; derived in the module);
+every recorded prediction must have its replayed one and the other way round."""
 
 from __future__ import annotations
 

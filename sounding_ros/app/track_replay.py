@@ -27,10 +27,10 @@ estimate at ``t - age``. Where two measurements share that time (a fix and its
 velocity) the replay takes the estimate whose vacuum Jacobian gives the recorded
 ellipse bit for bit (the ellipse is J P J^T, P recorded in the same message). That fall
 is recomputed (deterministic) and set just before the first update that carried it.
-The fall's IIP, its J2 offset, the ellipse and the ground velocities are then exact;
-only the carry's coast x_c(t) may have been split at another update time in the node
-(the worker took its filter time when it finished), the same RK4 steps in other
-pieces: round-off, bounded by ``CARRY_TOLERANCE_M`` (derivation at the constant).
+The fall's IIP, its J2 offset, the ellipse and the ground velocities are then exact,
+and so is the carry: its coast x_c(t) is flown on a grid anchored at the fall's time
+(tracker_core ``_Carry``), a function of the fall and t alone, whenever the node's
+worker finished (``CARRY_TOLERANCE_M``: 0, derivation at the constant).
 """
 
 from __future__ import annotations
@@ -57,15 +57,13 @@ __all__ = ["TrackerParams", "Taken", "TakenOrder", "ReplayStep", "Replay",
            "CARRY_TOLERANCE_M", "CARRY_COLUMNS", "EXACT_COLUMNS"]
 
 #: The bound on the carried IIP's difference from the node's (m, on the ground) when
-#: the fall is the same: only the split of the coast x_c into RK4 pieces can differ
-#: (the node flies it from the fall's time to its filter time when the worker finished,
-#: then from update to update; the replay to the update before the first use). On the
-#: GNSS grid the pieces are whole 0.05 s steps either way, so the steps are the same
-#: and only their start times' round-off differs: per step eps |x| with eps = 1.1e-16,
-#: |x| <= 3e5 m and 2e3 m/s; through J (1 m/m; m per m/s: the time of flight, <= 500 s)
-#: that is 1.1e-16 (3e5 + 500 x 2e3) = 1.4e-10 m a step, 1.4e-8 m over 100 steps.
-#: The bound is 70 times that, for the dynamics' growth of a round-off over a piece.
-CARRY_TOLERANCE_M = 1.0e-6
+#: the fall is the same: none. The carry's coast is flown in steps of MAX_STEP_S on a
+#: grid anchored at the fall's time, then one partial step to t (tracker_core
+#: ``_Carry``), so the node and the replay do the same operations on the same numbers
+#: however the node's updates split the time (until 24 Dec 2026 the coast was flown
+#: from update to update, and this bound was 1e-6 m of RK4 round-off; a carry that
+#: starts at a predicted burnout, off the measurements' grid, then differed by 1 mm).
+CARRY_TOLERANCE_M = 0.0
 #: metres a degree of latitude (an upper bound: 111.7 km at the poles)
 _M_PER_DEG = 111_700.0
 #: the ImpactPrediction fields that must match exactly (bit for bit)
@@ -522,6 +520,7 @@ class _Falls:
         self.how: dict = {}              # fall time -> how its state was found
         self.separated = None            # the tracker's body after the separation
         self._plans: dict = {}           # id(env) -> (env, the plan flown in it)
+        self._models: dict = {}          # id(env) -> the process model under thrust
 
     def _fly(self, env, st):
         """The fall the tracker's worker flew for ``st``: after the separation the
@@ -541,6 +540,16 @@ class _Falls:
         plan = got[1]
         return lambda s: separated_iip(self.rocket, plan, body.name, s, env)
 
+    def _powered(self, env):
+        """The process model the worker predicts the burnout state with (its rail axis
+        the launcher's, as the worker's kernel has it)."""
+        from sounding_ros.tracking.filter import PointMassModel
+        got = self._models.get(id(env))
+        if got is None or got.env is not env:
+            got = PointMassModel.of(self.rocket, env, launcher_deg=self.launcher_deg)
+            self._models[id(env)] = got
+        return got
+
     def candidates(self, t_w: float) -> list:
         tol = 1e-9 * max(1.0, abs(t_w))
         out: list = []
@@ -553,13 +562,17 @@ class _Falls:
     def find(self, pred, t_w: float, env, spread=None) -> tuple[DragFall | None, str]:
         """The fall of the state the prediction names, and how it was found."""
         from sounding_ros.ros.tracker_core import compute_fall
+        from sounding_ros.tracking.worker_kernel import with_burnout
         cands = self.candidates(t_w)
         if not cands:
             return None, f"no estimate at {t_w:.6f} s (the fall's time) in the replay"
         def fall_of(st):
             key = (st.time_s, tuple(st.vector))
             if key not in self.cache:
-                self.cache[key] = compute_fall(self.rocket, env, st, self._fly(env, st))
+                fly = self._fly(env, st)
+                f = compute_fall(self.rocket, env, st, fly)
+                self.cache[key] = f if fly is not None else with_burnout(
+                    self.rocket, env, f, self._powered(env))
             return self.cache[key]
         if len(cands) == 1:
             return fall_of(cands[0]), "exact"
@@ -571,9 +584,13 @@ class _Falls:
     @staticmethod
     def _pick_by_fall(pred, cand_falls: list) -> tuple[int, str]:
         """Without an ellipse: the candidate whose fall gives the recorded impact time
-        and status (the fall's own, not carried)."""
+        and status (the fall's own, not carried: past the burnout, of a fall of the
+        powered flight, its predicted burnout state's)."""
         want_t = float(pred.msg.impact_time_since_liftoff_s)
-        hits = [i for i, f in enumerate(cand_falls)
+        t = float(pred.msg.time_since_liftoff_s)
+        shown = [f.burnout if f.burnout is not None and t >= f.burnout.time_s else f
+                 for f in cand_falls]
+        hits = [i for i, f in enumerate(shown)
                 if f.drag.status.value == str(pred.msg.status)
                 and (f.drag.impact_time_s == want_t
                      or (math.isnan(f.drag.impact_time_s) and math.isnan(want_t)))]
@@ -584,19 +601,25 @@ class _Falls:
                    "whose falls give the recorded impact time and status (no ellipse "
                    "recorded to tell them apart): the last of them")
 
-    @staticmethod
-    def _pick(pred, cands: list, env, spread=None) -> tuple[int | None, str]:
+    def _pick(self, pred, cands: list, env, spread=None) -> tuple[int | None, str]:
         """The candidate whose vacuum Jacobian gives the recorded ellipse (J P J^T plus
         the fall model's spread in force, P the recorded covariance) bit for bit; else
-        the closest; None: no ellipse."""
+        the closest; None: no ellipse. Past the burnout the Jacobian of a state of the
+        powered flight is its predicted burnout state's (``with_burnout``), as the
+        tracker carries it."""
         from sounding_ros.errors import FlightError
-        from sounding_ros.tracking.iip import ground_ellipse, iip_jacobian
+        from sounding_ros.tracking.iip import TrackState, ground_ellipse, iip_jacobian
         p = np.asarray(pred.msg.state_covariance, float).reshape(6, 6)
         want = np.asarray(pred.msg.covariance_en_m2, float).reshape(2, 2)
         if not np.all(np.isfinite(want)):
             return None, "no ellipse recorded"
+        t, rk = float(pred.msg.time_since_liftoff_s), self.rocket
         diffs = []
         for st in cands:
+            if self._fly(env, st) is None and rk.motor is not None and not rk.staged \
+                    and st.time_s < rk.burn_time_s <= t:
+                st = TrackState.from_vector(rk.burn_time_s, self._powered(env).propagate(
+                    st.time_s, st.vector, rk.burn_time_s))
             try:
                 _, jac = iip_jacobian(st, env, j2=False)
             except FlightError:

@@ -11,14 +11,18 @@ half a second is kilometres off, and a carried fall is not. At each update the f
 state x_w (time t_w: the 6-DoF ``drag_iip``, on the worker) is carried to the estimate x
 at t by
 
-    IIP(x) ~ IIP(x_w) + J (x - x_c(t)),
+    IIP(x) ~ IIP(x_w) + V(x) - V(x_c(t)),
 
 x_c(t) the coast of x_w to t (the process model with the motor cut at t_w, RK4: what the
-fall assumes), J the vacuum IIP's 2x6 Jacobian at x_w (from the worker too: an
-approximation of the drag IIP's). In a coast x - x_c holds only the filter's corrections
-since t_w (metres, cm/s), so J's error matters little; under thrust it holds the thrust's
-velocity gain since t_w (tens of m/s in half a second), and the carried IIP is as good as
-J there (the IIP itself moves at km/s then). ``drag_fall_age_s`` says how old the fall is.
+fall assumes) and V the bare vacuum IIP (the Kepler conic, 0.1 ms). To first order that
+is J (x - x_c), J the vacuum IIP's Jacobian; the difference of the conics keeps what the
+linearisation loses when x - x_c is not small (a fall seconds old, a draw of the motor
+tens of m/s off the model's) and J is of another time than x. In a coast x - x_c holds
+only the filter's corrections since t_w (metres, cm/s); under thrust it holds the
+thrust's velocity gain since t_w. Past the burnout a fall of the powered flight is
+carried as the fall of its *predicted burnout state* (the worker flies both, the process
+model taking the state to the burnout), so the thrust's gain is in the fall, not the
+carry. ``drag_fall_age_s`` says how old the estimate behind the fall is.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from sounding_ros.env.earth import WGS84_A_M, WGS84_E2
 from sounding_ros.env.environment import EarthModel, Environment
 from sounding_ros.tracking.fall_spread import FallSpread
 from sounding_ros.tracking.filter import (
+    MAX_STEP_S,
     FilterSettings,
     Measurement,
     OnlineFilter,
@@ -108,6 +113,59 @@ def _moved(env: Environment, p: ImpactPoint, d_en: np.ndarray, method: str) -> I
                    north_m=n, range_m=rng)
 
 
+class _Carry:
+    """A fall carried along its coast: the coast model and the coast's state x_c on a
+    grid of ``MAX_STEP_S`` anchored at the fall's time (``k``: the last grid point
+    flown). ``to(t)`` flies the grid up to t and a last partial step from there, so
+    x_c(t) is a function of the fall and t alone, whenever the fall was set and
+    whichever updates came before (what lets a replay give it bit for bit). Flown by
+    the update's thread alone; a new fall brings a new one."""
+
+    __slots__ = ("fall", "coast", "k", "x")
+
+    def __init__(self, fall: DragFall, coast: PointMassModel) -> None:
+        self.fall, self.coast = fall, coast
+        self.k, self.x = 0, fall.state.vector
+
+    def _grid(self, k: int) -> float:
+        return self.fall.time_s + k * MAX_STEP_S
+
+    def to(self, t: float) -> np.ndarray:
+        k_t = math.floor((t - self.fall.time_s) / MAX_STEP_S + 1e-9)
+        while self.k < k_t:
+            self.x = self.coast.propagate(self._grid(self.k), self.x, self._grid(self.k + 1))
+            self.k += 1
+        t_k = self._grid(self.k)
+        return self.x if t == t_k else self.coast.propagate(t_k, self.x, t)
+
+
+def _offset_en(env: Environment, a: ImpactPoint, b: ImpactPoint) -> np.ndarray:
+    """From ``b`` to ``a`` in the local axes at ``b`` (east, north, m; the inverse of
+    ``_offset_latlon``, exact to first order in the offset)."""
+    if env.earth.model is EarthModel.FLAT:
+        return np.array([a.east_m - b.east_m, a.north_m - b.north_m])
+    s = math.sin(math.radians(b.latitude_deg))
+    w = 1.0 - WGS84_E2 * s * s
+    h = env.site.altitude_m
+    m_r = WGS84_A_M * (1.0 - WGS84_E2) / w ** 1.5 + h
+    n_r = WGS84_A_M / math.sqrt(w) + h
+    dlon = (a.longitude_deg - b.longitude_deg + 180.0) % 360.0 - 180.0
+    return np.array([math.radians(dlon) * n_r * math.cos(math.radians(b.latitude_deg)),
+                     math.radians(a.latitude_deg - b.latitude_deg) * m_r])
+
+
+def _carried_offset(env: Environment, x_c: np.ndarray, st: TrackState,
+                    bare: ImpactPoint, jac: np.ndarray | None) -> np.ndarray | None:
+    """What the fall's IIP is moved by: the vacuum IIP of the estimate less its coast
+    state's, both at the estimate's time (J (x - x_c) to first order, but without J's
+    linearisation, which misses by a kilometre on a 40 m/s difference carried 15 s);
+    J (x - x_c) when a vacuum IIP fails; None without either."""
+    ref = vacuum_iip(TrackState.from_vector(st.time_s, x_c), env, j2=False)
+    if bare.ok and ref.ok:
+        return _offset_en(env, bare, ref)
+    return None if jac is None else jac @ (st.vector - x_c)
+
+
 class TrackerCore:
     """The filter, the last fall and its carry, the range geometry. ``update`` runs on
     the measurement path; ``compute_fall``/``set_fall`` on the worker. One lock guards
@@ -124,8 +182,8 @@ class TrackerCore:
         self.geometry = RangeGeometry(rng, env)
         self._lock = threading.Lock()
         self.fall: DragFall | None = None
-        self._coast: PointMassModel | None = None
-        self._carry: tuple[float, np.ndarray] | None = None   # (t, coast state x_c(t))
+        self._carried: _Carry | None = None      # the fall's
+        self._burnout: _Carry | None = None      # its predicted burnout state's
         #: the filter's last re-initialisation (s since lift-off): a fall of a state
         #: before it is of the lost track, and is not taken
         self._restart_s = -math.inf
@@ -161,32 +219,40 @@ class TrackerCore:
         with self._lock:
             self.filter.set_environment(env)
             self.geometry = RangeGeometry(self.range, env)
-            self._coast = None if self.fall is None else PointMassModel.of(
-                cut_motor(self.rocket, self.fall.time_s), env,
-                separated=self.filter.separated)
+            # each coast flown again in the new environment, from its fall's state
+            self._carried, self._burnout = (None if c is None else self._carry_of(
+                c.fall, self.filter.time_s) for c in (self._carried, self._burnout))
 
     def latest_state(self) -> TrackState | None:
         with self._lock:            # not half-way through an update
             est = self.filter.estimate()
         return None if est is None else est.state
 
+    def _coast_of(self, fall: DragFall) -> PointMassModel:
+        """The coast a fall assumes: the process model with the motor cut at its time."""
+        return PointMassModel.of(cut_motor(self.rocket, fall.time_s), self.env,
+                                 separated=self.filter.separated)
+
+    def _carry_of(self, fall: DragFall, t_now: float) -> _Carry:
+        """The fall's coast, its grid flown to ``t_now`` when that is later."""
+        c = _Carry(fall, self._coast_of(fall))
+        if math.isfinite(t_now):
+            c.to(t_now)
+        return c
+
     def set_fall(self, fall: DragFall) -> None:
-        """A new fall from the worker; the coast from its state is flown to the
-        filter's present time here (on the worker's thread, off the update path)."""
-        coast = PointMassModel.of(cut_motor(self.rocket, fall.time_s), self.env,
-                                  separated=self.filter.separated)
+        """A new fall from the worker (with its predicted burnout state's, under
+        thrust); each coast is flown to the filter's present time here (on the worker's
+        thread, off the update path)."""
         t_now = self.filter.time_s
-        x = fall.state.vector
-        if math.isfinite(t_now) and t_now > fall.time_s:
-            x = coast.propagate(fall.time_s, x, t_now)
-        else:
-            t_now = fall.time_s
+        carried = self._carry_of(fall, t_now)
+        burnout = None if fall.burnout is None else self._carry_of(fall.burnout, t_now)
         with self._lock:
             if fall.time_s < self._restart_s:
                 return
             if self.fall is not None and fall.time_s <= self.fall.time_s:
                 return
-            self.fall, self._coast, self._carry = fall, coast, (t_now, x)
+            self.fall, self._carried, self._burnout = fall, carried, burnout
 
     def set_spread(self, spread: FallSpread | None) -> None:
         """A new spread of the fall's model from the worker (one of a state before the
@@ -202,9 +268,9 @@ class TrackerCore:
             res = self.filter.update(m, now_s)
             if res.outcome is Outcome.REINITIALISED:
                 # the fall, its carry and its spread are of the lost track: dropped
-                self.fall = self._coast = self._carry = self.spread = None
+                self.fall = self._carried = self._burnout = self.spread = None
                 self._restart_s = res.time_s
-            fall, coast, carry, spread = self.fall, self._coast, self._carry, self.spread
+            carried, burnout, spread = self._carried, self._burnout, self.spread
         if not res.used or res.estimate is None:
             return res
         st, p = res.estimate.state, res.estimate.covariance
@@ -214,6 +280,10 @@ class TrackerCore:
         f_vec, thrust, drag = self.filter.model.forces(t, x[:3], x[3:])
         net = thrust - drag
         axis = f_vec / net if abs(net) > 1e-12 else np.zeros(3)
+        # past the burnout a fall of the powered flight is carried as its predicted
+        # burnout state's (the thrust's gain since is then in the fall, not the carry)
+        c = burnout if burnout is not None and t >= burnout.fall.time_s else carried
+        fall = None if c is None else c.fall
         jac = None if fall is None else fall.jacobian
         ellipse = None
         gv = vgv = (math.nan, math.nan)
@@ -235,21 +305,17 @@ class TrackerCore:
             vacuum = replace(vacuum, impact_time_s=bare.impact_time_s + (
                 fall.vacuum_j2.impact_time_s - fall.vacuum_bare.impact_time_s))
         age = math.nan
-        if fall is not None and fall.drag.ok and jac is not None and coast is not None \
-                and carry is not None and t >= carry[0]:
-            t_c, x_c = carry
-            if t > t_c:
-                x_c = coast.propagate(t_c, x_c, t)
-                with self._lock:
-                    if self.fall is fall:
-                        self._carry = (t, x_c)
-            d = jac @ (x - x_c)
-            iip = _moved(env, fall.drag, d, "drag_carried")
-            iip = replace(iip, time_s=t)
-            age = t - fall.time_s
+        d = None if c is None or not c.fall.drag.ok or t < c.fall.time_s else _carried_offset(
+            env, c.to(t), st, bare, jac)
+        if c is not None and d is not None:
+            iip = replace(_moved(env, c.fall.drag, d, "drag_carried"), time_s=t)
+            if c is burnout:
+                iip = replace(iip, reason="the fall of the burnout state predicted from "
+                              f"the estimate at {c.fall.source_time_s:.2f} s")
+            age = t - c.fall.source_time_s
         elif fall is not None and not fall.drag.ok:
             iip = replace(fall.drag, time_s=t)
-            age = t - fall.time_s
+            age = t - fall.source_time_s
         else:
             iip = replace(vacuum, reason="no fall with drag yet: the vacuum IIP")
         judged = iip if iip.ok else vacuum

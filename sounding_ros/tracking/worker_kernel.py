@@ -27,7 +27,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ import numpy as np
 from sounding_ros.env.environment import Environment
 from sounding_ros.errors import ConfigError, FlightError
 from sounding_ros.tracking.fall_spread import SPREAD_DRAWS, FallSpread, SpreadAccumulator
-from sounding_ros.tracking.filter import SeparatedBody
+from sounding_ros.tracking.filter import PointMassModel, SeparatedBody
 from sounding_ros.tracking.iip import (
     IipStatus,
     ImpactPoint,
@@ -53,14 +53,19 @@ from sounding_ros.tracking.landing import (
 from sounding_ros.vehicle.rocket import Rocket
 
 __all__ = ["DragFall", "FallKernel", "KernelDied", "KernelError", "KernelProcess",
-           "LocalKernel", "PlanInfo", "SpreadStep", "compute_fall"]
+           "LocalKernel", "PlanInfo", "SpreadStep", "compute_fall", "with_burnout"]
 
 
 @dataclass(frozen=True)
 class DragFall:
     """The worker's result for the state at ``time_s``: the IIP with drag, the vacuum
     IIP with and without J2 (their difference is carried as the J2 offset), and the
-    vacuum IIP's Jacobian (None when it could not be had: the reason says why)."""
+    vacuum IIP's Jacobian (None when it could not be had: the reason says why).
+
+    Of a state under thrust, also ``burnout``: the fall of the burnout state the process
+    model predicts from it (its ``predicted_from_s`` this state's time), what the
+    tracker carries once the motor has burnt out and no fall of the coast is in yet
+    (docs/tracking.md, section 9)."""
 
     state: TrackState
     drag: ImpactPoint
@@ -69,10 +74,19 @@ class DragFall:
     jacobian: np.ndarray | None
     reason: str = ""
     compute_s: float = math.nan
+    burnout: DragFall | None = None
+    #: the time of the estimate this fall's state was predicted from (NaN: the state is
+    #: an estimate itself)
+    predicted_from_s: float = math.nan
 
     @property
     def time_s(self) -> float:
         return self.state.time_s
+
+    @property
+    def source_time_s(self) -> float:
+        """The time of the estimate behind the fall (what its age counts from)."""
+        return self.time_s if math.isnan(self.predicted_from_s) else self.predicted_from_s
 
 
 def compute_fall(rocket: Rocket, env: Environment, state: TrackState,
@@ -95,6 +109,25 @@ def compute_fall(rocket: Rocket, env: Environment, state: TrackState,
         except FlightError as exc:
             why = str(exc)
     return DragFall(state, drag, vac_j2, bare, jac, why, time.perf_counter() - t0)
+
+
+def with_burnout(rocket: Rocket, env: Environment, fall: DragFall,
+                 powered: PointMassModel) -> DragFall:
+    """``fall`` (of the vehicle's state, not a separated body's) with the fall of the
+    burnout state ``powered`` (the tracker's process model, its rail axis the
+    launcher's) predicts from its state, when that is under thrust; why not, in its
+    reason, when the prediction fails. A single-stage vehicle's alone: the IIP with
+    drag of a stack is not flown (``cut_motor``)."""
+    t_b = rocket.burn_time_s
+    if rocket.motor is None or rocket.staged or not fall.time_s < t_b:
+        return fall
+    try:
+        x_b = powered.propagate(fall.time_s, fall.state.vector, t_b)
+        predicted = compute_fall(rocket, env, TrackState.from_vector(t_b, x_b))
+    except (FlightError, ValueError, RuntimeError) as exc:
+        return replace(fall, reason=(fall.reason + "; " if fall.reason else "")
+                       + f"no burnout fall predicted: {exc}")
+    return replace(fall, burnout=replace(predicted, predicted_from_s=fall.time_s))
 
 
 @dataclass(frozen=True)
@@ -134,6 +167,7 @@ class FallKernel:
         self._plan: PlannedSequence | None = None
         self._info: PlanInfo | None = None
         self._version = 0
+        self._powered: PointMassModel | None = None   # the process model under thrust
 
     def configure(self, env: Environment, setting: tuple[float, float]) -> None:
         """The environment and the launcher setting (elevation, azimuth, deg) of what
@@ -141,6 +175,7 @@ class FallKernel:
         setting = (float(setting[0]), float(setting[1]))
         if env is not self.env or setting != self.setting:
             self.env, self.setting, self._info, self._plan = env, setting, None, None
+            self._powered = None
 
     def _env(self) -> Environment:
         if self.env is None or self.setting is None:
@@ -186,11 +221,17 @@ class FallKernel:
         return lambda rocket, env, s: separated_iip(rocket, plan, separated, s, env)
 
     def fall(self, state: TrackState, separated: str | None = None) -> DragFall:
-        """The fall of ``state`` (``separated``: the body flown, after its separation)."""
+        """The fall of ``state`` (``separated``: the body flown, after its separation);
+        of a state under thrust, with the fall of its predicted burnout state."""
         env = self._env()
         fly = self._fly(separated)
-        return compute_fall(self.rocket, env, state,
+        fall = compute_fall(self.rocket, env, state,
                             None if fly is None else (lambda s: fly(self.rocket, env, s)))
+        if separated is not None:
+            return fall
+        if self._powered is None or self._powered.env is not env:
+            self._powered = PointMassModel.of(self.rocket, env, launcher_deg=self.setting)
+        return with_burnout(self.rocket, env, fall, self._powered)
 
     def spread_draw(self, fall: DragFall, separated: str | None = None) -> SpreadStep:
         """The next draw of the spread about ``fall`` (flown from its state)."""
