@@ -33,13 +33,17 @@ float64 drag_fall_age_s          # this update's time minus the time of the esti
                                  # the estimate it was predicted from)
 # its 1-sigma ellipse: the state covariance through the vacuum IIP's Jacobian (an
 # approximation for the IIP with drag, docs/tracking.md section 5) plus the fall model's
-# spread (16 falls of the uncertainty model's draws: tracking/fall_spread.py)
+# spread (16 falls of the uncertainty model's draws: tracking/fall_spread.py) plus the
+# carry's own error (carry_sigma_m on both axes)
 float64 sigma_major_m
 float64 sigma_minor_m
 float64 major_azimuth_deg        # of the major axis, clockwise from north, [0, 180)
 float64 fall_spread_age_s        # this update's time minus the spread's state's (NaN: no
                                  # spread yet: the ellipse is the state's alone)
 float64[4] covariance_en_m2      # east/north at the IIP, row-major
+float64 carry_sigma_m            # the carry's own error, 1 sigma: the drag's share of the
+                                 # fall times the vacuum IIP's change it was carried by
+                                 # (docs/tracking.md section 9)
 # how fast it moves over the ground (east/north at the IIP): the Jacobian times the
 # acceleration the IIP does not fall with (the thrust for the IIP with drag)
 float64 ground_velocity_east_mps

@@ -86,6 +86,35 @@ def module_weighting_cache(tmp_path_factory):
     mp.undo()
 
 
+@pytest.fixture(scope="session")
+def rehearsal_run(tmp_path_factory):
+    """One accelerated rehearsal of the main job (``sounding mission --rehearse``, 20
+    dispersion samples), with a radar station besides the GNSS: the shipped example at
+    2 Hz of flight time (the rehearsal's GNSS rate; its own 10 Hz is 200 tracks a second
+    of wall time at 20x). Run once for the session: test_rehearsal.py checks it against
+    the truth, test_track_replay.py replays its bag; each only reads it. (out folder,
+    the station's file, the finished process)."""
+    import subprocess
+    from types import SimpleNamespace
+
+    from harness import next_domain_id
+
+    from sounding_ros.app.processes import local_dds_env
+    from sounding_ros.paths import config_dir
+    d = tmp_path_factory.mktemp("rehearsal")
+    station = d / "radar_sw.yaml"
+    station.write_text((config_dir() / "radar" / "example_station.yaml").read_text()
+                       .replace("rate_hz: 10.0", "rate_hz: 2.0"))
+    out = d / "run"
+    r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
+                        "raise SystemExit(main())", "mission", "--samples", "20",
+                        "--rehearse", "--rehearse-radar", str(station), "--out", str(out),
+                        "--timeout-s", "300"],
+                       capture_output=True, text=True, timeout=500,
+                       env=local_dds_env(next_domain_id()))
+    return SimpleNamespace(out=out, station=station, result=r)
+
+
 @pytest.fixture
 def artifacts_dir(request) -> Path:
     """A folder kept after the run (test-artifacts/<test name>) for screenshots, files."""

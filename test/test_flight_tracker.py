@@ -136,7 +136,9 @@ def test_a_held_drag_correction_would_miss_where_the_carried_fall_does_not(fligh
     assert miss_held > 1000.0 and miss_carried < 100.0, (miss_held, miss_carried)
 
 
-def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_states(flight):
+@pytest.mark.parametrize("seed", [1, 4])
+def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_states(
+        flight, seed):
     """A worker that falls behind at the end of the burn (a loaded machine, a rehearsal
     at 20x: its last fall 3 s before the burnout): from 5 s after the burnout (the
     rehearsal test's start) the carried IIP is within the issue's 1 % of the IIP range
@@ -145,7 +147,11 @@ def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_sta
     dispersed draw (its motor, drag and wind off the tracker's model by tens of m/s at
     burnout), flown by the 6-DoF simulator. The fall of the powered state, carried as it
     was before 24 Dec 2026 (J (x - x_c), its coast with the motor cut at t_w), misses by
-    more than that: the thrust's gain since t_w is not linear through J."""
+    more than that: the thrust's gain since t_w is not linear through J. From the
+    burnout on, the miss is within the model's own error (25 m, docs/tracking.md section
+    4) + 4 sigma_major of the ellipse, which holds the carry's own error
+    (tracker_core.carry_sigma: an assumption, its ratio to the errors of other draws in
+    bench/carry_error.py)."""
     from types import SimpleNamespace
 
     from sounding_ros.env.site import LaunchSite
@@ -160,7 +166,7 @@ def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_sta
     rocket = flight[0]
     env = load_environment("profile_a", LaunchSite.default())
     truth = true_flight(rocket, env, elevation_deg=ELEVATION_DEG, azimuth_deg=AZIMUTH_DEG,
-                        seed=1)
+                        seed=seed)
     grid = np.arange(0.0, 60.0, 0.01)
     pos, vel = truth.history.state_at(grid)
     res = SimpleNamespace(time_s=grid, state=pos, velocity_enu_mps=vel)
@@ -185,6 +191,7 @@ def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_sta
         p, v = truth.history.state_at([t])
         ref = drag_iip(rocket, TrackState(t, tuple(p[0]), tuple(v[0])), env)
         miss = math.hypot(u.iip.east_m - ref.east_m, u.iip.north_m - ref.north_m)
+        assert miss <= 25.0 + 4.0 * u.ellipse.sigma_major_m, (t, miss, u.carry_sigma_m)
         if t < t_b + 5.0:               # max q: the model's burn's error moves it most
             early.append(miss)
             continue

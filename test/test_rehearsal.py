@@ -1,25 +1,22 @@
 """``sounding mission --rehearse``: the main job flies the true flight of its seed
 (tracking_simulator) and tracks it (flight_tracker) in its graph, and writes
-rehearsal.csv. Checked against an independent truth: the tracked body's landing of the
-same draw computed here by the library (tracking.truth.true_flight of the solution's
-setting), the distances by pyproj's geodesic (not the project's)."""
+rehearsal.csv (the session's rehearsal, with a radar station: conftest.rehearsal_run,
+which test_track_replay.py replays). Checked against an independent truth: the tracked
+body's landing of the same draw computed here by the library (tracking.truth.true_flight
+of the solution's setting), the distances by pyproj's geodesic (not the project's)."""
 
 from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
 
 
 @pytest.mark.slow
-def test_the_main_job_rehearses_the_flight_and_writes_rehearsal_csv(tmp_path):
+def test_the_main_job_rehearses_the_flight_and_writes_rehearsal_csv(rehearsal_run):
     import pyproj
-    from harness import next_domain_id
 
-    from sounding_ros.app.processes import local_dds_env
     from sounding_ros.env.site import LaunchSite
     from sounding_ros.io.winds import load_environment
     from sounding_ros.sim.mission import simulate_mission
@@ -27,12 +24,7 @@ def test_the_main_job_rehearses_the_flight_and_writes_rehearsal_csv(tmp_path):
     from sounding_ros.tracking.landing import PlannedSequence, separated_iip
     from sounding_ros.tracking.truth import true_flight
     from sounding_ros.vehicle.rocket import load_rocket
-    out = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
-                        "raise SystemExit(main())", "mission", "--samples", "20",
-                        "--rehearse", "--out", str(out), "--timeout-s", "300"],
-                       capture_output=True, text=True, timeout=500,
-                       env=local_dds_env(next_domain_id()))
+    out, r = rehearsal_run.out, rehearsal_run.result
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     assert "rehearsal: the IIP at burnout + 5 s" in r.stdout, r.stdout[-2000:]
     sol = json.loads((out / "summary.json").read_text())["launch_solution"]
@@ -80,7 +72,7 @@ def test_the_main_job_rehearses_the_flight_and_writes_rehearsal_csv(tmp_path):
             continue             # the carried fall is of the other side of the separation
         _, _, off = geod.inv(float(x["iip_longitude_deg"]), float(x["iip_latitude_deg"]),
                              own.longitude_deg, own.latitude_deg)
-        assert off <= 4.0 * float(x["sigma_major_m"]), (t, off, x["sigma_major_m"])
+        assert off <= 4.0 * float(x["sigma_major_m"]), (t, off, x["sigma_major_m"], age)
     # ... and at the end, the IIP of the last fixes is the true impact: within 1 % of its
     # range (the issue's figure; measured: a few metres of ~46 km)
     end = rows[-1]

@@ -12,8 +12,6 @@ every recorded prediction must have its replayed one and the other way round."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -35,10 +33,7 @@ def test_the_params_file_and_the_defaults_give_the_tracker_parameters(tmp_path):
 
 
 @pytest.mark.slow
-def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path):
-    from harness import next_domain_id
-
-    from sounding_ros.app.processes import local_dds_env
+def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path, rehearsal_run):
     from sounding_ros.app.track_replay import (
         CARRY_COLUMNS,
         compare_replay,
@@ -47,19 +42,7 @@ def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path):
         write_replay,
     )
     from sounding_ros.io.tracking_bag import read_tracking_recording
-    from sounding_ros.paths import config_dir
-    out = tmp_path / "run"
-    # a radar station besides the GNSS: the shipped example at 2 Hz of flight time (the
-    # rehearsal's GNSS rate; its own 10 Hz is 200 tracks a second of wall time at 20x)
-    station = tmp_path / "radar_sw.yaml"
-    station.write_text((config_dir() / "radar" / "example_station.yaml").read_text()
-                       .replace("rate_hz: 10.0", "rate_hz: 2.0"))
-    r = subprocess.run([sys.executable, "-c", "from sounding_ros.app.cli import main; "
-                        "raise SystemExit(main())", "mission", "--samples", "20",
-                        "--rehearse", "--rehearse-radar", str(station), "--out", str(out),
-                        "--timeout-s", "300"],
-                       capture_output=True, text=True, timeout=500,
-                       env=local_dds_env(next_domain_id()))
+    out, station, r = rehearsal_run.out, rehearsal_run.station, rehearsal_run.result
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     rec = read_tracking_recording(out / "bag")
     assert len(rec.predictions) > 100 and rec.statuses, rec.notes

@@ -72,6 +72,7 @@ EXACT_COLUMNS = (
     "position_enu_m", "velocity_enu_mps", "state_covariance", "status", "method",
     "impact_time_since_liftoff_s", "time_to_impact_s", "drag_fall_age_s",
     "sigma_major_m", "sigma_minor_m", "major_azimuth_deg", "covariance_en_m2",
+    "carry_sigma_m",
     "ground_velocity_east_mps", "ground_velocity_north_mps", "ground_speed_mps",
     "vacuum_status", "vacuum_latitude_deg", "vacuum_longitude_deg", "vacuum_east_m",
     "vacuum_north_m", "vacuum_range_m", "vacuum_time_to_impact_s",
@@ -626,7 +627,10 @@ class _Falls:
                 diffs.append(math.inf)
                 continue
             model = np.zeros((2, 2)) if spread is None else spread.covariance_en_m2
-            got = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T + model).covariance_m2
+            # the carry's own error as recorded (a recording from before it: none)
+            s_c = float(getattr(pred.msg, "carry_sigma_m", 0.0))
+            got = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T + model
+                                 + (s_c * s_c) * np.eye(2)).covariance_m2
             diffs.append(float(np.max(np.abs(np.asarray(got) - want))))
         i = int(np.argmin(diffs))
         exact = sum(d == 0.0 for d in diffs)
@@ -935,6 +939,8 @@ def compare_replay(replay: Replay) -> Comparison:
         cmp.matched += 1
         worse = sum(c.differing for c in cmp.columns.values())
         for c in cmp.columns.values():
+            if not hasattr(rec, c.column):      # a recording from before the field
+                continue
             a, b = getattr(rec, c.column), getattr(rep, c.column)
             d = _diff(a, b, c.column, float(rec.latitude_deg))
             c.max_abs_diff = max(c.max_abs_diff, d)

@@ -94,6 +94,7 @@ def prediction_to_msg(stamp: Time, liftoff_s: float, u: TrackerUpdate) -> Impact
     m.time_to_impact_s = _f(d.impact_time_s) - float(u.state.time_s)
     m.drag_fall_age_s = float(u.fall_age_s)
     m.fall_spread_age_s = float(u.spread_age_s)
+    m.carry_sigma_m = float(u.carry_sigma_m)
     el = u.ellipse
     if el is not None:
         m.sigma_major_m, m.sigma_minor_m = el.sigma_major_m, el.sigma_minor_m

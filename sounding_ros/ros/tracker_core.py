@@ -81,6 +81,8 @@ class TrackerUpdate:
     #: how old the fall model's spread in the ellipse is (s; NaN: none yet, the ellipse
     #: is the state's alone)
     spread_age_s: float = math.nan
+    #: the carry's own error, 1 sigma (m, both axes; in the ellipse): ``carry_sigma``
+    carry_sigma_m: float = 0.0
 
 
 def _offset_latlon(lat_deg: float, lon_deg: float, de: float, dn: float,
@@ -152,6 +154,19 @@ def _offset_en(env: Environment, a: ImpactPoint, b: ImpactPoint) -> np.ndarray:
     dlon = (a.longitude_deg - b.longitude_deg + 180.0) % 360.0 - 180.0
     return np.array([math.radians(dlon) * n_r * math.cos(math.radians(b.latitude_deg)),
                      math.radians(a.latitude_deg - b.latitude_deg) * m_r])
+
+
+def carry_sigma(fall: DragFall, d_en: np.ndarray) -> float:
+    """The carry's own error, 1 sigma (m): the carry moves the fall by the vacuum IIP's
+    change ``d_en``, and the drag's part of that change is not known; it is taken as
+    the drag's share of the fall itself, |IIP with drag - vacuum IIP| / vacuum range
+    (an assumption, checked against the falls of true states of dispersed flights:
+    bench/carry_error.py, docs/tracking.md section 9), times |d_en|."""
+    v, dr = fall.vacuum_bare, fall.drag
+    if not (v.ok and dr.ok) or not v.range_m > 0.0:
+        return 0.0
+    share = math.hypot(dr.east_m - v.east_m, dr.north_m - v.north_m) / v.range_m
+    return float(share * math.hypot(float(d_en[0]), float(d_en[1])))
 
 
 def _carried_offset(env: Environment, x_c: np.ndarray, st: TrackState,
@@ -281,16 +296,23 @@ class TrackerCore:
         net = thrust - drag
         axis = f_vec / net if abs(net) > 1e-12 else np.zeros(3)
         # past the burnout a fall of the powered flight is carried as its predicted
-        # burnout state's (the thrust's gain since is then in the fall, not the carry)
-        c = burnout if burnout is not None and t >= burnout.fall.time_s else carried
+        # burnout state's (the thrust's gain since is then in the fall, not the carry);
+        # as itself when that fall failed
+        c = burnout if (burnout is not None and t >= burnout.fall.time_s
+                        and burnout.fall.drag.ok) else carried
         fall = None if c is None else c.fall
         jac = None if fall is None else fall.jacobian
+        d = None if c is None or not c.fall.drag.ok or t < c.fall.time_s else _carried_offset(
+            env, c.to(t), st, bare, jac)
+        s_c = 0.0 if c is None or d is None else carry_sigma(c.fall, d)
         ellipse = None
         gv = vgv = (math.nan, math.nan)
         if jac is not None:
-            # the state's uncertainty through the Jacobian, and the fall model's own
+            # the state's uncertainty through the Jacobian, the fall model's own, the
+            # carry's (the replay adds the same terms in the same order: track_replay)
             model = spread.covariance_en_m2 if spread is not None else np.zeros((2, 2))
-            ellipse = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T + model)
+            ellipse = ground_ellipse(jac @ (0.5 * (p + p.T)) @ jac.T + model
+                                     + (s_c * s_c) * np.eye(2))
             g = jac[:, 3:] @ (thrust * axis)
             vg = jac[:, 3:] @ f_vec
             gv, vgv = (float(g[0]), float(g[1])), (float(vg[0]), float(vg[1]))
@@ -305,8 +327,6 @@ class TrackerCore:
             vacuum = replace(vacuum, impact_time_s=bare.impact_time_s + (
                 fall.vacuum_j2.impact_time_s - fall.vacuum_bare.impact_time_s))
         age = math.nan
-        d = None if c is None or not c.fall.drag.ok or t < c.fall.time_s else _carried_offset(
-            env, c.to(t), st, bare, jac)
         if c is not None and d is not None:
             iip = replace(_moved(env, c.fall.drag, d, "drag_carried"), time_s=t)
             if c is burnout:
@@ -323,4 +343,4 @@ class TrackerCore:
                                       judged.east_m, judged.north_m,
                                       gv if iip.ok else vgv)
         return TrackerUpdate(res, st, p, iip, ellipse, gv, vacuum, vgv, safety, age,
-                             math.nan if spread is None else t - spread.time_s)
+                             math.nan if spread is None else t - spread.time_s, s_c)
