@@ -110,7 +110,7 @@ def test_a_held_drag_correction_would_miss_where_the_carried_fall_does_not(fligh
     """Why the fall is carried, not added to the vacuum IIP as a held correction: 2 s
     after burnout the vacuum IIP runs at km/s over the ground (the drag), so the
     correction of a fall 0.5 s old is kilometres off; the carried fall is not."""
-    from sounding_ros.ros.tracker_core import _moved, compute_fall
+    from sounding_ros.ros.tracker_core import _carried_offset, _moved, compute_fall
     from sounding_ros.tracking.iip import TrackState, vacuum_iip
     rocket, env, res = flight
     imp = res.event("impact")
@@ -129,7 +129,8 @@ def test_a_held_drag_correction_would_miss_where_the_carried_fall_does_not(fligh
     from sounding_ros.tracking.iip import cut_motor
     x_c = _Model.of(cut_motor(rocket, old.time_s), env).propagate(old.time_s, old.vector,
                                                                  now.time_s)
-    carried = _moved(env, fall.drag, fall.jacobian @ (now.vector - x_c), "drag_carried")
+    carried = _moved(env, fall.drag, _carried_offset(
+        env, x_c, now, vacuum_iip(now, env, j2=False), fall.jacobian), "drag_carried")
     miss_held = math.hypot(held[0] - imp.state[0], held[1] - imp.state[1])
     miss_carried = math.hypot(carried.east_m - imp.state[0],
                               carried.north_m - imp.state[1])
@@ -207,6 +208,28 @@ def test_a_fall_of_the_powered_flight_is_carried_past_burnout_as_its_burnout_sta
           f"median {np.median(old_misses):.0f} m; in the 5 s after burnout: "
           f"{min(early):.0f}-{max(early):.0f} m")
     assert min(old_misses) > ACCURACY * ref.range_m
+
+
+def test_a_burnout_fall_that_failed_is_not_carried(flight):
+    """Past the burnout the predicted burnout state's fall is carried only when it flew;
+    a failed one leaves the fall of the powered flight (the worker says so:
+    ``burnout_fall_failed``), before the burnout the powered fall either way."""
+    from dataclasses import replace
+
+    from sounding_ros.tracking.iip import IipStatus, ImpactPoint, TrackState
+    from sounding_ros.tracking.worker_kernel import FallKernel
+    rocket, env, res = flight
+    kernel = FallKernel(rocket, "motor")
+    kernel.configure(env, (ELEVATION_DEG, AZIMUTH_DEG))
+    i = int(np.searchsorted(res.time_s, rocket.burn_time_s - 2.0))
+    fall = kernel.fall(TrackState(res.time_s[i], tuple(res.state[i, :3]),
+                                  tuple(res.velocity_enu_mps[i])))
+    t_b = rocket.burn_time_s
+    assert fall.burnout is not None and fall.burnout.time_s == t_b
+    assert fall.carried_at(t_b - 0.1) is fall and fall.carried_at(t_b + 1.0) is fall.burnout
+    failed = replace(fall, burnout=replace(fall.burnout, drag=ImpactPoint(
+        IipStatus.FAILED, "the fall with drag failed: test", "drag", t_b)))
+    assert failed.carried_at(t_b + 1.0) is failed
 
 
 # -- the node over DDS --------------------------------------------------------------------

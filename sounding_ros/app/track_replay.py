@@ -577,7 +577,7 @@ class _Falls:
             return self.cache[key]
         if len(cands) == 1:
             return fall_of(cands[0]), "exact"
-        i, how = self._pick(pred, cands, env, spread)
+        i, how = self._pick(pred, cands, env, spread, fall_of)
         if i is None:
             i, how = self._pick_by_fall(pred, [fall_of(c) for c in cands])
         return fall_of(cands[i]), how
@@ -589,8 +589,7 @@ class _Falls:
         powered flight, its predicted burnout state's)."""
         want_t = float(pred.msg.impact_time_since_liftoff_s)
         t = float(pred.msg.time_since_liftoff_s)
-        shown = [f.burnout if f.burnout is not None and t >= f.burnout.time_s else f
-                 for f in cand_falls]
+        shown = [f.carried_at(t) for f in cand_falls]
         hits = [i for i, f in enumerate(shown)
                 if f.drag.status.value == str(pred.msg.status)
                 and (f.drag.impact_time_s == want_t
@@ -602,14 +601,15 @@ class _Falls:
                    "whose falls give the recorded impact time and status (no ellipse "
                    "recorded to tell them apart): the last of them")
 
-    def _pick(self, pred, cands: list, env, spread=None) -> tuple[int | None, str]:
+    def _pick(self, pred, cands: list, env, spread=None,
+              fall_of=None) -> tuple[int | None, str]:
         """The candidate whose vacuum Jacobian gives the recorded ellipse (J P J^T plus
         the fall model's spread in force, P the recorded covariance) bit for bit; else
         the closest; None: no ellipse. Past the burnout the Jacobian of a state of the
-        powered flight is its predicted burnout state's (``with_burnout``), as the
-        tracker carries it."""
+        powered flight is its fall's, ``DragFall.carried_at`` (the predicted burnout
+        state's when it flew), as the tracker carries it."""
         from sounding_ros.errors import FlightError
-        from sounding_ros.tracking.iip import TrackState, ground_ellipse, iip_jacobian
+        from sounding_ros.tracking.iip import ground_ellipse, iip_jacobian
         p = np.asarray(pred.msg.state_covariance, float).reshape(6, 6)
         want = np.asarray(pred.msg.covariance_en_m2, float).reshape(2, 2)
         if not np.all(np.isfinite(want)):
@@ -617,13 +617,14 @@ class _Falls:
         t, rk = float(pred.msg.time_since_liftoff_s), self.rocket
         diffs = []
         for st in cands:
-            if self._fly(env, st) is None and rk.motor is not None and not rk.staged \
-                    and st.time_s < rk.burn_time_s <= t:
-                st = TrackState.from_vector(rk.burn_time_s, self._powered(env).propagate(
-                    st.time_s, st.vector, rk.burn_time_s))
             try:
-                _, jac = iip_jacobian(st, env, j2=False)
-            except FlightError:
+                if fall_of is not None and st.time_s < rk.burn_time_s <= t:
+                    jac = fall_of(st).carried_at(t).jacobian   # the worker's own
+                else:
+                    _, jac = iip_jacobian(st, env, j2=False)
+            except (FlightError, ValueError, RuntimeError):
+                jac = None
+            if jac is None:
                 diffs.append(math.inf)
                 continue
             model = np.zeros((2, 2)) if spread is None else spread.covariance_en_m2

@@ -14,15 +14,15 @@ at t by
     IIP(x) ~ IIP(x_w) + V(x) - V(x_c(t)),
 
 x_c(t) the coast of x_w to t (the process model with the motor cut at t_w, RK4: what the
-fall assumes) and V the bare vacuum IIP (the Kepler conic, 0.1 ms). To first order that
-is J (x - x_c), J the vacuum IIP's Jacobian; the difference of the conics keeps what the
-linearisation loses when x - x_c is not small (a fall seconds old, a draw of the motor
-tens of m/s off the model's) and J is of another time than x. In a coast x - x_c holds
-only the filter's corrections since t_w (metres, cm/s); under thrust it holds the
-thrust's velocity gain since t_w. Past the burnout a fall of the powered flight is
-carried as the fall of its *predicted burnout state* (the worker flies both, the process
-model taking the state to the burnout), so the thrust's gain is in the fall, not the
-carry. ``drag_fall_age_s`` says how old the estimate behind the fall is.
+fall assumes) and V the bare vacuum IIP (the Kepler conic, under a millisecond). To
+first order that is J (x - x_c), J the vacuum IIP's Jacobian; the difference of the
+conics keeps what the linearisation loses when x - x_c is not small (a fall seconds old,
+a draw of the motor tens of m/s off the model's) and J is of another time than x. In a
+coast x - x_c holds only the filter's corrections since t_w (metres, cm/s); under thrust
+it holds the thrust's velocity gain since t_w. Past the burnout a fall of the powered
+flight is carried as the fall of its *predicted burnout state* (the worker flies both,
+the process model taking the state to the burnout), so the thrust's gain is in the fall,
+not the carry. ``drag_fall_age_s`` says how old the estimate behind the fall is.
 """
 
 from __future__ import annotations
@@ -165,7 +165,8 @@ def carry_sigma(fall: DragFall, d_en: np.ndarray) -> float:
     v, dr = fall.vacuum_bare, fall.drag
     if not (v.ok and dr.ok) or not v.range_m > 0.0:
         return 0.0
-    share = math.hypot(dr.east_m - v.east_m, dr.north_m - v.north_m) / v.range_m
+    # (at most 1: the drag cannot take away more than the whole change)
+    share = min(1.0, math.hypot(dr.east_m - v.east_m, dr.north_m - v.north_m) / v.range_m)
     return float(share * math.hypot(float(d_en[0]), float(d_en[1])))
 
 
@@ -214,6 +215,14 @@ class TrackerCore:
         coast of the fall's carry)."""
         with self._lock:
             self.filter.set_separated(body)
+            self._recarry()
+
+    def _recarry(self) -> None:
+        """Each coast flown again from its fall's state in the environment and body now
+        (under the lock)."""
+        self._carried, self._burnout = (None if c is None else self._carry_of(
+            c.fall, self.filter.time_s, self.env, self.filter.separated)
+            for c in (self._carried, self._burnout))
 
     def set_launcher(self, launcher_deg: tuple[float, float]) -> bool:
         """The launcher's (elevation, azimuth) for the process model's rail axis, taken
@@ -234,24 +243,21 @@ class TrackerCore:
         with self._lock:
             self.filter.set_environment(env)
             self.geometry = RangeGeometry(self.range, env)
-            # each coast flown again in the new environment, from its fall's state
-            self._carried, self._burnout = (None if c is None else self._carry_of(
-                c.fall, self.filter.time_s) for c in (self._carried, self._burnout))
+            self._recarry()
 
     def latest_state(self) -> TrackState | None:
         with self._lock:            # not half-way through an update
             est = self.filter.estimate()
         return None if est is None else est.state
 
-    def _coast_of(self, fall: DragFall) -> PointMassModel:
-        """The coast a fall assumes: the process model with the motor cut at its time."""
-        return PointMassModel.of(cut_motor(self.rocket, fall.time_s), self.env,
-                                 separated=self.filter.separated)
-
-    def _carry_of(self, fall: DragFall, t_now: float) -> _Carry:
-        """The fall's coast, its grid flown to ``t_now`` when that is later."""
-        c = _Carry(fall, self._coast_of(fall))
-        if math.isfinite(t_now):
+    def _carry_of(self, fall: DragFall, t_now: float, env: Environment,
+                  separated: SeparatedBody | None) -> _Carry:
+        """The fall's coast (the process model with the motor cut at its time, in
+        ``env``, ``separated`` the body after the separation), its grid flown to
+        ``t_now`` when that is later."""
+        c = _Carry(fall, PointMassModel.of(cut_motor(self.rocket, fall.time_s), env,
+                                           separated=separated))
+        if math.isfinite(t_now) and t_now > fall.time_s:
             c.to(t_now)
         return c
 
@@ -259,15 +265,30 @@ class TrackerCore:
         """A new fall from the worker (with its predicted burnout state's, under
         thrust); each coast is flown to the filter's present time here (on the worker's
         thread, off the update path)."""
-        t_now = self.filter.time_s
-        carried = self._carry_of(fall, t_now)
-        burnout = None if fall.burnout is None else self._carry_of(fall.burnout, t_now)
-        with self._lock:
-            if fall.time_s < self._restart_s:
+        for _ in range(3):
+            # the environment and the body of now; flown again if either changed while
+            # the coasts were flown (a wind profile taken meanwhile: set_environment)
+            env, sep, t_now = self.env, self.filter.separated, self.filter.time_s
+            carried = self._carry_of(fall, t_now, env, sep)
+            burnout = None if fall.burnout is None else self._carry_of(
+                fall.burnout, t_now, env, sep)
+            with self._lock:
+                if fall.time_s < self._restart_s:
+                    return
+                if self.fall is not None and fall.time_s <= self.fall.time_s:
+                    return
+                if self.env is not env or self.filter.separated is not sep:
+                    continue
+                self.fall, self._carried, self._burnout = fall, carried, burnout
                 return
-            if self.fall is not None and fall.time_s <= self.fall.time_s:
-                return
-            self.fall, self._carried, self._burnout = fall, carried, burnout
+        with self._lock:                    # still changing: flown under the lock
+            if fall.time_s >= self._restart_s and (
+                    self.fall is None or fall.time_s > self.fall.time_s):
+                self.fall = fall
+                self._carried = self._carry_of(fall, self.filter.time_s, self.env,
+                                               self.filter.separated)
+                self._burnout = None if fall.burnout is None else self._carry_of(
+                    fall.burnout, self.filter.time_s, self.env, self.filter.separated)
 
     def set_spread(self, spread: FallSpread | None) -> None:
         """A new spread of the fall's model from the worker (one of a state before the
@@ -298,8 +319,8 @@ class TrackerCore:
         # past the burnout a fall of the powered flight is carried as its predicted
         # burnout state's (the thrust's gain since is then in the fall, not the carry);
         # as itself when that fall failed
-        c = burnout if (burnout is not None and t >= burnout.fall.time_s
-                        and burnout.fall.drag.ok) else carried
+        c = burnout if (burnout is not None and carried is not None
+                        and carried.fall.carried_at(t) is burnout.fall) else carried
         fall = None if c is None else c.fall
         jac = None if fall is None else fall.jacobian
         d = None if c is None or not c.fall.drag.ok or t < c.fall.time_s else _carried_offset(

@@ -193,6 +193,7 @@ class FallWorker:
             fall = self._timed("fall", "fall", st, sep)
             if self.core.env is env:        # not of a wind that has been replaced since
                 self.core.set_fall(fall)
+            self._burnout_said(fall, sep)
         except KernelDied:
             raise
         except Exception as exc:  # noqa: BLE001 - the worker reports and goes on
@@ -213,6 +214,21 @@ class FallWorker:
                 self.sink.error("landing_forecast_failed", f"the landing forecast at "
                                 f"{st.time_s:.2f} s: {exc!r}")
             self._forecast_at = time.monotonic()
+
+    def _burnout_said(self, fall: DragFall, sep: str | None) -> None:
+        """A fall of the powered flight without its predicted burnout state's fall (the
+        prediction or that fall failed) is said: past the burnout the powered fall is
+        carried, which the worker's next fall of the coast ends."""
+        rk = self.core.rocket
+        if sep is not None or rk.motor is None or rk.staged \
+                or not fall.time_s < rk.burn_time_s:
+            return
+        b = fall.burnout
+        if b is None or not b.drag.ok:
+            why = fall.reason if b is None else b.drag.reason
+            self.sink.error("burnout_fall_failed", f"the fall of the burnout state "
+                            f"predicted from {fall.time_s:.2f} s: {why}; past the burnout "
+                            "the fall of the powered flight is carried")
 
     def _spread(self, fall: DragFall, sep: str | None, info: PlanInfo | None) -> None:
         """One draw of the spread after each fall (so that a spread never holds up the

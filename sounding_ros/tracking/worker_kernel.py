@@ -83,6 +83,12 @@ class DragFall:
     def time_s(self) -> float:
         return self.state.time_s
 
+    def carried_at(self, t: float) -> DragFall:
+        """The fall the tracker carries at ``t``: past the burnout the predicted burnout
+        state's (when it flew), else this one (tracker_core; the replay the same)."""
+        b = self.burnout
+        return b if b is not None and t >= b.time_s and b.drag.ok else self
+
     @property
     def source_time_s(self) -> float:
         """The time of the estimate behind the fall (what its age counts from)."""
