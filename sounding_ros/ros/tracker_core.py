@@ -261,6 +261,13 @@ class TrackerCore:
             c.to(t_now)
         return c
 
+    def _carries_of(self, fall: DragFall, t_now: float, env: Environment,
+                    separated: SeparatedBody | None) -> tuple[_Carry, _Carry | None]:
+        """The carries of a fall and of its burnout state's fall (None: none)."""
+        return (self._carry_of(fall, t_now, env, separated),
+                None if fall.burnout is None
+                else self._carry_of(fall.burnout, t_now, env, separated))
+
     def set_fall(self, fall: DragFall) -> None:
         """A new fall from the worker (with its predicted burnout state's, under
         thrust); each coast is flown to the filter's present time here (on the worker's
@@ -269,9 +276,7 @@ class TrackerCore:
             # the environment and the body of now; flown again if either changed while
             # the coasts were flown (a wind profile taken meanwhile: set_environment)
             env, sep, t_now = self.env, self.filter.separated, self.filter.time_s
-            carried = self._carry_of(fall, t_now, env, sep)
-            burnout = None if fall.burnout is None else self._carry_of(
-                fall.burnout, t_now, env, sep)
+            carried, burnout = self._carries_of(fall, t_now, env, sep)
             with self._lock:
                 if fall.time_s < self._restart_s:
                     return
@@ -285,10 +290,8 @@ class TrackerCore:
             if fall.time_s >= self._restart_s and (
                     self.fall is None or fall.time_s > self.fall.time_s):
                 self.fall = fall
-                self._carried = self._carry_of(fall, self.filter.time_s, self.env,
-                                               self.filter.separated)
-                self._burnout = None if fall.burnout is None else self._carry_of(
-                    fall.burnout, self.filter.time_s, self.env, self.filter.separated)
+                self._carried, self._burnout = self._carries_of(
+                    fall, self.filter.time_s, self.env, self.filter.separated)
 
     def set_spread(self, spread: FallSpread | None) -> None:
         """A new spread of the fall's model from the worker (one of a state before the
