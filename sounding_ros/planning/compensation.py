@@ -41,6 +41,7 @@ import hashlib
 import json
 import math
 import os
+import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -441,15 +442,19 @@ def _read_cached_curve(path: Path, key: str) -> WeightingCurve | None:
 
 
 def _write_cached_curve(path: Path, curve: WeightingCurve) -> None:
-    """The curve written whole (a temporary file renamed); a read-only cache only costs
-    time."""
+    """The curve written whole (a temporary file of its own, renamed: two processes
+    caching one curve never write into one file); a read-only cache only costs time."""
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(curve.to_json()))
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        tmp = Path(name)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(json.dumps(curve.to_json()))
         tmp.replace(path)
     except OSError:
-        pass
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
 
 
 def _step_environment(calm: Environment, top_m: float, vec_en: np.ndarray) -> Environment:
