@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# CI on clean clones, again and again: each pass clones this repository's HEAD into an
+# CI on clean clones, again and again: each pass clones this repository into an
 # empty temporary folder (nothing beside it, as on a user's machine) and runs `CI=true bash
 # .ci/run` there: the README's set-up and test command from scratch, skips counted as
 # failures (issue 24). With HOG=1 both cores are kept busy by a CPU hog throughout.
 #
 #   bash scripts/clean_clone_ci.sh [RUNS]          # RUNS defaults to 10
 #   HOG=1 bash scripts/clean_clone_ci.sh 3         # the same under a CPU hog
+#   COMMIT=<ref> bash scripts/clean_clone_ci.sh 2  # another commit than HEAD
 #
 # Prints one line per pass (commit, rc, pytest's summary, seconds) and a summary; each
 # pass's log stays in build/clean-clone-ci/. Exits 1 when any pass failed. DDS stays on
@@ -31,12 +32,15 @@ if [ "$HOG" != 0 ]; then
   done
 fi
 label=$([ "$HOG" != 0 ] && echo loaded || echo idle)
+# every pass tests the commit HEAD was when the script started (COMMIT=<ref> picks
+# another), whatever is committed meanwhile: N passes in a row are of one commit
+commit=$(git -C "$ROOT" rev-parse --short "${COMMIT:-HEAD}")
 for i in $(seq 1 "$RUNS"); do
   dir=$(mktemp -d)
-  commit=$(git -C "$ROOT" rev-parse --short HEAD)
   log="$LOGS/$label-$i-$commit.log"
   t0=$(date +%s)
   git clone -q "$ROOT" "$dir/sounding_ros" && \
+    git -C "$dir/sounding_ros" checkout -q "$commit" && \
     (cd "$dir/sounding_ros" && CI=true timeout 5400 bash .ci/run) >"$log" 2>&1
   rc=$?
   summary=$(grep -E "^(=+ )?[0-9]+ (passed|failed)" "$log" | tail -1 | tr -d '=')

@@ -40,7 +40,10 @@ case "$cmd" in
       exit 1
     fi
     set +e
-    .venv/bin/python -m pytest test "$@"
+    # every core, at most four (SOUNDING_TEST_WORKERS=0 runs it in one process); a
+    # worker takes whole files (test/conftest.py says why)
+    .venv/bin/python -m pytest -n "${SOUNDING_TEST_WORKERS:-auto}" --maxprocesses 4 \
+      --dist loadgroup test "$@"
     rc=$?
     set -e
     if [ "$rc" -eq 5 ]; then

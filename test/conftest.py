@@ -132,6 +132,8 @@ _guard: dict = {}
 
 
 def pytest_sessionstart(session):
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return      # a worker of a parallel run: the controller's guard watches for all
     pcap = Path(os.environ.get("TMPDIR", "/tmp")) / f"sounding-dds-guard-{os.getpid()}.pcap"
     try:
         guard = LeakGuard(pcap)
@@ -155,3 +157,35 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = 1
     else:
         print("\nDDS leak guard: no RTPS traffic outside loopback during the session")
+
+
+# -- parallel runs (pytest-xdist, ``-n``) -------------------------------------------------
+# The test command runs the suite on every core (scripts/dev.sh: ``-n auto --dist
+# loadgroup``). A worker takes whole files, so that a module's fixtures are built once;
+# the files that share a session fixture go to one worker together, so that it is built
+# once too. Graph tests of two workers never meet: each takes DDS domains no other process
+# holds (harness.next_domain_id). Files are handed out longest first (a guess from their
+# marks, which only orders the work: a wrong guess costs time, never a result).
+_SHARED_SESSION_FIXTURES = ("rehearsal_run",)
+
+
+def _file_weight(items) -> float:
+    return sum(10.0 if it.get_closest_marker("ros") else
+               3.0 if it.get_closest_marker("slow") else 0.2 for it in items)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    by_file: dict[str, list] = {}
+    for it in items:
+        by_file.setdefault(it.nodeid.split("::", 1)[0], []).append(it)
+    group = {f: ("shared-" + fx) for f, its in by_file.items() for fx in
+             _SHARED_SESSION_FIXTURES if any(fx in it.fixturenames for it in its)}
+    groups: dict[str, list] = {}
+    for f, its in by_file.items():
+        groups.setdefault(group.get(f, f), []).extend(its)
+    ordered = sorted(groups.items(), key=lambda kv: -_file_weight(kv[1]))
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        items[:] = [it for _, its in ordered for it in its]
+    for name, its in ordered:
+        for it in its:
+            it.add_marker(pytest.mark.xdist_group(name=name))
