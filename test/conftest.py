@@ -174,6 +174,7 @@ def _file_weight(items) -> float:
                3.0 if it.get_closest_marker("slow") else 0.2 for it in items)
 
 
+@pytest.hookimpl(tryfirst=True)   # before xdist's own, which reads the marks
 def pytest_collection_modifyitems(session, config, items):
     by_file: dict[str, list] = {}
     for it in items:
