@@ -5,9 +5,9 @@ service (``/trajectory/simulate``).
 Each wind crosses to the simulator once per solution (then it is named by the
 ``wind_id`` answered); a ``busy`` answer is asked again after a growing pause; a
 simulator that leaves the graph mid-request fails over at once (its requests are sent
-again, with their wind, once one serves); a goal's cancel, a newer wind waiting while
-the simulator is away, or the node's shutdown end the work at the next request. The
-``wind_compensator`` node runs its solutions through it.
+again, with their wind, once one serves and has answered a handshake request); a goal's
+cancel, a newer wind waiting while the simulator is away, or the node's shutdown end the
+work at the next request. The ``wind_compensator`` node runs its solutions through it.
 """
 
 from __future__ import annotations
@@ -53,6 +53,16 @@ class Superseded(RuntimeError):
 
 class _ServerGone(Exception):
     """Every simulator a request was sent to has left the graph: no answer will come."""
+
+
+#: The handshake's request (:meth:`ServiceEvaluator._handshake`): a valid setting naming
+#: a wind no simulator keeps, answered at once with ``unknown_wind`` and nothing flown.
+HANDSHAKE_WIND_ID = "handshake"
+#: The first pause before the handshake's request is sent once more; doubled each time
+#: up to the cap. Not a tolerance: every request sent stays awaited, so a slow answer
+#: only costs a few more handshake requests.
+HANDSHAKE_FIRST_PAUSE_S = 0.25
+HANDSHAKE_MAX_PAUSE_S = 2.0
 
 
 class ServiceEvaluator:
@@ -199,10 +209,52 @@ class ServiceEvaluator:
         if self.on_lost is not None:
             self.on_lost()
         self._check_superseded()
-        self._wait_for_server(time.monotonic() + self.timeout_s,
-                              f": it went away mid-solution and did not come back in "
-                              f"{self.timeout_s:g} s")
+        deadline = time.monotonic() + self.timeout_s
+        why = f": it went away mid-solution and did not come back in {self.timeout_s:g} s"
+        self._wait_for_server(deadline, why)
+        self._handshake(deadline, why)
         self._check_superseded()
+
+    def _handshake(self, deadline: float, why: str) -> None:
+        """Returns once a simulator has answered this client since the fail-over.
+
+        A simulator the graph lists may not yet have matched this client both ways:
+        DDS discovery is per direction, and a request, or its answer, sent before the
+        match is lost (ros2/rmw_connextdds#132 describes the race). The request sent
+        again would then wait out ``service_timeout_s`` on a simulator that is serving
+        (a clean-clone CI pass saw it: 240 s, no answer). So a request that costs
+        nothing (:data:`HANDSHAKE_WIND_ID`) is sent, and sent again after a growing
+        pause, until any of them is answered; every one sent stays awaited."""
+        probe = SimulateTrajectory.Request(elevation_deg=45.0, ascent_only=True,
+                                           wind_id=HANDSHAKE_WIND_ID)
+        answered = threading.Event()
+        futures: list = []
+        pause = HANDSHAKE_FIRST_PAUSE_S
+        t0 = time.monotonic()
+        try:
+            while not answered.is_set():
+                self._wait_for_server(deadline, why)
+                future = self.client.call_async(probe)
+                future.add_done_callback(lambda _f: answered.set())
+                futures.append(future)
+                until = time.monotonic() + pause
+                while not answered.wait(0.05) and time.monotonic() < until:
+                    if self._stopping():
+                        raise self._stop_reason()
+                    self._check_superseded()
+                    if time.monotonic() > deadline:
+                        raise SimulatorUnavailable(f"{self.client.service_name} answered "
+                                                   f"no request" + why)
+                pause = min(2 * pause, HANDSHAKE_MAX_PAUSE_S)
+            if len(futures) > 1:        # the race above, met: said
+                self.node.get_logger().info(
+                    f"{self.client.service_name}: answered after {len(futures)} handshake "
+                    f"requests in {time.monotonic() - t0:.1f} s (the first went unanswered: "
+                    "the new simulator had not matched this client yet)")
+        finally:
+            for future in futures:
+                if not future.done():
+                    self.client.remove_pending_request(future)
 
     def _call_once(self, req: SimulateTrajectory.Request, deadline: float
                    ) -> SimulateTrajectory.Response:
