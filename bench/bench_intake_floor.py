@@ -16,6 +16,13 @@ answered. bench/RESULTS.md compares it with bench_busy's p95.
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python bench/bench_intake_floor.py \\
         --domain 77 [--requests 1500]
+
+``--conversion`` measures where the take's time goes, with no DDS at all: rclpy's
+conversion of one request from its wire form to Python (``deserialize_message``, the
+same generated C code a take runs) for a request that carries the wind as 32
+``WindLayer`` messages, for one that names it by id, and for the same 32 x 7 numbers
+as seven ``float64[]`` fields (the response's history arrays, as a stand-in of that
+size).
 """
 
 from __future__ import annotations
@@ -127,16 +134,44 @@ def _serve(n: int, kind: str) -> dict:
             "drain_s": drain_s}
 
 
+def _conversion(repeats: int = 3000) -> None:
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sounding_ros_interfaces.srv import SimulateTrajectory
+    wind = _request("wind")
+    n = len(wind.wind.layers)
+    arrays = SimulateTrajectory.Response(**{f: [1.0] * n for f in (
+        "time_s", "east_m", "north_m", "up_m", "speed_mps", "dynamic_pressure_pa")})
+    empty = SimulateTrajectory.Response()
+    cases = (("request carrying the wind", wind, SimulateTrajectory.Request),
+             ("request naming wind_id", _request("wind_id"), SimulateTrajectory.Request),
+             ("empty response", empty, SimulateTrajectory.Response),
+             (f"response with 6 float64[{n}]", arrays, SimulateTrajectory.Response))
+    for label, msg, kind in cases:
+        raw = serialize_message(msg)
+        best = float("inf")
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(repeats):
+                deserialize_message(raw, kind)
+            best = min(best, (time.perf_counter() - t0) / repeats)
+        print(f"{label}: {len(raw)} bytes, to Python in {best * 1e6:.1f} us (best of 5)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--requests", type=int, default=1500)
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", 77)))
+    ap.add_argument("--conversion", action="store_true",
+                    help="the wire-to-Python conversion alone, no DDS")
     ap.add_argument("--client", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--kind", default="wind", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.client:
         return _client(args.n, args.kind)
+    if args.conversion:
+        _conversion()
+        return 0
     from sounding_ros.app.processes import local_dds_env
     os.environ.update(local_dds_env(args.domain))
     import rclpy
