@@ -16,6 +16,7 @@ import copy
 import math
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -63,6 +64,12 @@ HANDSHAKE_WIND_ID = "handshake"
 #: only costs a few more handshake requests.
 HANDSHAKE_FIRST_PAUSE_S = 0.25
 HANDSHAKE_MAX_PAUSE_S = 2.0
+
+# The servers (endpoint ids, ServiceEvaluator._servers) that have answered each client:
+# a request to them needs no handshake. Per client, so that the node's later solutions
+# (each an evaluator of its own) and its threads share it.
+_answered_by: weakref.WeakKeyDictionary[Client, set[bytes]] = weakref.WeakKeyDictionary()
+_answered_lock = threading.Lock()
 
 
 class ServiceEvaluator:
@@ -215,8 +222,28 @@ class ServiceEvaluator:
         self._handshake(deadline, why)
         self._check_superseded()
 
+    def _answered(self, servers: frozenset[bytes] | None) -> None:
+        """``servers`` have answered this client: matched both ways."""
+        if servers:
+            with _answered_lock:
+                _answered_by.setdefault(self.client, set()).update(servers)
+
+    def _known(self, servers: frozenset[bytes] | None, *, strict: bool = False) -> bool:
+        """Whether one of ``servers`` has answered this client. Taken as yes when the
+        rmw's graph lists no servers (None), and before any server has answered this
+        client: the handshake is for a server that replaced one (its first request at
+        the node's start goes unchecked, as before: lost, it waits out
+        ``service_timeout_s`` and the solution is tried again). ``strict``: an answer
+        from one of ``servers`` itself, nothing taken."""
+        if servers is None:
+            return not strict
+        with _answered_lock:
+            seen = _answered_by.get(self.client)
+            return (not seen and not strict) or bool(seen and servers & seen)
+
     def _handshake(self, deadline: float, why: str) -> None:
-        """Returns once a simulator has answered this client since the fail-over.
+        """Returns once a simulator has answered this client: after a fail-over, and
+        before the first request to a server that replaced one (:meth:`_known`).
 
         A simulator the graph lists may not yet have matched this client both ways:
         DDS discovery is per direction, and a request, or its answer, sent before the
@@ -233,12 +260,17 @@ class ServiceEvaluator:
         t0 = time.monotonic()
         try:
             while not answered.is_set():
+                if self._stopping():
+                    raise self._stop_reason()
                 self._wait_for_server(deadline, why)
                 future = self.client.call_async(probe)
                 future.add_done_callback(lambda _f: answered.set())
                 futures.append(future)
                 until = time.monotonic() + pause
                 while not answered.wait(0.05) and time.monotonic() < until:
+                    if len(futures) > 1 and self._known(self._servers(), strict=True):
+                        answered.set()      # another thread's handshake, or request
+                        break
                     if self._stopping():
                         raise self._stop_reason()
                     self._check_superseded()
@@ -246,11 +278,12 @@ class ServiceEvaluator:
                         raise SimulatorUnavailable(f"{self.client.service_name} answered "
                                                    f"no request" + why)
                 pause = min(2 * pause, HANDSHAKE_MAX_PAUSE_S)
-            if len(futures) > 1:        # the race above, met: said
+            self._answered(self._servers())
+            if len(futures) > 1:        # said: the race above, or a queue ahead of it
                 self.node.get_logger().info(
-                    f"{self.client.service_name}: answered after {len(futures)} handshake "
-                    f"requests in {time.monotonic() - t0:.1f} s (the first went unanswered: "
-                    "the new simulator had not matched this client yet)")
+                    f"{self.client.service_name}: a handshake answered after "
+                    f"{len(futures)} requests in {time.monotonic() - t0:.1f} s (the first "
+                    "not answered within its pause)")
         finally:
             for future in futures:
                 if not future.done():
@@ -262,6 +295,9 @@ class ServiceEvaluator:
             raise self._stop_reason()
         self._wait_for_server(deadline)
         sent_to = self._servers()
+        if not self._known(sent_to):       # a server new to this client: matched first
+            self._handshake(deadline, "")
+            sent_to = self._servers()
         done = threading.Event()
         future = self.client.call_async(req)
         future.add_done_callback(lambda _f: done.set())
@@ -284,6 +320,7 @@ class ServiceEvaluator:
         resp = future.result()
         if resp is None:
             raise SimulatorUnavailable(f"{self.client.service_name} call failed")
+        self._answered(sent_to)
         if self.on_back is not None:
             self.on_back()                  # a simulator answers (said once after a loss)
         return resp
