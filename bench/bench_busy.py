@@ -16,7 +16,11 @@ requests never answered within ``--timeout-s``, and the CPU time each process us
         --domain 75 [--requests 1500 --clients 3 --threads 1 --queue-depth 2]
 
 ``--simulator PATH`` runs another executable in its place (an older version, to compare
-before and after). DDS stays on loopback in the bench's own domain.
+before and after). ``--bare`` runs, in the simulator's place, a bare rclpy server that
+does nothing but take each request and answer it busy with one prebuilt response, from
+its own wait set on one thread (bench_intake_floor.py's server): the latency any rclpy
+server on Fast DDS gives such a burst on this machine, the floor under the simulator's.
+DDS stays on loopback in the bench's own domain.
 
 Measured on this 2-core VM, shared, 1,500 requests from 3 clients, lean clients (p95 of
 busy answers; the spread is other users' load): the executor-served simulator (before,
@@ -138,6 +142,40 @@ def _client(args) -> int:
     return 0
 
 
+def _bare_server() -> int:
+    """Take every request and answer it busy at once, until SIGTERM (``--bare``)."""
+    import signal
+
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from sounding_ros_interfaces.srv import SimulateTrajectory
+
+    from sounding_ros.ros.qos import SERVICE, SIMULATE_SERVICE
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    node = rclpy.create_node("trajectory_simulator")
+    srv = node.create_service(SimulateTrajectory, SIMULATE_SERVICE, lambda r, s: s,
+                              qos_profile=SERVICE)
+    # a wind_id, so that --by-wind-id's clients have one to name
+    busy = SimulateTrajectory.Response(success=False, busy=True, wind_id="0" * 16,
+                                       message="busy: bare server")
+    with node.context.handle, srv.handle:
+        ws = _rclpy.WaitSet(0, 0, 0, 0, 1, 0, node.context.handle)
+        while not stop.is_set():
+            ws.clear_entities()
+            ws.add_service(srv.handle)
+            ws.wait(100_000_000)
+            while True:
+                req, header = srv.handle.service_take_request(SimulateTrajectory.Request)
+                if header is None:
+                    break
+                srv.handle.service_send_response(busy, header.request_id)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
 def _cpu_s(pid: int) -> float:
     """User + system CPU time of a process so far, s (Linux /proc)."""
     with open(f"/proc/{pid}/stat") as fh:
@@ -169,11 +207,17 @@ def main() -> int:
     ap.add_argument("--by-wind-id", action="store_true",
                     help="requests name the wind by the wind_id of a first one that "
                     "carried it (the compensator's way) instead of each carrying it")
+    ap.add_argument("--bare", action="store_true",
+                    help="a bare rclpy server that answers every request busy, in the "
+                    "simulator's place: the floor")
     ap.add_argument("--client", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--bare-server", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.client:
         return _client(args)
+    if args.bare_server:
+        return _bare_server()
 
     from sounding_ros.app.processes import ProcessGraph, local_dds_env
     env = local_dds_env(args.domain)
@@ -181,9 +225,14 @@ def main() -> int:
     shares = [args.requests // args.clients + (i < args.requests % args.clients)
               for i in range(args.clients)]
     with ProcessGraph(logs, env) as graph:
-        sim = graph.start(args.simulator, name="trajectory_simulator",
-                          params={"threads": args.threads,
-                                  "queue_depth": args.queue_depth})
+        if args.bare:
+            with open(logs / "bare_server.log", "w") as log:
+                server = subprocess.Popen([sys.executable, __file__, "--bare-server"],
+                                          stdout=log, stderr=subprocess.STDOUT, env=env)
+        else:
+            server = graph.start(args.simulator, name="trajectory_simulator",
+                                 params={"threads": args.threads,
+                                         "queue_depth": args.queue_depth}).popen
         clients = [subprocess.Popen(
             [sys.executable, __file__, "--client", "--n", str(n),
              "--timeout-s", str(args.timeout_s)]
@@ -195,14 +244,16 @@ def main() -> int:
                 line = c.stdout.readline()
                 if line.strip() != "ready":
                     raise SystemExit(f"a client did not connect: {line!r}")
-            cpu0 = [_cpu_s(p.pid) for p in (sim.popen, *clients)]
+            cpu0 = [_cpu_s(p.pid) for p in (server, *clients)]
             for c in clients:                  # then all at once
                 c.stdin.write("go\n")
                 c.stdin.flush()
             outs = [json.loads(c.stdout.readline()) for c in clients]
-            cpu = [_cpu_s(p.pid) - t for p, t in zip((sim.popen, *clients), cpu0)]
+            cpu = [_cpu_s(p.pid) - t for p, t in zip((server, *clients), cpu0)]
         finally:
-            for c in clients:
+            for c in (*clients, *([server] if args.bare else [])):
+                if c is server:
+                    c.terminate()
                 try:
                     c.wait(30)
                 except subprocess.TimeoutExpired:
@@ -212,9 +263,10 @@ def main() -> int:
     busy = [r for r in answered if r["busy"]]
     served = [r for r in answered if not r["busy"]]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-          f"simulator {args.simulator} threads={args.threads} "
-          f"queue_depth={args.queue_depth}; "
-          f"{'stock rclpy' if args.stock_client else 'lean'} clients, requests "
+          + ("a bare rclpy server answering busy; " if args.bare else
+             f"simulator {args.simulator} threads={args.threads} "
+             f"queue_depth={args.queue_depth}; ")
+          + f"{'stock rclpy' if args.stock_client else 'lean'} clients, requests "
           f"{'naming the wind by wind_id' if args.by_wind_id else 'carrying the wind'}")
     print(f"{args.requests} requests from {args.clients} clients (sent in "
           + ", ".join(f"{o['send_s']:.2f}" for o in outs) + " s): "
@@ -224,7 +276,7 @@ def main() -> int:
     print(f"busy answers:     {_stats([r['latency_s'] for r in busy])}")
     print(f"computed answers: {_stats([r['latency_s'] for r in served])}")
     print(f"server time of busy answers: {_stats([r['server_s'] for r in busy])}")
-    print(f"CPU time during the burst: simulator {cpu[0]:.2f} s "
+    print(f"CPU time during the burst: server {cpu[0]:.2f} s "
           f"({cpu[0] / args.requests * 1e6:.0f} us a request, the computed ones included), "
           f"clients " + ", ".join(f"{c:.2f}" for c in cpu[1:]) + " s")
     return 0 if len(answered) == len(reqs) else 1
