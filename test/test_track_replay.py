@@ -66,3 +66,115 @@ def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path, rehe
     summary = json.loads(paths[1].read_text())
     assert summary["comparison"]["same"] and summary["accepted"] == cmp.matched
     assert json.loads(paths[2].read_text())["same"]
+    # the recorder stopped before the last epoch's statuses came (a clean-clone pass,
+    # 25 Dec 2026): without them the order is the same, and exact (the predictions
+    # say which were taken, and in which order)
+    from dataclasses import replace
+
+    from sounding_ros.app.track_replay import taken_order
+    last = f"{replay.order.taken[-1].time_s:.3f}"
+    kept = tuple(s for s in rec.statuses if s.msg.message.startswith("at ")
+                 and not s.msg.message.startswith(f"at {last} s: "))
+    assert len(kept) < len(rec.statuses)
+    cut = taken_order(replace(rec, statuses=kept), params)
+    assert cut.exact, cut.notes
+    assert [(t.source, t.stamp_ns) for t in cut.taken] == [
+        (t.source, t.stamp_ns) for t in replay.order.taken]
+
+
+# -- the taken order from the statuses, on recordings built here ----------------------
+# A recording of three GNSS epochs (a fix and its velocity each), every measurement
+# with its prediction, and the statuses the tracker publishes for them (its format:
+# flight_tracker._take, SourceWatch.tally). What the order must be is known by
+# construction: the epochs in time, a fix before its velocity.
+
+EPOCH_S = 1_000.0
+
+
+def _rec(statuses: list[tuple[str, str]], extra_fixes=(), unpredicted=()):
+    from types import SimpleNamespace as NS
+
+    from sounding_ros.io.tracking_bag import RecordedMessage, TrackingRecording
+
+    def stamp(t):
+        ns = round((EPOCH_S + t) * 1e9)
+        return NS(stamp=NS(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+
+    def rm(topic, i, msg):
+        return RecordedMessage(topic, 10 * i, 10 * i, i, msg)
+
+    times = (1.0, 2.0, 3.0)
+    fixes = [rm("/fix", i, NS(header=stamp(t))) for i, t in
+             enumerate((*times, *extra_fixes))]
+    vels = [rm("/vel", i, NS(header=stamp(t))) for i, t in enumerate(times)]
+    preds = []
+    for t in times:
+        for src in ("gnss", "velocity"):
+            if (src, t) not in unpredicted:
+                preds.append(rm("/pred", len(preds), NS(
+                    header=stamp(t), update_source=src, liftoff_stamp_s=EPOCH_S)))
+    st = [rm("/status", i, NS(message=m, state=s)) for i, (s, m) in enumerate(statuses)]
+    return TrackingRecording("test.mcap", "", fixes=tuple(fixes), velocities=tuple(vels),
+                             predictions=tuple(preds), statuses=tuple(st))
+
+
+def _named(t, src, g, v):
+    counts = f"gnss {g}" + (f", velocity {v}" if v else "")
+    return ("tracking", f"at {t:.3f} s: {src}: accepted; IIP (drag) inside, 1 m from "
+            f"pad; taken: {counts}; faults: none")
+
+
+def _order(rec):
+    from sounding_ros.app.track_replay import taken_order, tracker_params
+    o = taken_order(rec, tracker_params())
+    return o, [(m.source, m.time_s) for m in o.taken]
+
+
+ALL_SIX = [("gnss", 1.0), ("velocity", 1.0), ("gnss", 2.0), ("velocity", 2.0),
+           ("gnss", 3.0), ("velocity", 3.0)]
+FIRST_FOUR = [_named(1.0, "gnss", 1, 0), _named(1.0, "velocity", 1, 1),
+              _named(2.0, "gnss", 2, 1), _named(2.0, "velocity", 2, 2)]
+
+
+def test_the_order_from_every_status_is_the_tracker_s():
+    o, got = _order(_rec([*FIRST_FOUR, _named(3.0, "gnss", 3, 2),
+                          _named(3.0, "velocity", 3, 3)]))
+    assert got == ALL_SIX and o.exact, o.notes
+    assert all(m.status_state == "tracking" for m in o.taken)
+
+
+def test_measurements_after_the_last_named_status_come_from_a_later_status_s_counts():
+    # the last epoch's own statuses lost; a status naming no measurement (a silent
+    # source) carries the counts
+    silent = ("source_silent", "gnss, velocity silent for more than 2 s; taken: "
+              "gnss 3, velocity 3; faults: none")
+    o, got = _order(_rec([*FIRST_FOUR, silent], unpredicted={("velocity", 3.0)}))
+    assert got == ALL_SIX and o.exact, o.notes
+    assert any("without a recorded status" in n for n in o.notes), o.notes
+
+
+def test_measurements_after_the_last_status_with_predictions_follow_them():
+    # no status after the second epoch at all (the recorder stopped: the clean-clone
+    # failure of 25 Dec 2026, a replay two predictions short, yet "exact"): the
+    # predictions prove the third epoch taken, in the order they were published
+    o, got = _order(_rec(FIRST_FOUR))
+    assert got == ALL_SIX and o.exact, o.notes
+    assert any("after the last recorded status" in n for n in o.notes), o.notes
+
+
+def test_an_unpredicted_measurement_among_them_makes_the_order_inferred():
+    # a fix at 2.5 s with no prediction: taken (and refused) or not, nothing says
+    o, got = _order(_rec(FIRST_FOUR, extra_fixes=(2.5,)))
+    assert got == ALL_SIX and not o.exact
+    assert any("without a prediction" in n for n in o.notes), o.notes
+
+
+def test_a_status_of_another_thread_counting_a_measurement_before_its_own():
+    # the worker's status, built while the tracker took the 2 s fix, counts it; the
+    # fix's own status follows: placed once, its state kept
+    worker = ("landing_plan_failed", "the planned mission at 2 s: no landing; taken: "
+              "gnss 2, velocity 1; faults: none")
+    o, got = _order(_rec([*FIRST_FOUR[:2], worker, *FIRST_FOUR[2:],
+                          _named(3.0, "gnss", 3, 2), _named(3.0, "velocity", 3, 3)]))
+    assert got == ALL_SIX and o.exact, o.notes
+    assert all(m.status_state == "tracking" for m in o.taken)

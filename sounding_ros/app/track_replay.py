@@ -10,7 +10,11 @@ log-time order is the recorder's, not the tracker's, and the tracker may not tak
 every measurement recorded (a reader queue that overflowed): the counts say how many
 of each source it took between two statuses, so a status the recorder missed is
 restored from them (said; ambiguous when fewer were taken than the recording holds
-in the gap). A measurement's time is its stamp minus the lift-off epoch of the
+in the gap); a status that names no measurement (a fault, a silent source) carries
+the counts too. A measurement taken after the last status recorded (the recorder
+stopped first) is known by its recorded prediction, in the order the predictions were
+published; one without a prediction there makes the order inferred (``exact`` False).
+A measurement's time is its stamp minus the lift-off epoch of the
 predictions (``liftoff_stamp_s``), as the node computes it.
 
 **Radar.** The stations are the tracker's ``radar_stations`` files, from its params
@@ -37,7 +41,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -258,18 +262,21 @@ def _measurements(rec: TrackingRecording, epoch: float) -> dict:
 
 
 def _statuses(rec: TrackingRecording) -> list[tuple[str, str, str, dict]]:
-    """(source, time text, state, taken counts) of each status naming a measurement,
-    once each (the periodic republication of a status is dropped)."""
+    """(source, time text, state, taken counts) of each status with taken counts, in
+    the order published: one naming a measurement once (its periodic republication is
+    dropped); one naming none (a fault, a silent source: every status ends with the
+    tally) with source and time "", a checkpoint of the counts."""
     seen, out = set(), []
     for s in rec.statuses:
         head = _HEAD.match(s.msg.message)
         counts = _TAKEN.search(s.msg.message)
-        if head is None or counts is None:
+        if counts is None:
             continue
-        key = (head.group(2), head.group(1))
-        if key in seen:
-            continue
-        seen.add(key)
+        key = (head.group(2), head.group(1)) if head is not None else ("", "")
+        if head is not None:
+            if key in seen:
+                continue
+            seen.add(key)
         taken = {}
         for item in counts.group(1).split(", "):
             name, _, n = item.rpartition(" ")
@@ -307,7 +314,7 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
     used: set[int] = set()
     # every source recorded or named (the two radar stations' names are the messages')
     srcs = sorted({m.source for ms in meas.values() for m in ms}
-                  | {src for src, _, _, _ in statuses})
+                  | {src for src, _, _, _ in statuses if src})
     last_t = {s: -math.inf for s in srcs}
     prev = {s: 0 for s in srcs}
     # the time of the next measurement of each source a status names: a hidden one of
@@ -316,33 +323,91 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
              for s in srcs}
     nxt = {s: 0 for s in srcs}
     for src, ttext, state, counts in statuses:
-        nxt[src] += 1
-        hits = [m for m in meas.get((src, ttext), []) if id(m) not in used]
-        if len(hits) != 1:
-            notes.append(f"{rec.source}: the tracker's status names {src} at {ttext} s, "
-                         f"which matches {len(hits)} recorded measurements: left out")
-            exact = False
-            continue
+        hits: list[Taken] = []
+        if src:
+            nxt[src] += 1
+            hits = [m for m in meas.get((src, ttext), []) if id(m) not in used]
+            placed = [] if hits else [i for i, m in enumerate(taken)
+                                      if m.source == src and f"{m.time_s:.3f}" == ttext]
+            if len(placed) == 1 and not taken[placed[0]].status_state:
+                # placed already by the counts of a status another thread published
+                # while the tracker took it: its own status comes after
+                taken[placed[0]] = replace(taken[placed[0]], status_state=state)
+                prev[src] = max(prev[src], counts.get(src, prev[src]))
+                continue
+            if len(hits) != 1:
+                notes.append(f"{rec.source}: the tracker's status names {src} at {ttext} "
+                             f"s, which matches {len(hits)} recorded measurements: left "
+                             "out")
+                exact = False
+                continue
+        fills: list[Taken] = []
         for s in srcs:
             hidden = counts.get(s, 0) - prev[s] - (1 if s == src else 0)
             if hidden > 0:
                 upto = hits[0].time_s if s == src else (
                     named[s][nxt[s]] - 5e-4 if nxt[s] < len(named[s]) else math.inf)
+                if not src and upto < math.inf and _pool_size(
+                        meas, used, s, last_t[s], upto) < hidden:
+                    # a status of another thread, built while the tracker took the
+                    # next named one, counts it too
+                    upto += 1e-3
                 fill, ok, why = _hidden(meas, used, s, last_t[s], upto, hidden, rec.source)
                 exact &= ok
                 if why:
                     notes.append(why)
                 for m in fill:
                     used.add(id(m))
-                    taken.append(m)
                     last_t[s] = m.time_s
-            prev[s] = counts.get(s, prev[s])
-        m = hits[0]
-        used.add(id(m))
-        last_t[src] = m.time_s
-        taken.append(Taken(m.source, m.time_s, m.stamp_ns, m.message, state, m.prediction))
+                fills += fill
+            # counts only grow; a status built on another thread may carry older ones
+            prev[s] = max(prev[s], counts.get(s, prev[s]))
+        # the hidden ones of every source by stamp (a fix before its velocity: the
+        # node's StampOrder)
+        taken += sorted(fills, key=lambda m: (m.stamp_ns, m.source != "gnss", m.source))
+        if hits:
+            m = hits[0]
+            used.add(id(m))
+            last_t[src] = m.time_s
+            taken.append(Taken(m.source, m.time_s, m.stamp_ns, m.message, state,
+                               m.prediction))
+    # a recorded prediction proves its measurement taken: one no status placed (the
+    # last statuses lost, the recorder stopped) follows the last one placed, in the
+    # order the tracker published the predictions
+    orphans = sorted((m for ms in meas.values() for m in ms
+                      if id(m) not in used and m.prediction is not None),
+                     key=lambda m: (m.prediction.publish_time_ns, m.prediction.index))
+    doubt: list[Taken] = []
+    if orphans:
+        last_all = max((m.time_s for m in taken), default=-math.inf)
+        late = [m for m in orphans if m.time_s <= last_t[m.source]]
+        trail = [m for m in orphans if m.time_s > last_t[m.source]]
+        if late:
+            exact = False
+            notes.append(f"{rec.source}: {len(late)} measurement(s) with a recorded "
+                         f"prediction, from {late[0].time_s:.3f} s, that the statuses' "
+                         "taken counts leave out: not replayed")
+        if trail:
+            for m in trail:
+                used.add(id(m))
+                last_t[m.source] = m.time_s
+                taken.append(m)
+            t_end = max(m.time_s for m in trail)
+            doubt = [m for ms in meas.values() for m in ms if id(m) not in used
+                     and m.prediction is None and last_all < m.time_s < t_end]
+            notes.append(f"{rec.source}: {len(trail)} measurement(s) from "
+                         f"{trail[0].time_s:.3f} s to {t_end:.3f} s taken after the last "
+                         "recorded status (their predictions are recorded): placed in "
+                         "the order of the predictions")
+            if doubt:
+                exact = False
+                notes.append(f"{rec.source}: {len(doubt)} recorded measurement(s) among "
+                             "them without a prediction: whether the tracker took them is "
+                             "not recorded; not replayed")
     n_all = sum(len(v) for v in meas.values())
-    skipped = sorted((m for ms in meas.values() for m in ms if id(m) not in used),
+    unknown = {id(m) for m in doubt}
+    skipped = sorted((m for ms in meas.values() for m in ms
+                      if id(m) not in used and id(m) not in unknown),
                      key=lambda m: m.time_s)
     for src in srcs:
         mine = [m.time_s for m in skipped if m.source == src]
@@ -353,6 +418,12 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
     return TakenOrder(epoch, tuple(taken), f"the tracker's ~/status ({len(statuses)} "
                       "statuses naming a measurement, with their taken counts)",
                       n_all - len(taken), tuple(notes), exact)
+
+
+def _pool_size(meas: dict, used: set, src: str, after_s: float, before_s: float) -> int:
+    """How many recorded ``src`` measurements in (after_s, before_s) are not placed."""
+    return sum(1 for ms in meas.values() for m in ms
+               if m.source == src and id(m) not in used and after_s < m.time_s < before_s)
 
 
 def _hidden(meas: dict, used: set, src: str, after_s: float, before_s: float, n: int,
