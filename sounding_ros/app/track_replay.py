@@ -347,8 +347,8 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
             if hidden > 0:
                 upto = hits[0].time_s if s == src else (
                     named[s][nxt[s]] - 5e-4 if nxt[s] < len(named[s]) else math.inf)
-                if not src and upto < math.inf and _pool_size(
-                        meas, used, s, last_t[s], upto) < hidden:
+                if not src and upto < math.inf and len(_pool(
+                        meas, used, s, last_t[s], upto)) < hidden:
                     # a status of another thread, built while the tracker took the
                     # next named one, counts it too
                     upto += 1e-3
@@ -420,10 +420,12 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                       n_all - len(taken), tuple(notes), exact)
 
 
-def _pool_size(meas: dict, used: set, src: str, after_s: float, before_s: float) -> int:
-    """How many recorded ``src`` measurements in (after_s, before_s) are not placed."""
-    return sum(1 for ms in meas.values() for m in ms
-               if m.source == src and id(m) not in used and after_s < m.time_s < before_s)
+def _pool(meas: dict, used: set, src: str, after_s: float, before_s: float) -> list[Taken]:
+    """The recorded ``src`` measurements in (after_s, before_s) not placed yet, in time
+    order."""
+    return sorted((m for ms in meas.values() for m in ms
+                   if m.source == src and id(m) not in used
+                   and after_s < m.time_s < before_s), key=lambda m: m.time_s)
 
 
 def _hidden(meas: dict, used: set, src: str, after_s: float, before_s: float, n: int,
@@ -431,9 +433,7 @@ def _hidden(meas: dict, used: set, src: str, after_s: float, before_s: float, n:
     """``n`` measurements of ``src`` taken between two statuses without a status of
     their own: the recorded ones of that source in (after_s, before_s) not placed yet,
     those with a prediction first (they were used), then in time order."""
-    pool = sorted((m for ms in meas.values() for m in ms
-                   if m.source == src and id(m) not in used
-                   and after_s < m.time_s < before_s), key=lambda m: m.time_s)
+    pool = _pool(meas, used, src, after_s, before_s)
     if len(pool) == n:
         return pool, True, (f"{source}: {n} {src} measurement(s) at "
                             f"{', '.join(f'{m.time_s:.3f}' for m in pool)} s taken by "
