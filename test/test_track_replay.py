@@ -66,20 +66,38 @@ def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path, rehe
     summary = json.loads(paths[1].read_text())
     assert summary["comparison"]["same"] and summary["accepted"] == cmp.matched
     assert json.loads(paths[2].read_text())["same"]
-    # the recorder stopped before the last epoch's statuses came (a clean-clone pass,
-    # 25 Dec 2026): without them the order is the same, and exact (the predictions
-    # say which were taken, and in which order)
+    # the recorder stopped before the tracker's last statuses came (clean-clone passes,
+    # 25 Dec 2026): cut the status stream at a measurement with a prediction (its own
+    # status, and its predecessor's, recorded, so that no count of the cut statuses
+    # placed anything before it). What the cut order must be is known from the whole
+    # one: the same up to the cut, then the measurements the predictions prove taken;
+    # a measurement without a prediction after the cut is one the recording cannot say
+    # (counted apart, never called "never taken"); and the replay of the cut recording
+    # still gives every recorded prediction.
     from dataclasses import replace
 
     from sounding_ros.app.track_replay import taken_order
-    last = f"{replay.order.taken[-1].time_s:.3f}"
-    kept = tuple(s for s in rec.statuses if s.msg.message.startswith("at ")
-                 and not s.msg.message.startswith(f"at {last} s: "))
-    assert len(kept) < len(rec.statuses)
-    cut = taken_order(replace(rec, statuses=kept), params)
-    assert cut.exact, cut.notes
+    whole = replay.order
+    tk = whole.taken
+    cuts = [k for k in range(1, len(tk)) if tk[k].prediction is not None
+            and tk[k].status_state and tk[k - 1].status_state]
+    assert len(cuts) >= 3, [(t.source, t.time_s) for t in tk[-10:]]
+    k = cuts[-3]
+    head = f"at {tk[k].time_s:.3f} s: {tk[k].source}: "
+    j = next(i for i, s in enumerate(rec.statuses) if s.msg.message.startswith(head))
+    cut_rec = replace(rec, statuses=rec.statuses[:j])
+    cut = taken_order(cut_rec, params)
+    want = [*tk[:k], *(t for t in tk[k:] if t.prediction is not None)]
     assert [(t.source, t.stamp_ns) for t in cut.taken] == [
-        (t.source, t.stamp_ns) for t in replay.order.taken]
+        (t.source, t.stamp_ns) for t in want], cut.notes
+    assert any("after the last recorded status" in n for n in cut.notes), cut.notes
+    # inexact only where the recording leaves a choice, and then it says so
+    assert cut.exact or any("without a prediction" in n for n in cut.notes), cut.notes
+    assert cut.not_taken == whole.not_taken, cut.notes
+    assert cut.unaccounted == whole.unaccounted + len(tk) - len(want), cut.notes
+    cut_cmp = compare_replay(replay_tracking(cut_rec, params))
+    assert cut_cmp.matched == len(rec.predictions), cut_cmp.first_difference()
+    assert cut_cmp.same, cut_cmp.first_difference()
 
 
 # -- the taken order from the statuses, on recordings built here ----------------------
@@ -167,6 +185,27 @@ def test_an_unpredicted_measurement_among_them_makes_the_order_inferred():
     o, got = _order(_rec(FIRST_FOUR, extra_fixes=(2.5,)))
     assert got == ALL_SIX and not o.exact
     assert any("without a prediction" in n for n in o.notes), o.notes
+
+
+def test_measurements_after_the_last_status_without_predictions_are_unaccounted():
+    # the third epoch recorded, but neither its statuses nor its predictions (the
+    # recorder stopped; a late measurement is refused and predicts nothing): taken or
+    # not, the recording cannot say, and nothing recorded follows from it
+    o, got = _order(_rec(FIRST_FOUR, unpredicted={("gnss", 3.0), ("velocity", 3.0)}))
+    assert got == ALL_SIX[:4] and o.exact, o.notes
+    assert (o.not_taken, o.unaccounted) == (0, 2), o.notes
+    assert not any("never took" in n for n in o.notes), o.notes
+    assert any("whether it took them is not recorded" in n for n in o.notes), o.notes
+
+
+def test_a_fix_the_tracker_passed_over_is_one_it_never_took():
+    # a fix at 1.5 s recorded, and the counts go from gnss 1 to gnss 2 with the 2 s fix:
+    # the reader queue is first in, first out, so the tracker never took it
+    o, got = _order(_rec([*FIRST_FOUR, _named(3.0, "gnss", 3, 2),
+                          _named(3.0, "velocity", 3, 3)], extra_fixes=(1.5,)))
+    assert got == ALL_SIX and o.exact, o.notes
+    assert (o.not_taken, o.unaccounted) == (1, 0), o.notes
+    assert any("never took" in n for n in o.notes), o.notes
 
 
 def test_a_status_of_another_thread_counting_a_measurement_before_its_own():

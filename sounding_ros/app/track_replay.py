@@ -14,6 +14,10 @@ in the gap); a status that names no measurement (a fault, a silent source) carri
 the counts too. A measurement taken after the last status recorded (the recorder
 stopped first) is known by its recorded prediction, in the order the predictions were
 published; one without a prediction there makes the order inferred (``exact`` False).
+One with no prediction after everything the statuses and predictions account for
+(its status lost, or refused, as a late measurement is) may or may not have been
+taken: the recording cannot say, and it changes no recorded output; it is counted
+apart (``unaccounted``), not as one the tracker never took.
 A measurement's time is its stamp minus the lift-off epoch of the
 predictions (``liftoff_stamp_s``), as the node computes it.
 
@@ -224,6 +228,10 @@ class TakenOrder:
     not_taken: int
     notes: tuple[str, ...]
     exact: bool
+    #: recorded measurements the recording cannot say were taken or not: after the
+    #: tracker's last recorded word on their source, or among measurements placed by
+    #: their predictions alone (not replayed either way)
+    unaccounted: int = 0
 
 
 def _stamp_ns(header) -> int:
@@ -378,6 +386,7 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                       if id(m) not in used and m.prediction is not None),
                      key=lambda m: (m.prediction.publish_time_ns, m.prediction.index))
     doubt: list[Taken] = []
+    late: list[Taken] = []
     if orphans:
         last_all = max((m.time_s for m in taken), default=-math.inf)
         late = [m for m in orphans if m.time_s <= last_t[m.source]]
@@ -388,13 +397,19 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                          f"prediction, from {late[0].time_s:.3f} s, that the statuses' "
                          "taken counts leave out: not replayed")
         if trail:
+            before = dict(last_t)
             for m in trail:
                 used.add(id(m))
                 last_t[m.source] = m.time_s
                 taken.append(m)
             t_end = max(m.time_s for m in trail)
+            # one without a prediction may lie among them: any source's between the
+            # last placed and the last proven, or one of a proven source's queue
+            # (first in, first out) before that source's last proven one
             doubt = [m for ms in meas.values() for m in ms if id(m) not in used
-                     and m.prediction is None and last_all < m.time_s < t_end]
+                     and m.prediction is None
+                     and (last_all < m.time_s < t_end
+                          or before[m.source] < m.time_s < last_t[m.source])]
             notes.append(f"{rec.source}: {len(trail)} measurement(s) from "
                          f"{trail[0].time_s:.3f} s to {t_end:.3f} s taken after the last "
                          "recorded status (their predictions are recorded): placed in "
@@ -404,20 +419,32 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                 notes.append(f"{rec.source}: {len(doubt)} recorded measurement(s) among "
                              "them without a prediction: whether the tracker took them is "
                              "not recorded; not replayed")
-    n_all = sum(len(v) for v in meas.values())
-    unknown = {id(m) for m in doubt}
+    unknown = {id(m) for m in (*doubt, *late)}
     skipped = sorted((m for ms in meas.values() for m in ms
                       if id(m) not in used and id(m) not in unknown),
                      key=lambda m: m.time_s)
+    n_passed = n_after = 0
     for src in srcs:
-        mine = [m.time_s for m in skipped if m.source == src]
-        if mine:
-            notes.append(f"{rec.source}: {len(mine)} recorded {src} measurement(s) the "
+        # a source's reader queue is first in, first out: one older than the last taken
+        # of its source was passed over; a later one came after the tracker's last
+        # recorded word on that source (the recording ends first): taken or not, and
+        # used or refused, is not recorded, and no recorded output follows from it
+        passed = [m.time_s for m in skipped if m.source == src and m.time_s <= last_t[src]]
+        after = [m.time_s for m in skipped if m.source == src and m.time_s > last_t[src]]
+        n_passed += len(passed)
+        n_after += len(after)
+        if passed:
+            notes.append(f"{rec.source}: {len(passed)} recorded {src} measurement(s) the "
                          f"tracker never took (its taken counts say so), from "
-                         f"{mine[0]:.3f} s to {mine[-1]:.3f} s: not replayed")
+                         f"{passed[0]:.3f} s to {passed[-1]:.3f} s: not replayed")
+        if after:
+            notes.append(f"{rec.source}: {len(after)} recorded {src} measurement(s) from "
+                         f"{after[0]:.3f} s to {after[-1]:.3f} s after the last the "
+                         "tracker's statuses and predictions account for (the recording "
+                         "ends first): whether it took them is not recorded; not replayed")
     return TakenOrder(epoch, tuple(taken), f"the tracker's ~/status ({len(statuses)} "
                       "statuses naming a measurement, with their taken counts)",
-                      n_all - len(taken), tuple(notes), exact)
+                      n_passed, tuple(notes), exact, n_after + len(unknown))
 
 
 def _pool(meas: dict, used: set, src: str, after_s: float, before_s: float) -> list[Taken]:
@@ -1088,7 +1115,8 @@ def replay_summary(replay: Replay, cmp: Comparison) -> dict:
         "liftoff_epoch_s": replay.order.epoch_s,
         "order": {"from": replay.order.how, "exact": replay.order.exact,
                   "taken": len(replay.order.taken),
-                  "recorded_not_taken": replay.order.not_taken},
+                  "recorded_not_taken": replay.order.not_taken,
+                  "recorded_unaccounted": replay.order.unaccounted},
         "outcomes": by, "accepted": len(used), "rejected_count": len(refused),
         "rejected": [{"time_s": s.taken.time_s, "source": s.taken.source,
                       "outcome": s.result.outcome.value if s.result else "not fed",
@@ -1207,7 +1235,8 @@ def cmd_track_replay(args) -> int:
         print(f"NOTE {n}")
     paths = write_replay(args.out, replay, cmp)
     print(f"{len(replay.order.taken)} measurements the tracker took replayed (order: "
-          f"{replay.order.how}; {replay.order.not_taken} recorded ones it did not take), "
+          f"{replay.order.how}; {replay.order.not_taken} recorded ones it did not take, "
+          f"{replay.order.unaccounted} the recording cannot say), "
           f"{cmp.matched} predictions compared, {replay.falls_computed} falls recomputed")
     for c in cmp.columns.values():
         if c.max_abs_diff > 0.0:
