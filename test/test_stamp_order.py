@@ -57,13 +57,68 @@ def test_waiting_measurements_are_handed_on_by_their_stamps():
         while len(got) < 4:
             ex.spin_once(timeout_sec=1.0)
         assert got == [("b", 1.0), ("a", 2.0), ("b", 2.5), ("a", 3.0)], got
-        assert order.batches == 1 and order.reordered >= 2
+        # one callback; one handed on ahead of one taken before it (b's 1 s fix ahead
+        # of a's 2 s one, which the executor served first)
+        assert order.batches == 1 and order.reordered == 1
         # one that comes after a later one was handed on is not waited for: it goes on
         # alone, late (the filter says so)
         pubs["b"].publish(_fix(1.5))
         while len(got) < 5:
             ex.spin_once(timeout_sec=1.0)
         assert got[-1] == ("b", 1.5)
+        ex.shutdown()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same():
+    # a tracker far behind (a 20x rehearsal beside the test suite, 25 Dec 2026): about
+    # 600 waiting on each of three topics, more than one callback hands on. The first
+    # version filled its batch topic by topic, and the third topic's waited behind the
+    # others' until late (240-640 radar tracks of 882 refused).
+    import rclpy
+    from harness import next_domain_id
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import NavSatFix
+
+    from sounding_ros.ros.stamp_order import MAX_BATCH, StampOrder
+    topics = ("fix", "vel", "radar")
+    n = MAX_BATCH // 2                      # each: three of them are 1.5 bounds
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=next_domain_id())
+    qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    try:
+        tx = rclpy.create_node("stamp_order_many_tx", context=ctx)
+        rx = rclpy.create_node("stamp_order_many_rx", context=ctx)
+        got: list[tuple[float, int]] = []
+        order = StampOrder()
+        for i, topic in enumerate(topics):
+            order.add(lambda cb, t=topic: rx.create_subscription(NavSatFix, t, cb, qos),
+                      lambda m, i=i: got.append(
+                          (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, i)))
+        order.wake = rx.create_guard_condition(order.resume).trigger
+        pubs = [tx.create_publisher(NavSatFix, t, qos) for t in topics]
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(tx)
+        ex.add_node(rx)
+        for p in pubs:
+            while p.get_subscription_count() < 1:
+                ex.spin_once(timeout_sec=0.1)
+        # each epoch at 0.5 s: a fix, its velocity and a radar track, all waiting
+        for j in range(n):
+            for p in pubs:
+                p.publish(_fix(0.5 * j))
+        for p in pubs:
+            assert p.wait_for_all_acked(Duration(seconds=120))
+        while len(got) < 3 * n:
+            ex.spin_once(timeout_sec=1.0)
+        want = [(0.5 * j, i) for j in range(n) for i in range(len(topics))]
+        assert got == want, next(((k, g, w) for k, (g, w) in enumerate(zip(got, want))
+                                  if g != w), None)
+        assert order.batches >= 2           # one callback could not hand on them all
         ex.shutdown()
     finally:
         rclpy.shutdown(context=ctx)

@@ -125,6 +125,9 @@ class FlightTracker(Node):
                 "lost", f"{source}: {ev.total_count_change} sample(s) lost in transport "
                 f"({ev.total_count} in all)"))
         self.order = order = StampOrder()       # what waits is taken by stamp
+        # what one callback held past its bound goes on at this guard's wake (the
+        # default group: never beside a measurement's callback)
+        order.wake = self.create_guard_condition(order.resume).trigger
         order.add(lambda cb: self.create_subscription(
             NavSatFix, FIX_TOPIC, cb, sensor, event_callbacks=lost("gnss")), self._on_fix)
         order.add(lambda cb: self.create_subscription(

@@ -8,16 +8,26 @@ rehearsal) with a GNSS fix and a radar track both waiting takes the fix first, a
 radar track of half a second before it is then late. In a 20x rehearsal on a loaded
 2-core machine that refused 959 of 966 radar tracks (docs/tracking.md, section 9).
 
-:class:`StampOrder` makes what is waiting one batch: when a measurement's callback
-runs, the messages already queued on every measurement subscription are taken too (the
+:class:`StampOrder` merges what is waiting by stamp: when a measurement's callback
+runs, it holds the oldest message taken from each measurement subscription (the
 executor's own ``take_message``: a subscription emptied here is skipped by the
-executor), and the batch is handed on by stamp (ties in the subscriptions' order: a
-fix before its velocity). Nothing waits for what has not come: a measurement that
-arrives after a later one was taken is still late, and said.
+executor) and hands on the one with the earliest stamp (ties in the subscriptions'
+order: a fix before its velocity), then takes that subscription's next. Nothing waits
+for what has not come: a subscription found empty is not waited for, so a measurement
+that arrives after a later one was handed on is still late, and said.
+
+At most ``MAX_BATCH`` are handed on in one callback, so that the executor serves the
+node's other callbacks in between; the ones held then go on from the ``wake`` the node
+gives (a guard condition's trigger). The first version filled a batch of
+``MAX_BATCH`` subscription by subscription and sorted it: with more than that waiting
+(about 600 on each of three topics, a 20x rehearsal beside the test suite, 25 Dec
+2026), the fixes and velocities filled it and the radar tracks waited behind them
+until late, 240-640 of 882 refused.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -25,8 +35,8 @@ from rclpy.exceptions import InvalidHandle
 
 __all__ = ["StampOrder"]
 
-#: the most messages one batch takes from the queues (a bound on its time, not a limit
-#: that drops: what is left is served by the executor next)
+#: the most messages handed on in one callback (a bound on its time, not a limit that
+#: drops: what is held goes on at the next wake)
 MAX_BATCH = 1000
 
 
@@ -36,18 +46,26 @@ def _stamp_ns(msg: Any) -> int:
 
 
 class StampOrder:
-    """The measurement subscriptions of a node, and their handlers."""
+    """The measurement subscriptions of a node, and their handlers.
 
-    def __init__(self) -> None:
+    ``wake``, set by the node once its guard condition exists, asks for a later call of
+    :meth:`resume` (the executor's); without it, what a callback holds past
+    ``MAX_BATCH`` is handed on at once, in stamp order."""
+
+    def __init__(self, wake: Callable[[], None] | None = None) -> None:
         self._subs: list[tuple[Any, Callable[[Any], None]]] = []
-        self.batches = self.reordered = 0       # batches of more than one; reordered
+        self._held: list[deque[tuple[int, int, Any]]] = []   # (stamp, seq, msg) each
+        self._seq = 0
+        self.wake = wake
+        self.batches = self.reordered = 0   # callbacks handing on more than one; reordered
 
     def add(self, subscribe: Callable[[Callable[[Any], None]], Any],
             handler: Callable[[Any], None]) -> Any:
-        """``subscribe(callback)`` makes the subscription (its callback this batch's
+        """``subscribe(callback)`` makes the subscription (its callback this merge's
         door); ``handler(msg)`` is what each message is given to, in stamp order."""
         index = len(self._subs)
         self._subs.append((None, handler))
+        self._held.append(deque())
         sub = subscribe(lambda msg: self.take(msg, index))
         self._subs[index] = (sub, handler)
         return sub
@@ -60,19 +78,43 @@ class StampOrder:
             return None
         return None if got is None else got[0]
 
+    def _hold(self, k: int, msg: Any) -> None:
+        self._held[k].append((_stamp_ns(msg), self._seq, msg))
+        self._seq += 1
+
     def take(self, msg: Any, index: int) -> None:
-        """One message from the executor, and those waiting behind it, by stamp."""
-        batch = [(_stamp_ns(msg), index, 0, msg)]
-        for k, (sub, _) in enumerate(self._subs):
-            while sub is not None and len(batch) < MAX_BATCH:
-                m = self._queued(sub)
-                if m is None:
-                    break
-                batch.append((_stamp_ns(m), k, len(batch), m))
-        if len(batch) > 1:
-            self.batches += 1
-            ordered = sorted(batch, key=lambda b: b[:3])
-            self.reordered += sum(a is not b for a, b in zip(ordered, batch))
-            batch = ordered
-        for _, k, _, m in batch:
+        """One message from the executor, and those waiting beside it, by stamp."""
+        self._hold(index, msg)
+        self._merge()
+
+    def resume(self) -> None:
+        """Go on with what a callback held past ``MAX_BATCH`` (the wake's callback)."""
+        self._merge()
+
+    def _merge(self) -> None:
+        handed = 0
+        while True:
+            for k, (sub, _) in enumerate(self._subs):
+                # past the bound with no wake: hand on what is held, take no more
+                if not self._held[k] and sub is not None and (
+                        handed < MAX_BATCH or self.wake is not None):
+                    m = self._queued(sub)
+                    if m is not None:
+                        self._hold(k, m)
+            live = [k for k, h in enumerate(self._held) if h]
+            if not live:
+                break
+            k = min(live, key=lambda k: (self._held[k][0][0], k))
+            if handed >= MAX_BATCH and self.wake is not None:
+                try:
+                    self.wake()             # the rest at the next wake
+                except InvalidHandle:       # the node is being destroyed
+                    pass
+                break
+            _, seq, m = self._held[k].popleft()
+            # the executor would have served an older-taken one first
+            self.reordered += any(h[0][1] < seq for h in self._held if h)
+            handed += 1
             self._subs[k][1](m)
+        if handed > 1:
+            self.batches += 1
