@@ -18,6 +18,16 @@ def _fix(stamp_s: float):
     return m
 
 
+def _spin_until(ex, cond, what: str, deadline_s: float = 120.0) -> None:
+    """Spin until ``cond()``; the deadline only ends a run that hangs (a message that
+    never comes), far above any machine's time for these few messages."""
+    import time
+    end = time.monotonic() + deadline_s
+    while not cond():
+        assert time.monotonic() < end, f"not within {deadline_s} s: {what}"
+        ex.spin_once(timeout_sec=0.1)
+
+
 def test_waiting_measurements_are_handed_on_by_their_stamps():
     import rclpy
     from harness import next_domain_id
@@ -45,8 +55,7 @@ def test_waiting_measurements_are_handed_on_by_their_stamps():
         ex.add_node(tx)
         ex.add_node(rx)
         for p in pubs.values():                 # matched (a condition, spun for)
-            while p.get_subscription_count() < 1:
-                ex.spin_once(timeout_sec=0.1)
+            _spin_until(ex, lambda p=p: p.get_subscription_count() >= 1, "matched")
         # the tracker behind: on "a" a fix of 2 s and one of 3 s, on "b" one of 1 s and
         # one of 2.5 s, all waiting before the executor serves any
         for t, s in (("a", 2.0), ("a", 3.0), ("b", 1.0), ("b", 2.5)):
@@ -54,8 +63,7 @@ def test_waiting_measurements_are_handed_on_by_their_stamps():
         for p in pubs.values():
             # in the subscriber's history, waiting (the deadline only ends a hung run)
             assert p.wait_for_all_acked(Duration(seconds=60))
-        while len(got) < 4:
-            ex.spin_once(timeout_sec=1.0)
+        _spin_until(ex, lambda: len(got) >= 4, "four handed on")
         assert got == [("b", 1.0), ("a", 2.0), ("b", 2.5), ("a", 3.0)], got
         # one callback; one handed on ahead of one taken before it (b's 1 s fix ahead
         # of a's 2 s one, which the executor served first)
@@ -63,8 +71,7 @@ def test_waiting_measurements_are_handed_on_by_their_stamps():
         # one that comes after a later one was handed on is not waited for: it goes on
         # alone, late (the filter says so)
         pubs["b"].publish(_fix(1.5))
-        while len(got) < 5:
-            ex.spin_once(timeout_sec=1.0)
+        _spin_until(ex, lambda: len(got) >= 5, "the fifth handed on")
         assert got[-1] == ("b", 1.5)
         ex.shutdown()
     finally:
@@ -105,20 +112,61 @@ def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same
         ex.add_node(tx)
         ex.add_node(rx)
         for p in pubs:
-            while p.get_subscription_count() < 1:
-                ex.spin_once(timeout_sec=0.1)
+            _spin_until(ex, lambda p=p: p.get_subscription_count() >= 1, "matched")
         # each epoch at 0.5 s: a fix, its velocity and a radar track, all waiting
         for j in range(n):
             for p in pubs:
                 p.publish(_fix(0.5 * j))
         for p in pubs:
             assert p.wait_for_all_acked(Duration(seconds=120))
-        while len(got) < 3 * n:
-            ex.spin_once(timeout_sec=1.0)
+        _spin_until(ex, lambda: len(got) >= 3 * n, f"{3 * n} handed on")
         want = [(0.5 * j, i) for j in range(n) for i in range(len(topics))]
         assert got == want, next(((k, g, w) for k, (g, w) in enumerate(zip(got, want))
                                   if g != w), None)
         assert order.batches >= 2           # one callback could not hand on them all
+        ex.shutdown()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_what_one_callback_holds_past_its_bound_goes_on_at_the_wake():
+    # one topic, one more waiting than a callback hands on: the executor's callback
+    # takes all of them (the last held, the topic's queue empty, so no callback of the
+    # executor comes for it); only the wake hands it on
+    import rclpy
+    from harness import next_domain_id
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import NavSatFix
+
+    from sounding_ros.ros.stamp_order import MAX_BATCH, StampOrder
+    n = MAX_BATCH + 1
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=next_domain_id())
+    qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    try:
+        tx = rclpy.create_node("stamp_order_wake_tx", context=ctx)
+        rx = rclpy.create_node("stamp_order_wake_rx", context=ctx)
+        got: list[float] = []
+        woken: list[int] = []
+        order = StampOrder()
+        order.add(lambda cb: rx.create_subscription(NavSatFix, "fix", cb, qos),
+                  lambda m: got.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
+        guard = rx.create_guard_condition(lambda: (woken.append(len(got)), order.resume()))
+        order.wake = guard.trigger
+        pub = tx.create_publisher(NavSatFix, "fix", qos)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(tx)
+        ex.add_node(rx)
+        _spin_until(ex, lambda: pub.get_subscription_count() >= 1, "matched")
+        for j in range(n):
+            pub.publish(_fix(0.5 * j))
+        assert pub.wait_for_all_acked(Duration(seconds=120))
+        _spin_until(ex, lambda: len(got) >= n, f"{n} handed on")
+        assert got == [0.5 * j for j in range(n)]
+        assert woken == [MAX_BATCH], woken  # the bound's one held, at the one wake
         ex.shutdown()
     finally:
         rclpy.shutdown(context=ctx)

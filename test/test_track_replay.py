@@ -91,8 +91,9 @@ def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path, rehe
     assert [(t.source, t.stamp_ns) for t in cut.taken] == [
         (t.source, t.stamp_ns) for t in want], cut.notes
     assert any("after the last recorded status" in n for n in cut.notes), cut.notes
-    # inexact only where the recording leaves a choice, and then it says so
-    assert cut.exact or any("without a prediction" in n for n in cut.notes), cut.notes
+    # inexact where, and only where, the recording leaves a choice, and then it says so
+    assert cut.exact == (not any("without a prediction" in n for n in cut.notes)), (
+        cut.notes)
     assert cut.not_taken == whole.not_taken, cut.notes
     assert cut.unaccounted == whole.unaccounted + len(tk) - len(want), cut.notes
     cut_cmp = compare_replay(replay_tracking(cut_rec, params))
@@ -109,7 +110,7 @@ def test_replaying_the_recorded_tracking_gives_the_same_iip_trace(tmp_path, rehe
 EPOCH_S = 1_000.0
 
 
-def _rec(statuses: list[tuple[str, str]], extra_fixes=(), unpredicted=()):
+def _rec(statuses: list[tuple[str, str]], extra_fixes=(), unpredicted=(), radar_times=()):
     from types import SimpleNamespace as NS
 
     from sounding_ros.io.tracking_bag import RecordedMessage, TrackingRecording
@@ -125,15 +126,18 @@ def _rec(statuses: list[tuple[str, str]], extra_fixes=(), unpredicted=()):
     fixes = [rm("/fix", i, NS(header=stamp(t))) for i, t in
              enumerate((*times, *extra_fixes))]
     vels = [rm("/vel", i, NS(header=stamp(t))) for i, t in enumerate(times)]
+    radars = [rm("/radar", i, NS(header=stamp(t), station_name="sw"))
+              for i, t in enumerate(radar_times)]
     preds = []
     for t in times:
-        for src in ("gnss", "velocity"):
-            if (src, t) not in unpredicted:
+        for src in ("gnss", "velocity", "radar/sw"):
+            if (src, t) not in unpredicted and (src != "radar/sw" or t in radar_times):
                 preds.append(rm("/pred", len(preds), NS(
                     header=stamp(t), update_source=src, liftoff_stamp_s=EPOCH_S)))
     st = [rm("/status", i, NS(message=m, state=s)) for i, (s, m) in enumerate(statuses)]
     return TrackingRecording("test.mcap", "", fixes=tuple(fixes), velocities=tuple(vels),
-                             predictions=tuple(preds), statuses=tuple(st))
+                             radars=tuple(radars), predictions=tuple(preds),
+                             statuses=tuple(st))
 
 
 def _named(t, src, g, v):
@@ -195,7 +199,8 @@ def test_measurements_after_the_last_status_without_predictions_are_unaccounted(
     assert got == ALL_SIX[:4] and o.exact, o.notes
     assert (o.not_taken, o.unaccounted) == (0, 2), o.notes
     assert not any("never took" in n for n in o.notes), o.notes
-    assert any("whether it took them is not recorded" in n for n in o.notes), o.notes
+    assert any("whether it took them after the recording ended is not recorded" in n
+               for n in o.notes), o.notes
 
 
 def test_a_fix_the_tracker_passed_over_is_one_it_never_took():
@@ -206,6 +211,17 @@ def test_a_fix_the_tracker_passed_over_is_one_it_never_took():
     assert got == ALL_SIX and o.exact, o.notes
     assert (o.not_taken, o.unaccounted) == (1, 0), o.notes
     assert any("never took" in n for n in o.notes), o.notes
+
+
+def test_measurements_of_one_stamp_placed_by_counts_go_in_the_node_s_order():
+    # the 1 s velocity and radar track lost their statuses; the 2 s fix's counts place
+    # them: at one stamp the node hands on the fix, its velocity, then the radar track
+    # (its subscriptions' order), not the sources' names' order
+    two = ("tracking", "at 2.000 s: gnss: accepted; IIP (drag) inside, 1 m from pad; "
+           "taken: gnss 2, radar/sw 1, velocity 1; faults: none")
+    o, got = _order(_rec([_named(1.0, "gnss", 1, 0), two], radar_times=(1.0,)))
+    assert got[:4] == [("gnss", 1.0), ("velocity", 1.0), ("radar/sw", 1.0),
+                       ("gnss", 2.0)], (got, o.notes)
 
 
 def test_a_status_of_another_thread_counting_a_measurement_before_its_own():

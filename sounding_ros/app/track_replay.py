@@ -14,10 +14,10 @@ in the gap); a status that names no measurement (a fault, a silent source) carri
 the counts too. A measurement taken after the last status recorded (the recorder
 stopped first) is known by its recorded prediction, in the order the predictions were
 published; one without a prediction there makes the order inferred (``exact`` False).
-One with no prediction after everything the statuses and predictions account for
-(its status lost, or refused, as a late measurement is) may or may not have been
-taken: the recording cannot say, and it changes no recorded output; it is counted
-apart (``unaccounted``), not as one the tracker never took.
+One with no prediction later than the last taken of its source and not taken by the
+last recorded status (a backlog when the recorder stopped, its status lost, a late one
+refused) may have been taken after the recording ended: it changes no recorded output,
+and is counted apart (``unaccounted``), not as one the tracker never took.
 A measurement's time is its stamp minus the lift-off epoch of the
 predictions (``liftoff_stamp_s``), as the node computes it.
 
@@ -228,9 +228,11 @@ class TakenOrder:
     not_taken: int
     notes: tuple[str, ...]
     exact: bool
-    #: recorded measurements the recording cannot say were taken or not: after the
-    #: tracker's last recorded word on their source, or among measurements placed by
-    #: their predictions alone (not replayed either way)
+    #: recorded measurements the recording cannot say were taken or not (neither is
+    #: replayed): later than the last taken of their source and not taken by the last
+    #: recorded status (taken, perhaps, after the recording ended), or among the
+    #: measurements placed by their predictions alone. Measurements with a prediction
+    #: that the counts leave out are in neither count (a note names them).
     unaccounted: int = 0
 
 
@@ -372,7 +374,7 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
             prev[s] = max(prev[s], counts.get(s, prev[s]))
         # the hidden ones of every source by stamp (a fix before its velocity: the
         # node's StampOrder)
-        taken += sorted(fills, key=lambda m: (m.stamp_ns, m.source != "gnss", m.source))
+        taken += sorted(fills, key=lambda m: (m.stamp_ns, _tie_rank(m.source)))
         if hits:
             m = hits[0]
             used.add(id(m))
@@ -419,16 +421,17 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                 notes.append(f"{rec.source}: {len(doubt)} recorded measurement(s) among "
                              "them without a prediction: whether the tracker took them is "
                              "not recorded; not replayed")
-    unknown = {id(m) for m in (*doubt, *late)}
+    unknown = {id(m) for m in (*doubt, *late)}   # neither never taken nor placed
     skipped = sorted((m for ms in meas.values() for m in ms
                       if id(m) not in used and id(m) not in unknown),
                      key=lambda m: m.time_s)
     n_passed = n_after = 0
     for src in srcs:
         # a source's reader queue is first in, first out: one older than the last taken
-        # of its source was passed over; a later one came after the tracker's last
-        # recorded word on that source (the recording ends first): taken or not, and
-        # used or refused, is not recorded, and no recorded output follows from it
+        # of its source was passed over; a later one was not taken by the last status
+        # recorded (every status ends with the counts of every source), and whether
+        # it was after the recording ended is not recorded: no recorded output
+        # follows from it
         passed = [m.time_s for m in skipped if m.source == src and m.time_s <= last_t[src]]
         after = [m.time_s for m in skipped if m.source == src and m.time_s > last_t[src]]
         n_passed += len(passed)
@@ -439,12 +442,20 @@ def taken_order(rec: TrackingRecording, params: TrackerParams) -> TakenOrder:
                          f"{passed[0]:.3f} s to {passed[-1]:.3f} s: not replayed")
         if after:
             notes.append(f"{rec.source}: {len(after)} recorded {src} measurement(s) from "
-                         f"{after[0]:.3f} s to {after[-1]:.3f} s after the last the "
-                         "tracker's statuses and predictions account for (the recording "
-                         "ends first): whether it took them is not recorded; not replayed")
+                         f"{after[0]:.3f} s to {after[-1]:.3f} s not taken by the "
+                         "tracker's last recorded status (its taken counts say so), "
+                         "nor proven taken by a prediction: whether it took them after "
+                         "the recording ended is not recorded; not replayed")
     return TakenOrder(epoch, tuple(taken), f"the tracker's ~/status ({len(statuses)} "
                       "statuses naming a measurement, with their taken counts)",
-                      n_passed, tuple(notes), exact, n_after + len(unknown))
+                      n_passed, tuple(notes), exact, n_after + len(doubt))
+
+
+def _tie_rank(source: str) -> tuple[int, str]:
+    """At one stamp, the node's StampOrder hands on in its subscriptions' order: the
+    fix, its velocity, then the radar tracks (in the order of its station files; here
+    by station name, which the recording does not order)."""
+    return ({"gnss": 0, "velocity": 1}.get(source, 2), source)
 
 
 def _pool(meas: dict, used: set, src: str, after_s: float, before_s: float) -> list[Taken]:
@@ -484,7 +495,7 @@ def _stamp_order(rec: TrackingRecording, meas: dict, epoch: float) -> TakenOrder
                                           key=lambda p: (p.publish_time_ns, p.index)))}
     allm = [m for ms in meas.values() for m in ms]
     allm.sort(key=lambda m: (m.time_s, order.get((m.source, m.stamp_ns), math.inf),
-                             m.source != "gnss"))
+                             _tie_rank(m.source)))
     note = (f"{rec.source}: no status of the tracker recorded: every recorded "
             "measurement is replayed in stamp order; a measurement the tracker did not "
             "take, or took out of order, cannot be told")

@@ -16,9 +16,10 @@ order: a fix before its velocity), then takes that subscription's next. Nothing 
 for what has not come: a subscription found empty is not waited for, so a measurement
 that arrives after a later one was handed on is still late, and said.
 
-At most ``MAX_BATCH`` are handed on in one callback, so that the executor serves the
-node's other callbacks in between; the ones held then go on from the ``wake`` the node
-gives (a guard condition's trigger). The first version filled a batch of
+At most ``MAX_BATCH`` are handed on in one callback (a bound on one callback's time:
+the executor may still run the callbacks of every ready measurement topic before the
+node's timer); the ones held then go on from the ``wake`` the node gives (a guard
+condition's trigger). The first version filled a batch of
 ``MAX_BATCH`` subscription by subscription and sorted it: with more than that waiting
 (about 600 on each of three topics, a 20x rehearsal beside the test suite, 25 Dec
 2026), the fixes and velocities filled it and the radar tracks waited behind them
@@ -49,8 +50,9 @@ class StampOrder:
     """The measurement subscriptions of a node, and their handlers.
 
     ``wake``, set by the node once its guard condition exists, asks for a later call of
-    :meth:`resume` (the executor's); without it, what a callback holds past
-    ``MAX_BATCH`` is handed on at once, in stamp order."""
+    :meth:`resume` (the executor's); without it a callback hands on all that waits,
+    with no bound. Only the heads of the topics are compared: within one topic the
+    messages go on in the order they came."""
 
     def __init__(self, wake: Callable[[], None] | None = None) -> None:
         self._subs: list[tuple[Any, Callable[[Any], None]]] = []
@@ -93,28 +95,31 @@ class StampOrder:
 
     def _merge(self) -> None:
         handed = 0
-        while True:
-            for k, (sub, _) in enumerate(self._subs):
-                # past the bound with no wake: hand on what is held, take no more
-                if not self._held[k] and sub is not None and (
-                        handed < MAX_BATCH or self.wake is not None):
-                    m = self._queued(sub)
-                    if m is not None:
-                        self._hold(k, m)
-            live = [k for k, h in enumerate(self._held) if h]
-            if not live:
-                break
-            k = min(live, key=lambda k: (self._held[k][0][0], k))
-            if handed >= MAX_BATCH and self.wake is not None:
+        try:
+            while True:
+                for k, (sub, _) in enumerate(self._subs):
+                    if not self._held[k] and sub is not None:
+                        m = self._queued(sub)
+                        if m is not None:
+                            self._hold(k, m)
+                live = [k for k, h in enumerate(self._held) if h]
+                if not live:
+                    break
+                if handed >= MAX_BATCH and self.wake is not None:
+                    break                   # the rest at the next wake (finally)
+                k = min(live, key=lambda k: (self._held[k][0][0], k))
+                _, seq, m = self._held[k].popleft()
+                # the executor would have served an older-taken one first
+                self.reordered += any(h[0][1] < seq for h in self._held if h)
+                handed += 1
+                self._subs[k][1](m)
+        finally:
+            # what is held (past the bound, or behind a handler that raised) goes on
+            # at the next wake, whether or not another message comes
+            if self.wake is not None and any(self._held):
                 try:
-                    self.wake()             # the rest at the next wake
+                    self.wake()
                 except InvalidHandle:       # the node is being destroyed
                     pass
-                break
-            _, seq, m = self._held[k].popleft()
-            # the executor would have served an older-taken one first
-            self.reordered += any(h[0][1] < seq for h in self._held if h)
-            handed += 1
-            self._subs[k][1](m)
-        if handed > 1:
-            self.batches += 1
+            if handed > 1:
+                self.batches += 1
