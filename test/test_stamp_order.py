@@ -82,7 +82,7 @@ def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same
     # a tracker far behind (a 20x rehearsal beside the test suite, 25 Dec 2026): about
     # 600 waiting on each of three topics, more than one callback hands on. The first
     # version filled its batch topic by topic, and the third topic's waited behind the
-    # others' until late (240-640 radar tracks of 882 refused).
+    # others' until late (239-415 radar tracks of 882 refused).
     import rclpy
     from harness import next_domain_id
     from rclpy.duration import Duration

@@ -23,7 +23,7 @@ condition's trigger). The first version filled a batch of
 ``MAX_BATCH`` subscription by subscription and sorted it: with more than that waiting
 (about 600 on each of three topics, a 20x rehearsal beside the test suite, 25 Dec
 2026), the fixes and velocities filled it and the radar tracks waited behind them
-until late, 240-640 of 882 refused.
+until late, 239-415 of 882 refused.
 """
 
 from __future__ import annotations
