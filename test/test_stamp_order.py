@@ -5,6 +5,8 @@ and nothing that has not come is waited for."""
 
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 
 pytestmark = pytest.mark.ros
@@ -28,22 +30,37 @@ def _spin_until(ex, cond, what: str, deadline_s: float = 120.0) -> None:
         ex.spin_once(timeout_sec=0.1)
 
 
-def test_waiting_measurements_are_handed_on_by_their_stamps():
+@contextlib.contextmanager
+def _loopback(name: str):
+    """A sending node and a receiving one in a context of their own (loopback DDS, a
+    domain of the harness's), their executor, and the reliable keep-all QoS the
+    tracker's inputs use."""
     import rclpy
     from harness import next_domain_id
-    from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import NavSatFix
-
-    from sounding_ros.ros.stamp_order import StampOrder
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=next_domain_id())
     qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
                      reliability=ReliabilityPolicy.RELIABLE)
     try:
-        tx = rclpy.create_node("stamp_order_tx", context=ctx)
-        rx = rclpy.create_node("stamp_order_rx", context=ctx)
+        tx = rclpy.create_node(f"{name}_tx", context=ctx)
+        rx = rclpy.create_node(f"{name}_rx", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(tx)
+        ex.add_node(rx)
+        yield tx, rx, ex, qos
+        ex.shutdown()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_waiting_measurements_are_handed_on_by_their_stamps():
+    from rclpy.duration import Duration
+    from sensor_msgs.msg import NavSatFix
+
+    from sounding_ros.ros.stamp_order import StampOrder
+    with _loopback("stamp_order") as (tx, rx, ex, qos):
         got: list[tuple[str, float]] = []
         order = StampOrder()
         for topic in ("a", "b"):
@@ -51,9 +68,6 @@ def test_waiting_measurements_are_handed_on_by_their_stamps():
                       lambda m, t=topic: got.append(
                           (t, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)))
         pubs = {t: tx.create_publisher(NavSatFix, t, qos) for t in ("a", "b")}
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(tx)
-        ex.add_node(rx)
         for p in pubs.values():                 # matched (a condition, spun for)
             _spin_until(ex, lambda p=p: p.get_subscription_count() >= 1, "matched")
         # the tracker behind: on "a" a fix of 2 s and one of 3 s, on "b" one of 1 s and
@@ -73,9 +87,6 @@ def test_waiting_measurements_are_handed_on_by_their_stamps():
         pubs["b"].publish(_fix(1.5))
         _spin_until(ex, lambda: len(got) >= 5, "the fifth handed on")
         assert got[-1] == ("b", 1.5)
-        ex.shutdown()
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same():
@@ -83,23 +94,13 @@ def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same
     # 600 waiting on each of three topics, more than one callback hands on. The first
     # version filled its batch topic by topic, and the third topic's waited behind the
     # others' until late (239-415 radar tracks of 882 refused).
-    import rclpy
-    from harness import next_domain_id
     from rclpy.duration import Duration
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import NavSatFix
 
     from sounding_ros.ros.stamp_order import MAX_BATCH, StampOrder
     topics = ("fix", "vel", "radar")
     n = MAX_BATCH // 2                      # each: three of them are 1.5 bounds
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=next_domain_id())
-    qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
-                     reliability=ReliabilityPolicy.RELIABLE)
-    try:
-        tx = rclpy.create_node("stamp_order_many_tx", context=ctx)
-        rx = rclpy.create_node("stamp_order_many_rx", context=ctx)
+    with _loopback("stamp_order_many") as (tx, rx, ex, qos):
         got: list[tuple[float, int]] = []
         order = StampOrder()
         for i, topic in enumerate(topics):
@@ -108,9 +109,6 @@ def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same
                           (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, i)))
         order.wake = rx.create_guard_condition(order.resume).trigger
         pubs = [tx.create_publisher(NavSatFix, t, qos) for t in topics]
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(tx)
-        ex.add_node(rx)
         for p in pubs:
             _spin_until(ex, lambda p=p: p.get_subscription_count() >= 1, "matched")
         # each epoch at 0.5 s: a fix, its velocity and a radar track, all waiting
@@ -124,31 +122,18 @@ def test_more_waiting_than_one_callback_hands_on_is_merged_by_stamp_all_the_same
         assert got == want, next(((k, g, w) for k, (g, w) in enumerate(zip(got, want))
                                   if g != w), None)
         assert order.batches >= 2           # one callback could not hand on them all
-        ex.shutdown()
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def test_what_one_callback_holds_past_its_bound_goes_on_at_the_wake():
     # one topic, one more waiting than a callback hands on: the executor's callback
     # takes all of them (the last held, the topic's queue empty, so no callback of the
     # executor comes for it); only the wake hands it on
-    import rclpy
-    from harness import next_domain_id
     from rclpy.duration import Duration
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import NavSatFix
 
     from sounding_ros.ros.stamp_order import MAX_BATCH, StampOrder
     n = MAX_BATCH + 1
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=next_domain_id())
-    qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_ALL,
-                     reliability=ReliabilityPolicy.RELIABLE)
-    try:
-        tx = rclpy.create_node("stamp_order_wake_tx", context=ctx)
-        rx = rclpy.create_node("stamp_order_wake_rx", context=ctx)
+    with _loopback("stamp_order_wake") as (tx, rx, ex, qos):
         got: list[float] = []
         woken: list[int] = []
         order = StampOrder()
@@ -157,9 +142,6 @@ def test_what_one_callback_holds_past_its_bound_goes_on_at_the_wake():
         guard = rx.create_guard_condition(lambda: (woken.append(len(got)), order.resume()))
         order.wake = guard.trigger
         pub = tx.create_publisher(NavSatFix, "fix", qos)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(tx)
-        ex.add_node(rx)
         _spin_until(ex, lambda: pub.get_subscription_count() >= 1, "matched")
         for j in range(n):
             pub.publish(_fix(0.5 * j))
@@ -167,6 +149,3 @@ def test_what_one_callback_holds_past_its_bound_goes_on_at_the_wake():
         _spin_until(ex, lambda: len(got) >= n, f"{n} handed on")
         assert got == [0.5 * j for j in range(n)]
         assert woken == [MAX_BATCH], woken  # the bound's one held, at the one wake
-        ex.shutdown()
-    finally:
-        rclpy.shutdown(context=ctx)
