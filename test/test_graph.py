@@ -583,7 +583,8 @@ def test_four_clients_25_requests_each_all_answered(ros_graph):
         probe = GraphProbe(ros_graph.domain_id, name=f"client_{k}")
         try:
             cl = probe.client(SimulateTrajectory, SIMULATE_SERVICE)
-            assert cl.wait_for_service(timeout_sec=30)
+            # matched both ways before the burst: an answer sent before is lost
+            probe.handshake(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)
             futures = []
             for i in range(25):
                 req = SimulateTrajectory.Request(

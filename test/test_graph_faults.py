@@ -35,7 +35,9 @@ def test_overload_answers_busy_at_once_and_loses_no_request(ros_graph):
     status = ros_graph.probe.subscribe(Status, "/trajectory_simulator/status", STATUS)
     ros_graph.start("trajectory_simulator", name="trajectory_simulator",
                     params={"threads": 1, "queue_depth": 2})
-    ros_graph.probe.wait_for_service(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)
+    # matched both ways before the burst (GraphProbe.handshake): an answer sent before
+    # is lost, and the count below would miss it
+    ros_graph.probe.handshake(SimulateTrajectory, SIMULATE_SERVICE, timeout=120)
     client = ros_graph.probe.client(SimulateTrajectory, SIMULATE_SERVICE)
     req = _request(elevation_deg=85.0, azimuth_deg=0.0, ascent_only=True)
     done = threading.Semaphore(0)

@@ -31,6 +31,11 @@ from sounding_ros.env.environment import Environment
 from sounding_ros.env.wind import WindProfile
 from sounding_ros.planning.compensation import CompensationSettings, curve_environment
 from sounding_ros.ros.convert import wind_to_msg
+from sounding_ros.ros.service_match import (
+    HANDSHAKE_FIRST_PAUSE_S,
+    HANDSHAKE_MAX_PAUSE_S,
+    servers_of,
+)
 from sounding_ros.sim.mission import MissionOptions
 
 if TYPE_CHECKING:
@@ -59,11 +64,6 @@ class _ServerGone(Exception):
 #: The handshake's request (:meth:`ServiceEvaluator._handshake`): a valid setting naming
 #: a wind no simulator keeps, answered at once with ``unknown_wind`` and nothing flown.
 HANDSHAKE_WIND_ID = "handshake"
-#: The first pause before the handshake's request is sent once more; doubled each time
-#: up to the cap. Not a tolerance: every request sent stays awaited, so a slow answer
-#: only costs a few more handshake requests.
-HANDSHAKE_FIRST_PAUSE_S = 0.25
-HANDSHAKE_MAX_PAUSE_S = 2.0
 
 # The servers (endpoint ids, ServiceEvaluator._servers) that have answered each client:
 # a request to them needs no handshake. Per client, so that the node's later solutions
@@ -104,9 +104,6 @@ class ServiceEvaluator:
         self.on_lost: Callable[[], None] | None = None
         self.on_back: Callable[[], None] | None = None
         self._abandoned = False             # superseded: every call ends at once
-        # the DDS topic the servers of the service read requests on (rmw's naming): its
-        # readers are the servers, each by its endpoint id
-        self._request_topic = f"rq{client.service_name}Request"
 
     def _call(self, req: SimulateTrajectory.Request, wind: str
               ) -> SimulateTrajectory.Response:
@@ -168,15 +165,8 @@ class ServiceEvaluator:
             SimulatorUnavailable("shutting down")
 
     def _servers(self) -> frozenset[bytes] | None:
-        """The endpoint ids of the service's servers in the graph now; None when the
-        graph lists none (an rmw that names a service's topics otherwise: then only
-        whether one is there is known, ``service_is_ready``)."""
-        try:
-            found = self.node.get_subscriptions_info_by_topic(self._request_topic,
-                                                              no_mangle=True)
-        except Exception:  # noqa: BLE001 - a graph query during shutdown
-            return None
-        return frozenset(bytes(i.endpoint_gid) for i in found) or None
+        """The endpoint ids of the service's servers in the graph now (:func:`servers_of`)."""
+        return servers_of(self.node, self.client.service_name)
 
     def _gone(self, sent_to: frozenset[bytes] | None) -> bool:
         """Every server that was there when the request was sent has left the graph
