@@ -454,7 +454,8 @@ def test_bad_service_requests_are_answered_and_the_simulator_keeps_serving(ros_g
     from sounding_ros.ros.qos import SIMULATE_SERVICE
     wind = wind_to_msg(load_wind("profile_a"), LaunchSite())
     ros_graph.start("trajectory_simulator", name="trajectory_simulator")
-    ros_graph.probe.wait_for_service(S, SIMULATE_SERVICE, timeout=120)
+    # matched both ways first, so that each call below is one request's round trip
+    ros_graph.probe.handshake(S, SIMULATE_SERVICE, timeout=120)
     R = S.Request
     dq = R.TRIGGER_DYNAMIC_PRESSURE
     cases = [

@@ -122,3 +122,66 @@ def test_a_server_that_answered_gets_no_handshake_and_a_new_one_does():
             assert second.taken.count(["c"]) == 1, second.taken
         finally:
             second.close()
+
+
+_KILLED_SERVER = """
+import sys
+import rclpy
+from rcl_interfaces.srv import ListParameters
+rclpy.init()
+node = rclpy.create_node("killed_server")
+def serve(req, resp):
+    resp.result.names = [f"answer:{p}" for p in req.prefixes]
+    return resp
+node.create_service(ListParameters, sys.argv[1], serve)
+print("ready", flush=True)
+rclpy.spin(node)
+"""
+
+
+def test_a_killed_server_listed_beside_its_successor_vouches_for_nothing():
+    """A server killed (SIGKILL, its own process) stays listed for its discovery lease.
+    Its answers must not vouch for its successor: the successor is handshaken first,
+    and here it drops that first request, so a probe that took the killed server's word
+    (any listed server answered, the old rule) sends the work request unmatched."""
+    import subprocess
+    import sys
+
+    from rcl_interfaces.srv import ListParameters
+
+    from sounding_ros.app.processes import local_dds_env
+    from sounding_ros.ros.service_match import servers_of
+    with _graph(drop=0) as (first, probe, domain):
+        first.close()                # the in-process one leaves; a process of its own
+        probe._wait(lambda: not probe.client(ListParameters, SERVICE).service_is_ready(),
+                    60, "the in-process server to leave the graph")
+        env = local_dds_env(domain)
+        # Fast DDS's default lease (20 s), not the graph's 3 s: the killed server stays
+        # listed long after the kill whatever this machine's speed
+        env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+        proc = subprocess.Popen([sys.executable, "-c", _KILLED_SERVER, SERVICE],
+                                env=env, stdout=subprocess.PIPE, text=True)
+        second = None
+        try:
+            assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+            resp = probe.call(ListParameters, SERVICE, _request("a"), timeout=60)
+            assert list(resp.result.names) == ["answer:a"]
+            (killed,) = servers_of(probe.node, probe.client(ListParameters,
+                                                            SERVICE).service_name)
+            second = _Server(domain, "successor", drop=1)
+            probe._wait(lambda: len(servers_of(probe.node, SERVICE) or ()) == 2, 60,
+                        "both servers listed")
+            proc.kill()
+            assert proc.wait(30) == -9
+            # the killed one is still listed (its lease has 20 s to run): the case
+            assert killed in (servers_of(probe.node, SERVICE) or ())
+            resp = probe.call(ListParameters, SERVICE, _request("c"), timeout=60)
+            assert list(resp.result.names) == ["answer:c"]
+            assert second.dropped == [[]], second.dropped
+            assert second.taken.count(["c"]) == 1, second.taken
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(30)
+            if second is not None:
+                second.close()

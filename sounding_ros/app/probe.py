@@ -22,6 +22,8 @@ from rclpy.qos import QoSProfile
 from sounding_ros.ros.service_match import (
     HANDSHAKE_FIRST_PAUSE_S,
     HANDSHAKE_MAX_PAUSE_S,
+    all_answered,
+    handshake_request,
     servers_of,
 )
 
@@ -45,10 +47,10 @@ class GraphProbe:
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self._subs: dict[str, Any] = {}
-        # per service: the servers (endpoint ids) that have answered this probe, and
-        # whether any has (for an rmw whose graph does not list them)
-        self._answered: dict[str, set[bytes]] = {}
-        self._handshaken: set[str] = set()
+        # per client: the servers (endpoint ids) that have answered it (a client in it
+        # has been answered: all that is known where the graph lists no servers)
+        self._answered: dict[Any, set[bytes]] = {}
+        self._lock = threading.Lock()
 
     def _spin(self) -> None:
         try:
@@ -127,23 +129,26 @@ class GraphProbe:
     def client(self, srv_type: Any, name: str):
         from sounding_ros.ros.qos import SERVICE
         key = f"client:{name}"
-        if key not in self._subs:
-            self._subs[key] = self.node.create_client(srv_type, name, qos_profile=SERVICE)
-        return self._subs[key]
+        with self._lock:
+            if key not in self._subs:
+                self._subs[key] = self.node.create_client(srv_type, name,
+                                                          qos_profile=SERVICE)
+            return self._subs[key]
 
     def handshake(self, srv_type: Any, name: str, timeout: float = 30.0,
                   request: Any = None) -> int:
-        """Returns once one of the service's servers now in the graph has answered this
-        probe's client; the number of requests that took (0: one had answered already).
+        """Returns once this probe's client of the service has been answered by every
+        server the graph lists (after this, a request reaches them and its answer comes
+        back); the number of handshake requests sent (0: all had answered already).
 
         A server the graph lists may not yet have matched the client both ways: DDS
         discovery is per direction, and an answer sent before the server's side has
         matched the client's is dropped (rclpy logs "failed to send response (timeout)";
         a clean-clone CI pass lost a test's only request so, 25 Dec). So ``request``
-        (default ``srv_type.Request()``: for the services probed here, answered at once
-        with nothing done, a refusal or an empty list) is sent, and sent again after a
-        growing pause, until any of them is answered; every one sent stays awaited. The
-        wind compensator's handshake (``ServiceEvaluator._handshake``) is the same."""
+        (default :func:`~sounding_ros.ros.service_match.handshake_request`, which costs
+        the server nothing) is sent, and sent again after a growing pause, until any of
+        them is answered; every one sent stays awaited. The wind compensator's handshake
+        (``ServiceEvaluator._handshake``) is the same."""
         client = self.client(srv_type, name)
         deadline = time.monotonic() + timeout
         if not client.wait_for_service(timeout_sec=timeout):
@@ -151,7 +156,7 @@ class GraphProbe:
         servers = servers_of(self.node, client.service_name)
         if self._known(client, servers):
             return 0
-        request = srv_type.Request() if request is None else request
+        request = handshake_request(srv_type) if request is None else request
         answered = threading.Event()
         futures: list = []
         pause = HANDSHAKE_FIRST_PAUSE_S
@@ -169,28 +174,31 @@ class GraphProbe:
             for future in futures:
                 if not future.done():
                     client.remove_pending_request(future)
-        self._answered.setdefault(client.service_name, set()).update(servers or ())
-        self._handshaken.add(client.service_name)
+        with self._lock:
+            # those listed when it began: only a live one can have answered, and the
+            # others had (a killed one stays listed for its lease)
+            self._answered.setdefault(client, set()).update(servers or ())
         return len(futures)
 
     def _known(self, client, servers: frozenset[bytes] | None) -> bool:
-        """Whether one of ``servers`` has answered this probe's client (when the graph
-        lists none, whether any has)."""
+        """Whether every one of ``servers`` has answered this client (:func:`all_answered`;
+        when the graph lists none, whether any has)."""
+        with self._lock:
+            seen = self._answered.get(client)
         if servers is None:
-            return client.service_name in self._handshaken
-        return bool(servers & self._answered.get(client.service_name, set()))
+            return seen is not None
+        return all_answered(servers, seen)
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 30.0) -> Any:
-        """``request``'s answer. Sent once, after a :meth:`handshake` with a server new to
-        this client: a request that does work is never sent twice."""
+        """``request``'s answer. Sent once, after a :meth:`handshake` with servers new to
+        this client (each within ``timeout``): a request that does work is never sent
+        twice."""
         client = self.client(srv_type, name)
-        t0 = time.monotonic()
         self.handshake(srv_type, name, timeout=timeout)
-        left = max(0.0, timeout - (time.monotonic() - t0))
         done = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _f: done.set())
-        if not done.wait(left):
+        if not done.wait(timeout):
             client.remove_pending_request(future)
             raise TimeoutError(f"service {name} did not answer in {timeout} s")
         return future.result()

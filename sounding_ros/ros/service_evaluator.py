@@ -34,6 +34,8 @@ from sounding_ros.ros.convert import wind_to_msg
 from sounding_ros.ros.service_match import (
     HANDSHAKE_FIRST_PAUSE_S,
     HANDSHAKE_MAX_PAUSE_S,
+    all_answered,
+    handshake_request,
     servers_of,
 )
 from sounding_ros.sim.mission import MissionOptions
@@ -60,10 +62,6 @@ class Superseded(RuntimeError):
 class _ServerGone(Exception):
     """Every simulator a request was sent to has left the graph: no answer will come."""
 
-
-#: The handshake's request (:meth:`ServiceEvaluator._handshake`): a valid setting naming
-#: a wind no simulator keeps, answered at once with ``unknown_wind`` and nothing flown.
-HANDSHAKE_WIND_ID = "handshake"
 
 # The servers (endpoint ids, ServiceEvaluator._servers) that have answered each client:
 # a request to them needs no handshake. Per client, so that the node's later solutions
@@ -219,17 +217,18 @@ class ServiceEvaluator:
                 _answered_by.setdefault(self.client, set()).update(servers)
 
     def _known(self, servers: frozenset[bytes] | None, *, strict: bool = False) -> bool:
-        """Whether one of ``servers`` has answered this client. Taken as yes when the
-        rmw's graph lists no servers (None), and before any server has answered this
-        client: the handshake is for a server that replaced one (its first request at
-        the node's start goes unchecked, as before: lost, it waits out
-        ``service_timeout_s`` and the solution is tried again). ``strict``: an answer
-        from one of ``servers`` itself, nothing taken."""
+        """Whether every one of ``servers`` has answered this client (one killed stays
+        listed beside its successor for its lease: :func:`all_answered`). Taken as yes
+        when the rmw's graph lists no servers (None), and before any server has answered
+        this client: the handshake is for a server that replaced one (its first request
+        at the node's start goes unchecked, as before: lost, it waits out
+        ``service_timeout_s`` and the solution is tried again). ``strict``: answers from
+        ``servers`` themselves, nothing taken."""
         if servers is None:
             return not strict
         with _answered_lock:
             seen = _answered_by.get(self.client)
-            return (not seen and not strict) or bool(seen and servers & seen)
+            return (not seen and not strict) or all_answered(servers, seen)
 
     def _handshake(self, deadline: float, why: str) -> None:
         """Returns once a simulator has answered this client: after a fail-over, and
@@ -240,10 +239,9 @@ class ServiceEvaluator:
         match is lost (ros2/rmw_connextdds#132 describes the race). The request sent
         again would then wait out ``service_timeout_s`` on a simulator that is serving
         (a clean-clone CI pass saw it: 240 s, no answer). So a request that costs
-        nothing (:data:`HANDSHAKE_WIND_ID`) is sent, and sent again after a growing
+        nothing (:func:`handshake_request`) is sent, and sent again after a growing
         pause, until any of them is answered; every one sent stays awaited."""
-        probe = SimulateTrajectory.Request(elevation_deg=45.0, ascent_only=True,
-                                           wind_id=HANDSHAKE_WIND_ID)
+        probe = handshake_request(SimulateTrajectory)
         answered = threading.Event()
         futures: list = []
         pause = HANDSHAKE_FIRST_PAUSE_S

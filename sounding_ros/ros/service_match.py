@@ -10,9 +10,17 @@ growing pause, until a server answers; then a request that does work is sent onc
 
 from __future__ import annotations
 
-from rclpy.node import Node
+from typing import Any
 
-__all__ = ["HANDSHAKE_FIRST_PAUSE_S", "HANDSHAKE_MAX_PAUSE_S", "servers_of"]
+from rclpy.node import Node
+from sounding_ros_interfaces.srv import SimulateTrajectory
+
+__all__ = ["HANDSHAKE_FIRST_PAUSE_S", "HANDSHAKE_MAX_PAUSE_S", "HANDSHAKE_WIND_ID",
+           "handshake_request", "servers_of", "all_answered"]
+
+#: The simulator's handshake request (:func:`handshake_request`): a valid setting naming
+#: a wind no simulator keeps, answered with ``unknown_wind``, nothing flown, no error said.
+HANDSHAKE_WIND_ID = "handshake"
 
 #: The first pause before the handshake's request is sent once more; doubled each time
 #: up to the cap. Not a tolerance: every request sent stays awaited, so a slow answer
@@ -32,3 +40,22 @@ def servers_of(node: Node, service_name: str) -> frozenset[bytes] | None:
     except Exception:  # noqa: BLE001 - a graph query during shutdown
         return None
     return frozenset(bytes(i.endpoint_gid) for i in found) or None
+
+
+def handshake_request(srv_type: Any) -> Any:
+    """A request to ``srv_type``'s servers that costs nothing: for the trajectory
+    simulator, a valid setting with the wind :data:`HANDSHAKE_WIND_ID` (a default request,
+    elevation 0, would be refused as a bad request and said as an error on its status);
+    for any other service its default request (for the parameter services, an empty
+    list)."""
+    if srv_type is SimulateTrajectory:
+        return SimulateTrajectory.Request(elevation_deg=45.0, ascent_only=True,
+                                          wind_id=HANDSHAKE_WIND_ID)
+    return srv_type.Request()
+
+
+def all_answered(servers: frozenset[bytes], answered: set[bytes] | None) -> bool:
+    """Whether every server listed has answered the client. Not any one: a server
+    killed (``kill -9``) stays listed beside its successor until its discovery lease runs
+    out, and its answers would vouch for a successor that has not matched yet."""
+    return bool(answered) and servers <= answered
