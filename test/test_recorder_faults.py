@@ -154,32 +154,47 @@ def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
     ros_graph.probe.wait_for_subscribers("/burst", timeout=30)
     pub.publish(Status(node="burst", state="first"))
     ros_graph.recorded({"/burst": 1})
-    # the burst: up to 3000 messages, but for at most 1.5 s of publishing, so that the
-    # recorder stays frozen well under the 3 s lease on a slow or loaded machine too
-    # (a keep-last-1 writer loses samples to a frozen reader from the second one on;
-    # the count sent is what the accounting below checks)
-    n, burst_s = 0, 1.5
-    os.kill(rec.pid, signal.SIGSTOP)
-    t0 = time.monotonic()
-    try:
-        while n < 3000 and time.monotonic() - t0 < burst_s:
-            pub.publish(Status(node="burst", state=f"n{n}", message="x" * 10_000))
-            n += 1
-        time.sleep(0.3)
-    finally:
-        os.kill(rec.pid, signal.SIGCONT)
-    frozen_s = time.monotonic() - t0
-    assert n >= 2, f"only {n} message published in {burst_s} s: nothing could be lost"
-    assert frozen_s < 2.5, f"frozen {frozen_s:.1f} s: near the lease, the test says nothing"
 
     def counts(m):
         says = recorder_counts(m.message)
         return says.received.get("/burst", 0), says.lost.get("/burst", 0)
-    # every message of the burst is accounted for, recorded or lost
-    last = ros_graph.take(rec_status, timeout=60,
-                          where=lambda m: sum(counts(m)) >= n + 1)
-    held, lost = counts(last)
-    assert lost > 0 and held + lost == n + 1, (held, lost)
+
+    def frozen_burst() -> int:
+        """Up to 3000 messages, but for at most 1.5 s of publishing, so that the recorder
+        stays frozen well under the 3 s lease on a slow or loaded machine too (a keep-
+        last-1 writer loses samples to a frozen reader once the reader's receive buffers
+        are full; the count sent is what the accounting below checks)."""
+        n, burst_s = 0, 1.5
+        os.kill(rec.pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        try:
+            while n < 3000 and time.monotonic() - t0 < burst_s:
+                pub.publish(Status(node="burst", state=f"n{n}", message="x" * 10_000))
+                n += 1
+            time.sleep(0.3)
+        finally:
+            os.kill(rec.pid, signal.SIGCONT)
+        frozen_s = time.monotonic() - t0
+        assert frozen_s < 2.5, f"frozen {frozen_s:.1f} s: near the lease, the test says nothing"
+        return n
+
+    # Every message of each burst is accounted for, recorded or lost. A burst can lose
+    # nothing: a clean-clone pass (25 Dec) saw one whose writes took a second each, 2
+    # sent and both held in the reader's buffers (the writer's cause not found; a
+    # loopback experiment saw it in 2 of 9 bursts, each in a process of its own, and in
+    # none of 54 bursts repeated in one). So the bursts go on, each accounted, until one
+    # has lost messages, up to ``rounds`` of them: a burst at speed sends 3000 of 10 kB,
+    # and the reader's buffers held 51-184 of them in that experiment.
+    rounds, sent, lost = 5, 1, 0
+    for _ in range(rounds):
+        sent += frozen_burst()
+        last = ros_graph.take(rec_status, timeout=60,
+                              where=lambda m: sum(counts(m)) >= sent)
+        held, lost = counts(last)
+        assert held + lost == sent, (held, lost, sent)
+        if lost:
+            break
+    assert lost > 0, f"{rounds} frozen bursts ({sent} messages) lost none"
     assert last.level == Status.WARN
     assert rec.stop() == 0
     assert "LOST before they were received: /burst (%d)" % lost in rec.log()

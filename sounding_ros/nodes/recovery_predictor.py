@@ -116,6 +116,7 @@ class RecoveryPredictor(Node):
         self._lock = threading.Lock()
         self._cancel: threading.Event | None = None
         self._job: threading.Thread | None = None
+        self._closing = False
         self._last: LaunchSolution | None = None
         if not self.p["scheduler"]:
             # the worker processes start now and stay, so that no dispersion waits for
@@ -153,13 +154,19 @@ class RecoveryPredictor(Node):
             self.verdicts.pending(sol, "the dispersion of a newer launch solution "
                                   f"(elevation {sol.elevation_deg:.4f} deg) is being computed")
         with self._lock:
+            if self._closing:               # destroy_node has begun: nothing new starts
+                return
             if self._cancel is not None:
                 self._cancel.set()          # a newer solution supersedes the running one
             cancel = threading.Event()
             self._cancel = cancel
             job = threading.Thread(target=self._run, args=(sol, env, cancel), daemon=True)
+            # started under the lock: destroy_node, on another thread, joins the job it
+            # finds there, and a job not yet started cannot be joined (a clean-clone
+            # pass's predictor died so at a SIGINT, 25 Dec: "cannot join thread before
+            # it is started")
+            job.start()
             self._job = job
-        job.start()
 
     def _run(self, sol: LaunchSolution, env, cancel: threading.Event, samples: int = 0,
              seed: int = 0, feedback=None) -> LandingDispersion | None:
@@ -256,10 +263,12 @@ class RecoveryPredictor(Node):
 
     def destroy_node(self) -> None:
         with self._lock:
+            self._closing = True
             if self._cancel is not None:
                 self._cancel.set()
-        if self._job is not None:
-            self._job.join(timeout=8.0)   # in-flight chunks finish in ~1 s
+            job = self._job
+        if job is not None:
+            job.join(timeout=8.0)         # in-flight chunks finish in ~1 s
         shutdown_pools()
         super().destroy_node()
 

@@ -175,8 +175,13 @@ class TrackingSimulator(Node):
             except (WindError, ValueError) as exc:
                 self.status.error("bad_solution", f"launch solution's wind rejected: {exc}")
                 return
-            self._job = threading.Thread(target=self._fly, args=(sol, env), daemon=True)
-        self._job.start()
+            if self._stop.is_set():         # destroy_node has begun: nothing starts
+                return
+            job = threading.Thread(target=self._fly, args=(sol, env), daemon=True)
+            # started under the lock, so that destroy_node never finds a job it cannot
+            # join (a thread not yet started; the recovery predictor died so, 25 Dec)
+            job.start()
+            self._job = job
 
     def _fly(self, sol: LaunchSolution, env) -> None:
         p = self.p
@@ -258,8 +263,9 @@ class TrackingSimulator(Node):
                         f"{land.longitude_deg:.5f})", Status.OK, progress=1.0)
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        job = self._job
+        with self._lock:
+            self._stop.set()
+            job = self._job
         if job is not None and job is not threading.current_thread():
             job.join(timeout=10.0)
         super().destroy_node()
