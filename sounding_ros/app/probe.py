@@ -47,8 +47,7 @@ class GraphProbe:
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self._subs: dict[str, Any] = {}
-        # per client: the servers (endpoint ids) that have answered it (a client in it
-        # has been answered: all that is known where the graph lists no servers)
+        # per client: the servers (endpoint ids) that have answered it
         self._answered: dict[Any, set[bytes]] = {}
         self._lock = threading.Lock()
 
@@ -181,12 +180,14 @@ class GraphProbe:
         return len(futures)
 
     def _known(self, client, servers: frozenset[bytes] | None) -> bool:
-        """Whether every one of ``servers`` has answered this client (:func:`all_answered`;
-        when the graph lists none, whether any has)."""
+        """Whether every one of ``servers`` has answered this client (:func:`all_answered`).
+        When the graph lists none (the client sees one the endpoint list does not name
+        yet, or an rmw that names a service's topics otherwise), nothing is known: a
+        handshake, which costs a round trip."""
+        if servers is None:
+            return False
         with self._lock:
             seen = self._answered.get(client)
-        if servers is None:
-            return seen is not None
         return all_answered(servers, seen)
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 30.0) -> Any:

@@ -59,6 +59,14 @@ class Superseded(RuntimeError):
     it was computing is dropped for that one."""
 
 
+#: Said, not decided: after this many handshake requests unanswered (about 16 s of
+#: growing pauses), a warning names the wait; and after a request unanswered for this
+#: long (a flight takes well under a second; seconds on a loaded machine), another.
+#: Neither ends the wait, which ``service_timeout_s`` bounds.
+HANDSHAKE_SAY_AFTER = 10
+REQUEST_SAY_AFTER_S = 30.0
+
+
 class _ServerGone(Exception):
     """Every simulator a request was sent to has left the graph: no answer will come."""
 
@@ -219,15 +227,17 @@ class ServiceEvaluator:
     def _known(self, servers: frozenset[bytes] | None, *, strict: bool = False) -> bool:
         """Whether every one of ``servers`` has answered this client (one killed stays
         listed beside its successor for its lease: :func:`all_answered`). Taken as yes
-        when the rmw's graph lists no servers (None), and before any server has answered
-        this client: the handshake is for a server that replaced one (its first request
-        at the node's start goes unchecked, as before: lost, it waits out
-        ``service_timeout_s`` and the solution is tried again). ``strict``: answers from
-        ``servers`` themselves, nothing taken."""
-        if servers is None:
-            return not strict
+        before any server has answered this client: the handshake is for a server that
+        replaced one (its first request at the node's start goes unchecked, as before:
+        lost, it waits out ``service_timeout_s`` and the solution is tried again). When
+        the graph lists no server (None: the client can see one that the graph's
+        endpoint list does not name yet, or an rmw that names a service's topics
+        otherwise) nothing is known, and after a replacement that means a handshake.
+        ``strict``: answers from ``servers`` themselves, nothing taken."""
         with _answered_lock:
             seen = _answered_by.get(self.client)
+            if servers is None:
+                return not strict and not seen
             return (not seen and not strict) or all_answered(servers, seen)
 
     def _handshake(self, deadline: float, why: str) -> None:
@@ -254,6 +264,13 @@ class ServiceEvaluator:
                 future = self.client.call_async(probe)
                 future.add_done_callback(lambda _f: answered.set())
                 futures.append(future)
+                if len(futures) == HANDSHAKE_SAY_AFTER:
+                    servers = self._servers()
+                    self.node.get_logger().warning(
+                        f"{self.client.service_name}: {len(futures) - 1} handshake "
+                        f"requests unanswered in {time.monotonic() - t0:.1f} s "
+                        f"({len(servers) if servers else 'no'} server(s) listed); "
+                        "still asking")
                 until = time.monotonic() + pause
                 while not answered.wait(0.05) and time.monotonic() < until:
                     if len(futures) > 1 and self._known(self._servers(), strict=True):
@@ -283,7 +300,8 @@ class ServiceEvaluator:
             raise self._stop_reason()
         self._wait_for_server(deadline)
         sent_to = self._servers()
-        if not self._known(sent_to):       # a server new to this client: matched first
+        shaken = not self._known(sent_to)
+        if shaken:                          # a server new to this client: matched first
             self._handshake(deadline, "")
             sent_to = self._servers()
         done = threading.Event()
@@ -292,10 +310,19 @@ class ServiceEvaluator:
         # wait in short slices: a shutdown must not wait out the service timeout (the
         # pattern search's worker threads are joined when the process exits), nor a
         # request the simulator it was sent to will never answer (killed)
+        t_sent, said = time.monotonic(), False
         while not done.wait(0.1):
             if self._stopping():
                 self.client.remove_pending_request(future)
                 raise self._stop_reason()
+            if not said and time.monotonic() - t_sent > REQUEST_SAY_AFTER_S:
+                said = True
+                self.node.get_logger().warning(
+                    f"a request to {self.client.service_name} unanswered for "
+                    f"{REQUEST_SAY_AFTER_S:g} s (sent to "
+                    f"{len(sent_to) if sent_to else 'an unlisted'} server(s), "
+                    f"{'handshaken' if shaken else 'no handshake'}); still waiting, up "
+                    f"to {self.timeout_s:g} s")
             if time.monotonic() > deadline:
                 self.client.remove_pending_request(future)
                 raise SimulatorUnavailable(f"{self.client.service_name} did not answer in "
