@@ -181,10 +181,11 @@ def test_messages_lost_before_the_recorder_got_them_are_counted_and_kept_known(
     # Every message of each burst is accounted for, recorded or lost. A burst can lose
     # nothing: a clean-clone pass (25 Dec) saw one whose writes took a second each, 2
     # sent and both held in the reader's buffers (the writer's cause not found; a
-    # loopback experiment saw it in 2 of 9 bursts, each in a process of its own, and in
-    # none of 54 bursts repeated in one). So the bursts go on, each accounted, until one
-    # has lost messages, up to ``rounds`` of them: a burst at speed sends 3000 of 10 kB,
-    # and the reader's buffers held 51-184 of them in that experiment.
+    # loopback experiment saw it in 2 of 12 bursts, each in a process of its own, and in
+    # none of 54 bursts repeated in one: bench/RESULTS.md, 25 Dec afternoon). So the
+    # bursts go on, each accounted, until one has lost messages, up to ``rounds`` of
+    # them: a burst at speed sends 3000 of 10 kB, and the reader's buffers held 51-184
+    # of them in that experiment.
     rounds, sent, lost = 5, 1, 0
     for _ in range(rounds):
         sent += frozen_burst()

@@ -174,8 +174,8 @@ class GraphProbe:
                 if not future.done():
                     client.remove_pending_request(future)
         with self._lock:
-            # those listed when it began: only a live one can have answered, and the
-            # others had (a killed one stays listed for its lease)
+            # all those listed when it began: a killed one (listed for its lease) had
+            # answered before; two new ones at once would be taken on one's answer
             self._answered.setdefault(client, set()).update(servers or ())
         return len(futures)
 
