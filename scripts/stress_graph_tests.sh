@@ -6,6 +6,7 @@
 #
 #   bash scripts/stress_graph_tests.sh [RUNS] [pytest args...]   # RUNS defaults to 10
 #   HOG=0 bash scripts/stress_graph_tests.sh 3                    # skip the loaded half
+#   IDLE=0 bash scripts/stress_graph_tests.sh 10                  # only the loaded half
 #
 # Prints one line per pass (rc, passed/failed counts, seconds), then a summary; the logs
 # of every pass stay in build/stress/. Exits 1 when any pass failed.
@@ -15,6 +16,7 @@ cd "$ROOT"
 RUNS="${1:-10}"
 [ $# -gt 0 ] && shift
 HOG="${HOG:-1}"
+IDLE="${IDLE:-1}"
 TESTS=(test/test_graph.py test/test_graph_faults.py test/test_recorder_faults.py)
 PY=.venv/bin/python
 [ -x "$PY" ] || { echo "stress: no .venv; run bash scripts/dev.sh test once" >&2; exit 2; }
@@ -44,7 +46,7 @@ one_pass() {   # label, index, pytest args...
   [ "$rc" -eq 0 ] || { failed=$(( failed + 1 )); grep -E "^FAILED|^ERROR" "$log" | head; }
 }
 
-for i in $(seq 1 "$RUNS"); do one_pass idle "$i" "$@"; done
+[ "$IDLE" != 0 ] && for i in $(seq 1 "$RUNS"); do one_pass idle "$i" "$@"; done
 if [ "$HOG" != 0 ]; then
   # one busy loop per core, for as long as the loaded passes run
   for _ in $(seq 1 "$(nproc)"); do
@@ -54,5 +56,5 @@ if [ "$HOG" != 0 ]; then
   for i in $(seq 1 "$RUNS"); do one_pass loaded "$i" "$@"; done
   stop_hogs
 fi
-echo "stress: $failed failed pass(es) of $(( RUNS * (HOG != 0 ? 2 : 1) )); logs in $LOGS/"
+echo "stress: $failed failed pass(es) of $(( RUNS * ((HOG != 0) + (IDLE != 0)) )); logs in $LOGS/"
 [ "$failed" -eq 0 ]
