@@ -46,7 +46,9 @@ one_pass() {   # label, index, pytest args...
   [ "$rc" -eq 0 ] || { failed=$(( failed + 1 )); grep -E "^FAILED|^ERROR" "$log" | head; }
 }
 
-[ "$IDLE" != 0 ] && for i in $(seq 1 "$RUNS"); do one_pass idle "$i" "$@"; done
+if [ "$IDLE" != 0 ]; then
+  for i in $(seq 1 "$RUNS"); do one_pass idle "$i" "$@"; done
+fi
 if [ "$HOG" != 0 ]; then
   # one busy loop per core, for as long as the loaded passes run
   for _ in $(seq 1 "$(nproc)"); do
